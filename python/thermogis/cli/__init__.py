@@ -1,0 +1,45 @@
+"""The ``thermogis`` command line: one sub-command per pipeline step.
+
+Each step lives in its own module here and exposes ``commands`` (a list of click commands);
+modules are listed in ``_COMMAND_MODULES``. Commands only parse parameters, call the API and
+show progress. A :class:`~thermogis.errors.ThermogisError` becomes one line on stderr,
+``error: <file>: <what> — <how to fix>``, and exit status 2.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from typing import Any
+
+import click
+
+from ..errors import ThermogisError
+
+_COMMAND_MODULES = (
+    "fusion",
+    "info",
+)
+
+
+class _Group(click.Group):
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except ThermogisError as e:
+            click.echo(f"error: {e.one_line()}", err=True)
+            sys.exit(2)
+        except KeyboardInterrupt:
+            click.echo("error: interrupted", err=True)
+            sys.exit(130)
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="thermogis")
+def main() -> None:
+    """Thermogis: fuse drone thermal images onto RGB point clouds for building energy audits."""
+
+
+for _name in _COMMAND_MODULES:
+    for _cmd in importlib.import_module(f"{__name__}.{_name}").commands:
+        main.add_command(_cmd)
