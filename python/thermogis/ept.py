@@ -150,9 +150,10 @@ def _las_dimensions(las: Any) -> list[Dimension]:
         elif values.dtype == np.bool_:
             values = values.astype(np.uint8)
         dims.append(Dimension(_unique(_PDAL_NAMES.get(name, name), used), values))
+    no_data_of = _las_no_data(header)
     for info in fmt.extra_dimensions:
         values = np.asarray(las[info.name])
-        no_data = _first(getattr(info, "no_data", None))
+        no_data = no_data_of.get(info.name)
         if info.scales is not None or info.offsets is not None:
             values = values.astype(np.float64)
         if values.ndim == 1:
@@ -164,11 +165,19 @@ def _las_dimensions(las: Any) -> list[Dimension]:
     return dims
 
 
-def _first(v: Any) -> float | None:
-    if v is None:
-        return None
-    a = np.atleast_1d(np.asarray(v, dtype=np.float64))
-    return float(a[0]) if a.size else None
+def _las_no_data(header: Any) -> dict[str, float]:
+    """No-data values of the extra bytes whose descriptor marks one valid (options bit 0)."""
+    out: dict[str, float] = {}
+    try:
+        vlr = header.vlrs.get("ExtraBytesVlr")
+    except (KeyError, AttributeError):
+        return out
+    for record in vlr[:1]:
+        for struct in record.extra_bytes_structs:
+            if struct.options & 1:
+                name = struct.name.rstrip(b"\0").decode("ascii", "replace")
+                out[name] = float(np.atleast_1d(struct.no_data)[0])
+    return out
 
 
 # Extra bytes thermogis writes with a no-data value (DESIGN.md, "LAS / LAZ output").
@@ -260,7 +269,7 @@ def _check_target(out_dir: Path, inputs: Iterable[Any]) -> None:
             raise OutputError("the folder exists and is not an EPT dataset; it would be replaced",
                               path=out_dir, fix="choose a new or empty folder")
     for p in inputs:
-        if isinstance(p, (str, os.PathLike)) and Path(out_dir).resolve() in Path(p).resolve().parents:
+        if isinstance(p, (str, os.PathLike)) and out_dir.resolve() in Path(p).resolve().parents:
             raise OutputError("the EPT folder would contain the input", path=out_dir,
                               fix="choose a folder beside the input")
 
@@ -339,7 +348,7 @@ def write_ept(
         (tmp / "ept-data").mkdir()
         (tmp / "ept-hierarchy").mkdir()
         start = 0
-        for k, (key, count) in enumerate(zip(keys, counts)):
+        for k, (key, count) in enumerate(zip(keys, counts, strict=True)):
             name = "-".join(str(int(v)) for v in key)
             records[start:start + int(count)].tofile(tmp / "ept-data" / f"{name}.bin")
             hierarchy[name] = int(count)
