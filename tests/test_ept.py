@@ -194,12 +194,12 @@ def test_cancel_leaves_nothing(tmp_path: Path):
 
     def stop_after_tiles(fraction: float, message: str) -> bool:
         calls.append(message)
-        return not message.startswith("tile")
+        return message != "writing tiles"
 
     with pytest.raises(Cancelled):
         write_ept(tmp_path / "fused.laz", tmp_path / "ept", max_points=5_000,
                   progress=stop_after_tiles)
-    assert any(m.startswith("tile") for m in calls)
+    assert "writing tiles" in calls
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fused.laz"]
 
 

@@ -353,7 +353,7 @@ def write_ept(
             records[start:start + int(count)].tofile(tmp / "ept-data" / f"{name}.bin")
             hierarchy[name] = int(count)
             start += int(count)
-            report(tile_progress, (k + 1) / len(keys), f"tile {name}")
+            report(tile_progress, (k + 1) / len(keys), "writing tiles")
         (tmp / "ept-hierarchy" / "0-0-0-0.json").write_text(json.dumps(hierarchy))
         (tmp / "ept.json").write_text(json.dumps(info, indent=1))
     return EptSummary(out_dir / "ept.json", n, len(hierarchy), int(counts.max()),

@@ -1,0 +1,126 @@
+"""A short description of a point cloud (LAS/LAZ or EPT): size, CRS, bounds, dimensions, thermal.
+
+Used by the QGIS plugin's "Cloud info" algorithm.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import FormatError, InputError
+
+THERMAL_PREFIX = "thermal_"
+NO_DATA = -9999.0  # DESIGN.md: thermal float extra bytes use -9999 for "not observed"
+
+
+@dataclass
+class CloudInfo:
+    """What :func:`cloud_info` found."""
+
+    path: Path
+    kind: str
+    points: int
+    crs: Any
+    bounds: list[float]
+    dimensions: list[str]
+    thermal: dict[str, dict[str, float]] = field(default_factory=dict)
+    observed: int | None = None
+
+    @property
+    def crs_authid(self) -> str:
+        """``AUTHORITY:CODE`` of the CRS, or '' when it has none."""
+        if self.crs is None:
+            return ""
+        auth = self.crs.to_authority()
+        return f"{auth[0]}:{auth[1]}" if auth else ""
+
+    def lines(self) -> list[str]:
+        """Human-readable lines."""
+        out = [f"{self.path}: {self.kind}, {self.points} points",
+               f"CRS: {self.crs_authid or (self.crs.name if self.crs else 'none')}",
+               "bounds: " + ", ".join(f"{v:.3f}" for v in self.bounds),
+               "dimensions: " + ", ".join(self.dimensions)]
+        if self.observed is not None:
+            out.append(f"observed (thermal_count > 0): {self.observed} of {self.points}")
+        for name, s in self.thermal.items():
+            out.append(f"{name}: min {s['minimum']:.3f}, max {s['maximum']:.3f}, "
+                       f"mean {s['mean']:.3f} ({int(s['count'])} valid)")
+        return out
+
+
+def _stats(v: np.ndarray) -> dict[str, float] | None:
+    v = np.asarray(v, dtype=np.float64)
+    v = v[np.isfinite(v) & (v != NO_DATA)]
+    if not v.size:
+        return None
+    return {"minimum": float(v.min()), "maximum": float(v.max()), "mean": float(v.mean()),
+            "count": float(v.size)}
+
+
+def _las_info(path: Path) -> CloudInfo:
+    import laspy
+
+    try:
+        las = laspy.read(path)
+    except (laspy.errors.LaspyException, OSError, ValueError) as e:
+        raise FormatError(f"not a readable LAS/LAZ file ({e})", path=path,
+                          fix="give a LAS 1.2–1.4, LAZ or EPT (ept.json) file") from None
+    h = las.header
+    try:
+        crs = h.parse_crs()
+    except Exception:  # noqa: BLE001 - an unreadable CRS record: report the cloud without one
+        crs = None
+    names = list(h.point_format.dimension_names)
+    thermal = {}
+    for name in names:
+        if name.startswith(THERMAL_PREFIX) and name != "thermal_count":
+            s = _stats(las[name])
+            if s is not None:
+                thermal[name] = s
+    observed = int((np.asarray(las["thermal_count"]) > 0).sum()) if "thermal_count" in names \
+        else None
+    kind = f"{'LAZ' if path.suffix.lower() == '.laz' else 'LAS'} {h.version} " \
+           f"point format {h.point_format.id}"
+    bounds = [float(v) for v in (*h.mins, *h.maxs)]
+    return CloudInfo(path, kind, int(h.point_count), crs, bounds, names, thermal, observed)
+
+
+def _ept_info(path: Path) -> CloudInfo:
+    try:
+        info = json.loads(path.read_text())
+        schema = info["schema"]
+        points = int(info["points"])
+    except (OSError, ValueError, KeyError) as e:
+        raise FormatError(f"not an EPT ept.json ({e})", path=path,
+                          fix="give the ept.json of an EPT dataset") from None
+    crs = None
+    wkt = info.get("srs", {}).get("wkt")
+    if wkt:
+        import pyproj
+
+        crs = pyproj.CRS.from_wkt(wkt)
+    thermal = {s["name"]: dict(s["stats"]) for s in schema
+               if s["name"].startswith(THERMAL_PREFIX) and s["name"] != "thermal_count"
+               and "stats" in s}
+    bounds = [float(v) for v in info.get("boundsConforming", info.get("bounds", []))]
+    return CloudInfo(path, f"EPT {info.get('version', '')} ({info.get('dataType', '')})", points,
+                     crs, bounds, [s["name"] for s in schema], thermal)
+
+
+def cloud_info(path: str | os.PathLike[str]) -> CloudInfo:
+    """Describe a LAS/LAZ file or an EPT dataset (its folder or ``ept.json``)."""
+    path = Path(path)
+    if path.is_dir() and (path / "ept.json").is_file():
+        path = path / "ept.json"
+    if not path.is_file():
+        raise InputError("the point cloud does not exist", path=path,
+                         fix="give a .las, .laz or ept.json file")
+    if path.name == "ept.json" or path.suffix.lower() == ".json":
+        return _ept_info(path)
+    return _las_info(path)

@@ -1,0 +1,1 @@
+"""The Thermogis Processing provider and its algorithms (one module per step)."""

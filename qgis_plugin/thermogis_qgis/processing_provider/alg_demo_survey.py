@@ -1,0 +1,96 @@
+"""Demo survey: a simulated drone survey (RGB + thermal images, cameras, RGB cloud, truth)."""
+
+from __future__ import annotations
+
+import inspect
+import os
+import shutil
+from typing import Any
+
+from qgis.core import (
+    QgsProcessingContext,
+    QgsProcessingFeedback,
+    QgsProcessingOutputFile,
+    QgsProcessingParameterBoolean,
+    QgsProcessingParameterEnum,
+    QgsProcessingParameterFolderDestination,
+)
+
+from . import guard, layers
+from .base import ThermogisAlgorithm
+
+STYLES = ("campus", "city")
+
+
+class Algorithm(ThermogisAlgorithm):
+    """thermogis.simulate.survey."""
+
+    NAME = "demosurvey"
+    DISPLAY_NAME = "Demo survey (simulated)"
+    GROUP_ID = "survey"
+    HELP = (
+        "Simulates a small winter-morning drone survey of a district, with everything the "
+        "simulation knows saved beside it: RGB and radiometric thermal images, cameras.json "
+        "(poses, sensors, rig), the RGB point cloud cloud.laz (EPSG:25832) and the ground truth. "
+        "Run 'Fuse thermal images onto a point cloud' on its cloud.laz and cameras.json next."
+        "<br><br><b>District</b>: campus (detached flat-roofed buildings) or city (dense blocks "
+        "with pitched roofs).<br><b>Survey folder</b>: where to write the survey."
+    )
+
+    STYLE = "STYLE"
+    LOAD = "LOAD"
+    OUTPUT = "OUTPUT"
+    CLOUD = "CLOUD"
+    CAMERAS = "CAMERAS"
+
+    _load: str | None = None
+
+    def initAlgorithm(self, config: dict[str, Any] | None = None) -> None:  # noqa: N802
+        """Declare the parameters and outputs."""
+        self.addParameter(QgsProcessingParameterEnum(
+            self.STYLE, "District", options=list(STYLES), defaultValue=0))
+        self.addParameter(QgsProcessingParameterBoolean(
+            self.LOAD, "Add the RGB point cloud to the project", defaultValue=True))
+        self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT, "Survey folder"))
+        self.addOutput(QgsProcessingOutputFile(self.CLOUD, "RGB point cloud (cloud.laz)"))
+        self.addOutput(QgsProcessingOutputFile(self.CAMERAS, "Cameras (cameras.json)"))
+
+    def run_step(self, parameters: dict[str, Any], context: QgsProcessingContext,
+            feedback: QgsProcessingFeedback) -> dict[str, Any]:
+        """Call simulate.survey (and write an EPT copy of the cloud for QGIS without PDAL)."""
+        simulate = guard.thermogis("simulate")
+        progress = guard.thermogis("progress")
+        out = self.parameterAsString(parameters, self.OUTPUT, context)
+        style = STYLES[self.parameterAsEnum(parameters, self.STYLE, context)]
+        kwargs: dict[str, Any] = {"style": style}
+        load = self.parameterAsBool(parameters, self.LOAD, context)
+        callback = self.progress(feedback)
+        if "progress" in inspect.signature(simulate.survey).parameters:
+            kwargs["progress"] = progress.scaled(callback, 0.0, 0.9 if load else 1.0)
+        existed = os.path.exists(out)
+        simulate.survey(out, **kwargs)
+        cloud = os.path.join(out, "cloud.laz")
+        cameras = os.path.join(out, "cameras.json")
+        if load:
+            if layers.has_pdal():
+                self._load = cloud
+            else:
+                try:
+                    ept = guard.thermogis("ept").write_ept(
+                        cloud, os.path.join(out, "cloud_ept"),
+                        progress=progress.scaled(callback, 0.9, 1.0))
+                except BaseException:
+                    if not existed:  # a cancelled run leaves no partial survey behind
+                        shutil.rmtree(out, ignore_errors=True)
+                    raise
+                self._load = str(ept.path)
+        return {self.OUTPUT: out, self.CLOUD: cloud, self.CAMERAS: cameras}
+
+    def postProcessAlgorithm(  # noqa: N802 - QGIS API
+        self, context: QgsProcessingContext, feedback: QgsProcessingFeedback
+    ) -> dict[str, Any]:
+        """Add the survey's RGB cloud to the project."""
+        if self._load:
+            layers.drop_from_auto_load(context, [self._load])
+            layers.add_point_cloud(context, feedback, self._load, "demo survey cloud")
+        return {}

@@ -1,0 +1,173 @@
+"""Fuse thermal images onto a point cloud: per-point temperature statistics, written as LAS/LAZ."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+from typing import Any
+
+from qgis.core import (
+    QgsProcessingContext,
+    QgsProcessingFeedback,
+    QgsProcessingOutputNumber,
+    QgsProcessingParameterBoolean,
+    QgsProcessingParameterEnum,
+    QgsProcessingParameterFile,
+    QgsProcessingParameterFileDestination,
+    QgsProcessingParameterFolderDestination,
+    QgsProcessingParameterNumber,
+)
+
+from . import compat, guard, layers
+from .base import ThermogisAlgorithm
+
+METHODS = ("zbuffer", "ray")
+
+
+class Algorithm(ThermogisAlgorithm):
+    """thermogis.fuse + thermogis.write_cloud (+ thermogis.ept.write_ept for QGIS without PDAL)."""
+
+    NAME = "fuse"
+    DISPLAY_NAME = "Fuse thermal images onto a point cloud"
+    GROUP_ID = "fusion"
+    HELP = (
+        "Projects every point of an RGB point cloud into the thermal images that see it and "
+        "stores per point the fused temperature (thermal_mean, °C), its spread (thermal_sd), the "
+        "number of observations (thermal_count), min/max, mean incidence angle and range.<br><br>"
+        "<b>Point cloud</b>: LAS/LAZ (or PLY) in the cameras' CRS.<br>"
+        "<b>Cameras</b>: the survey's cameras.json (poses, sensors, thermal image paths).<br>"
+        "<b>Method</b>: zbuffer (default, fast: a depth buffer decides occlusion) or ray (each "
+        "thermal pixel is a ray; the nearest point to its hit takes the value).<br>"
+        "<b>Maximum distance</b>: largest distance in metres between a point and the surface the "
+        "pixel sees (0.3 m by default); leave empty for no threshold.<br>"
+        "<b>Fused cloud</b>: LAS 1.4/LAZ output with the thermal extra bytes.<br>"
+        "<b>EPT copy</b>: QGIS without PDAL (Debian's 3.22) shows point clouds only as EPT; "
+        "when empty there, one is written beside the fused cloud and added to the project, "
+        "coloured by thermal_mean."
+    )
+
+    CLOUD = "CLOUD"
+    CAMERAS = "CAMERAS"
+    METHOD = "METHOD"
+    MAX_DISTANCE = "MAX_DISTANCE"
+    LOAD = "LOAD"
+    OUTPUT = "OUTPUT"
+    EPT = "EPT"
+    SAV = "SAV"
+    EMD = "EMD"
+    OBSERVED = "OBSERVED"
+
+    _load: tuple[str, str, tuple[float, float] | None] | None = None
+
+    def initAlgorithm(self, config: dict[str, Any] | None = None) -> None:  # noqa: N802
+        """Declare the parameters and outputs."""
+        self.addParameter(QgsProcessingParameterFile(
+            self.CLOUD, "Point cloud (LAS/LAZ/PLY)", behavior=compat.FILE_FILE,
+            fileFilter="Point clouds (*.las *.laz *.ply *.LAS *.LAZ *.PLY)"))
+        self.addParameter(QgsProcessingParameterFile(
+            self.CAMERAS, "Cameras (cameras.json)", behavior=compat.FILE_FILE,
+            fileFilter="thermogis cameras (*.json)"))
+        self.addParameter(QgsProcessingParameterEnum(
+            self.METHOD, "Method", options=list(METHODS), defaultValue=0))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.MAX_DISTANCE, "Maximum distance point ↔ seen surface (m; empty = none)",
+            type=compat.NUMBER_DOUBLE, defaultValue=0.3, minValue=0.0, optional=True))
+        self.addParameter(QgsProcessingParameterBoolean(
+            self.LOAD, "Add the fused cloud to the project", defaultValue=True))
+        self.addParameter(QgsProcessingParameterFileDestination(
+            self.OUTPUT, "Fused cloud", fileFilter="LAZ (*.laz);;LAS (*.las)"))
+        self.addParameter(QgsProcessingParameterFolderDestination(
+            self.EPT, "EPT copy (for QGIS without PDAL)", optional=True,
+            createByDefault=False))
+        self.addOutput(QgsProcessingOutputNumber(self.SAV, "SAV: mean SD of points seen ≥ 2× (K)"))
+        self.addOutput(QgsProcessingOutputNumber(self.EMD, "EMD of the SD histogram"))
+        self.addOutput(QgsProcessingOutputNumber(self.OBSERVED, "Points with thermal values"))
+
+    def check_values(self, parameters: dict[str, Any], context: QgsProcessingContext) -> str | None:
+        """Inputs must exist; the output must be LAS/LAZ and not overwrite the input."""
+        cloud = self.parameterAsFile(parameters, self.CLOUD, context)
+        cameras = self.parameterAsFile(parameters, self.CAMERAS, context)
+        if not cloud or not os.path.isfile(cloud):
+            return f"Fuse: the point cloud '{cloud}' does not exist — choose a .las/.laz/.ply file"
+        if not cameras or not os.path.isfile(cameras):
+            return f"Fuse: the cameras file '{cameras}' does not exist — choose the survey's " \
+                   "cameras.json"
+        out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
+        if out and not out.lower().endswith((".las", ".laz")):
+            return f"Fuse: the fused cloud '{out}' must end in .laz or .las"
+        if out and os.path.abspath(out) == os.path.abspath(cloud):
+            return "Fuse: the fused cloud would overwrite the input — choose another file name"
+        value = parameters.get(self.MAX_DISTANCE)
+        if value is not None and value != "":
+            try:
+                if float(value) < 0:
+                    return "Fuse: the maximum distance must be ≥ 0 m (empty for no threshold)"
+            except (TypeError, ValueError):
+                return f"Fuse: the maximum distance '{value}' is not a number"
+        return None
+
+    def run_step(self, parameters: dict[str, Any], context: QgsProcessingContext,
+            feedback: QgsProcessingFeedback) -> dict[str, Any]:
+        """read_cloud → fuse → write_cloud (→ write_ept)."""
+        tg = guard.thermogis()
+        progress = guard.thermogis("progress")
+        ept_api = guard.thermogis("ept")
+        callback = self.progress(feedback)
+        cloud_path = self.parameterAsFile(parameters, self.CLOUD, context)
+        out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
+        ept_dir = self.parameterAsString(parameters, self.EPT, context)
+        value = parameters.get(self.MAX_DISTANCE)
+        max_distance = None if value is None or value == "" else \
+            self.parameterAsDouble(parameters, self.MAX_DISTANCE, context)
+        method = METHODS[self.parameterAsEnum(parameters, self.METHOD, context)]
+        load = self.parameterAsBool(parameters, self.LOAD, context)
+
+        feedback.pushInfo(f"fusing {cloud_path} ({method}, max_distance={max_distance})")
+        cloud = tg.read_cloud(cloud_path)
+        cameras = tg.read_cameras(self.parameterAsFile(parameters, self.CAMERAS, context))
+        result = tg.fuse(cloud, cameras, method=method, max_distance=max_distance,
+                         progress=progress.scaled(callback, 0.0, 0.8))
+        callback(0.8, "writing the fused cloud")
+        if feedback.isCanceled():
+            raise guard.thermogis("errors").Cancelled()
+        tg.write_cloud(out, cloud, result)
+        if not ept_dir and load and not layers.has_pdal():
+            ept_dir = os.path.splitext(out)[0] + "_ept"
+        try:
+            if ept_dir:
+                ept_api.write_ept(out, ept_dir, progress=progress.scaled(callback, 0.85, 1.0))
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.remove(out)  # a cancelled or failed run leaves no partial output
+            raise
+        observed = int((result.count > 0).sum())
+        feedback.pushInfo(f"{observed} of {result.count.size} points observed; "
+                          f"SAV {result.sav:.3f} K, EMD {result.emd:.3f}")
+        if load:
+            mean = result.mean[result.count > 0]
+            value_range = (float(mean.min()), float(mean.max())) if mean.size else None
+            target = os.path.join(ept_dir, "ept.json") if ept_dir and not layers.has_pdal() \
+                else out
+            self._load = (target, os.path.splitext(os.path.basename(out))[0], value_range)
+        return {self.OUTPUT: out, self.EPT: ept_dir or None,
+                self.SAV: _number(result.sav), self.EMD: _number(result.emd),
+                self.OBSERVED: observed}
+
+    def postProcessAlgorithm(  # noqa: N802 - QGIS API
+        self, context: QgsProcessingContext, feedback: QgsProcessingFeedback
+    ) -> dict[str, Any]:
+        """Add the fused cloud (EPT, or LAS/LAZ with PDAL) styled by thermal_mean."""
+        if self._load is not None:
+            target, name, value_range = self._load
+            layers.drop_from_auto_load(context, [target, os.path.dirname(target)])
+            layers.add_point_cloud(context, feedback, target, name, value_range)
+        return {}
+
+
+def _number(v: Any) -> float | None:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return None
+    return f if math.isfinite(f) else None

@@ -1,0 +1,114 @@
+"""Adding result layers to the project (main thread, from ``postProcessAlgorithm``).
+
+QGIS 3.22 cannot auto-load point clouds from Processing ("Invalid data provider pointcloud"), and
+builds without PDAL (Debian's) open only EPT: so point-cloud results are added here, as EPT or,
+where the build has the PDAL provider, as LAS/LAZ directly, styled by temperature.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from typing import Any
+
+from qgis.core import (
+    QgsColorRampShader,
+    QgsGradientColorRamp,
+    QgsGradientStop,
+    QgsPointCloudAttributeByRampRenderer,
+    QgsPointCloudLayer,
+    QgsProcessingContext,
+    QgsProcessingFeedback,
+    QgsProviderRegistry,
+)
+from qgis.PyQt.QtGui import QColor
+
+THERMAL_ATTRIBUTE = "thermal_mean"
+# A cold-to-warm ramp (dark blue, blue, cyan, yellow, orange, dark red), readable for the usual
+# "blue = cold, red = warm" reading of building thermography.
+_RAMP = ["#1a237e", "#1e88e5", "#4dd0e1", "#fff176", "#fb8c00", "#b71c1c"]
+
+
+def has_pdal() -> bool:
+    """Whether this QGIS build has the PDAL point-cloud provider (opens LAS/LAZ)."""
+    return "pdal" in QgsProviderRegistry.instance().providerList()
+
+
+def thermal_ramp() -> QgsGradientColorRamp:
+    """The temperature colour ramp."""
+    colours = [QColor(c) for c in _RAMP]
+    stops = [QgsGradientStop(i / (len(colours) - 1), c) for i, c in enumerate(colours)][1:-1]
+    return QgsGradientColorRamp(colours[0], colours[-1], False, stops)
+
+
+def ept_range(ept_json: str, attribute: str) -> tuple[float, float] | None:
+    """The (min, max) that thermogis stored for ``attribute`` in ``ept.json`` (no-data left out)."""
+    try:
+        with open(ept_json, encoding="utf-8") as f:
+            schema = json.load(f)["schema"]
+    except (OSError, ValueError, KeyError):
+        return None
+    for entry in schema:
+        stats = entry.get("stats") or {}
+        if entry.get("name") == attribute and "minimum" in stats:
+            return float(stats["minimum"]), float(stats["maximum"])
+    return None
+
+
+def thermal_renderer(minimum: float, maximum: float,
+                     attribute: str = THERMAL_ATTRIBUTE) -> QgsPointCloudAttributeByRampRenderer:
+    """A renderer colouring ``attribute`` from ``minimum`` (blue) to ``maximum`` (red)."""
+    if not (math.isfinite(minimum) and math.isfinite(maximum)) or maximum <= minimum:
+        minimum, maximum = (minimum - 1.0, minimum + 1.0) if math.isfinite(minimum) else (-10, 30)
+    renderer = QgsPointCloudAttributeByRampRenderer()
+    renderer.setAttribute(attribute)
+    renderer.setMinimum(minimum)
+    renderer.setMaximum(maximum)
+    shader = QgsColorRampShader(minimum, maximum, thermal_ramp(),
+                                QgsColorRampShader.Interpolated)
+    shader.classifyColorRamp(len(_RAMP), -1)
+    renderer.setColorRampShader(shader)
+    renderer.setPointSize(2)
+    return renderer
+
+
+def point_cloud_layer(path: str, name: str,
+                      value_range: tuple[float, float] | None = None) -> QgsPointCloudLayer | None:
+    """Open ``path`` (``ept.json``, or LAS/LAZ with PDAL), styled by temperature if it has one."""
+    provider = "ept" if os.path.basename(path) == "ept.json" else "pdal"
+    layer = QgsPointCloudLayer(path, name, provider)
+    if not layer.isValid():
+        return None
+    names = [a.name() for a in layer.attributes().attributes()]
+    if THERMAL_ATTRIBUTE in names:
+        if value_range is None and provider == "ept":
+            value_range = ept_range(path, THERMAL_ATTRIBUTE)
+        lo, hi = value_range if value_range is not None else (-10.0, 30.0)
+        layer.setRenderer(thermal_renderer(lo, hi))
+    return layer
+
+
+def add_point_cloud(context: QgsProcessingContext, feedback: QgsProcessingFeedback | None,
+                    path: str, name: str,
+                    value_range: tuple[float, float] | None = None) -> QgsPointCloudLayer | None:
+    """Add a point cloud to the context's project; report (not raise) when it cannot be opened."""
+    project = context.project()
+    if project is None or not path:
+        return None
+    layer = point_cloud_layer(path, name, value_range)
+    if layer is None:
+        if feedback is not None:
+            feedback.reportError(f"QGIS could not open {path} as a point cloud", False)
+        return None
+    project.addMapLayer(layer)
+    return layer
+
+
+def drop_from_auto_load(context: QgsProcessingContext, paths: list[Any]) -> None:
+    """Remove outputs from the load-on-completion list (3.22 cannot load point clouds there)."""
+    wanted = {os.path.normpath(str(p)) for p in paths if p}
+    layers = context.layersToLoadOnCompletion()
+    kept = {k: v for k, v in layers.items() if os.path.normpath(str(k)) not in wanted}
+    if len(kept) != len(layers):
+        context.setLayersToLoadOnCompletion(kept)
