@@ -3,10 +3,19 @@
 //! Pure Rust, no Python: the binding crate `fusion-py` converts arrays and releases the GIL.
 //! Coordinates are f64 in a local frame (the project CRS minus an offset).
 
+pub mod accumulate;
 pub mod camera;
+pub mod depthmap;
 pub mod error;
+pub mod fusion;
+pub mod image;
 pub mod mesh;
+pub mod neighbours;
+pub mod tiles;
 
+pub use accumulate::{FusedArrays, Stats};
 pub use camera::{Camera, Intrinsics, Projection};
 pub use error::{FusionError, Result};
+pub use fusion::{Frame, Fuser, FusionOptions, Method};
+pub use image::ImageView;
 pub use mesh::{Hit, MeshScene};

@@ -1,0 +1,419 @@
+//! Thermal fusion: every point collects the thermal values of the images that see it.
+//!
+//! Two methods (DESIGN.md §3 "Fusion"):
+//! * [`Method::ZBuffer`]: each point is projected into each image; a depth buffer of splatted
+//!   points decides occlusion; the value is sampled bilinearly.
+//! * [`Method::Ray`] (the seed's): each thermal pixel's ray meets the surface (the mesh when
+//!   given, else the cloud's splatted depth buffer); the nearest cloud point takes the value.
+//!
+//! `max_distance` is, in both, the largest distance allowed between a point and the surface the
+//! pixel actually sees; `None` keeps every observation.
+//!
+//! Points are held in Morton order, cut into tiles; images arrive in batches
+//! ([`Fuser::add_frames`]) so that memory stays O(points + batch).
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use nalgebra::{Point3, Vector3};
+use rayon::prelude::*;
+
+use crate::accumulate::{FusedArrays, Stats};
+use crate::camera::Camera;
+use crate::depthmap::DepthMap;
+use crate::error::{FusionError, Result};
+use crate::image::ImageView;
+use crate::mesh::MeshScene;
+use crate::neighbours::{spacing_and_normals, Neighbours};
+use crate::tiles::{make_tiles, morton_order, Tile, TILE};
+
+/// How thermal pixels reach the points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    ZBuffer,
+    Ray,
+}
+
+/// Parameters of a fusion.
+#[derive(Clone, Copy, Debug)]
+pub struct FusionOptions {
+    pub method: Method,
+    /// Largest point-to-visible-surface distance in metres; `None` = no threshold.
+    pub max_distance: Option<f64>,
+    /// Splat size in units of the local point spacing (z-buffer and cloud ray casting).
+    pub splat_scale: f64,
+    /// Drop observations seen at a larger incidence angle (degrees) than this.
+    pub max_incidence: Option<f64>,
+    /// Drop observations farther from the camera than this (metres).
+    pub max_range: Option<f64>,
+    /// Neighbours used for PCA normals.
+    pub normal_neighbours: usize,
+}
+
+impl Default for FusionOptions {
+    fn default() -> Self {
+        Self {
+            method: Method::ZBuffer,
+            max_distance: Some(0.3),
+            splat_scale: 1.0,
+            max_incidence: None,
+            max_range: None,
+            normal_neighbours: 12,
+        }
+    }
+}
+
+/// One thermal image with the pose of the camera that took it.
+#[derive(Clone, Copy)]
+pub struct Frame<'a> {
+    pub camera: Camera,
+    pub image: ImageView<'a>,
+}
+
+/// Accumulates observations over batches of frames.
+pub struct Fuser {
+    opts: FusionOptions,
+    order: Vec<u32>,
+    points: Vec<[f64; 3]>,
+    normals: Vec<Vector3<f64>>,
+    spacing: Vec<f32>,
+    tiles: Vec<Tile>,
+    neighbours: Neighbours,
+    mesh: Option<MeshScene>,
+    stats: Vec<Stats>,
+}
+
+struct Obs {
+    point: u32,
+    value: f32,
+    angle: f32,
+    range: f32,
+}
+
+impl Fuser {
+    /// Prepare a fusion over `points` (local coordinates). Normals are estimated by PCA when
+    /// not given. `mesh` is used by the ray method only.
+    pub fn new(
+        points: &[[f64; 3]],
+        normals: Option<&[[f64; 3]]>,
+        mesh: Option<MeshScene>,
+        opts: FusionOptions,
+    ) -> Result<Self> {
+        if points.is_empty() {
+            return Err(FusionError::InvalidInput("the cloud has no points".into()));
+        }
+        if !points.iter().flatten().all(|v| v.is_finite()) {
+            return Err(FusionError::InvalidInput("the cloud has NaN or infinite coordinates".into()));
+        }
+        if points.len() > u32::MAX as usize {
+            return Err(FusionError::InvalidInput("more than 4 294 967 295 points".into()));
+        }
+        if let Some(n) = normals {
+            if n.len() != points.len() {
+                return Err(FusionError::InvalidInput("normals and points differ in number".into()));
+            }
+        }
+        if let Some(m) = opts.max_distance {
+            if !(m >= 0.0) {
+                return Err(FusionError::InvalidInput("max_distance must be ≥ 0".into()));
+            }
+        }
+        let order = morton_order(points);
+        let sorted: Vec<[f64; 3]> = order.iter().map(|&i| points[i as usize]).collect();
+        let neighbours = Neighbours::new(&sorted);
+        let (spacing, pca) =
+            spacing_and_normals(&sorted, &neighbours, opts.normal_neighbours, normals.is_none());
+        let normals = match normals {
+            Some(n) => order
+                .iter()
+                .map(|&i| {
+                    let v = Vector3::from(n[i as usize]);
+                    let l = v.norm();
+                    if l > 0.0 && l.is_finite() { v / l } else { Vector3::z() }
+                })
+                .collect(),
+            None => pca.unwrap_or_default(),
+        };
+        let tiles = make_tiles(&sorted);
+        Ok(Self {
+            opts,
+            stats: vec![Stats::default(); sorted.len()],
+            order,
+            points: sorted,
+            normals,
+            spacing,
+            tiles,
+            neighbours,
+            mesh,
+        })
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// True when there are no points (never: construction refuses an empty cloud).
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// Local point spacing per point, in input order.
+    pub fn spacing(&self) -> Vec<f32> {
+        self.unsort(&self.spacing)
+    }
+
+    /// Unit normals per point (given or estimated), in input order.
+    pub fn normals(&self) -> Vec<[f64; 3]> {
+        let n: Vec<[f64; 3]> = self.normals.iter().map(|v| [v.x, v.y, v.z]).collect();
+        self.unsort(&n)
+    }
+
+    fn unsort<T: Copy + Default>(&self, v: &[T]) -> Vec<T> {
+        let mut out = vec![T::default(); v.len()];
+        for (k, &i) in self.order.iter().enumerate() {
+            out[i as usize] = v[k];
+        }
+        out
+    }
+
+    /// Fuse a batch of frames; returns the number of observations each frame gave.
+    pub fn add_frames(&mut self, frames: &[Frame]) -> Result<Vec<u64>> {
+        for f in frames {
+            let (w, h) = (f.camera.intr.width as usize, f.camera.intr.height as usize);
+            if f.image.width != w || f.image.height != h || f.image.data.len() != w * h {
+                return Err(FusionError::InvalidInput(format!(
+                    "an image is {}×{} but its sensor is {}×{}",
+                    f.image.width, f.image.height, w, h
+                )));
+            }
+        }
+        match self.opts.method {
+            Method::ZBuffer => Ok(self.add_zbuffer(frames)),
+            Method::Ray => Ok(self.add_ray(frames)),
+        }
+    }
+
+    fn visibility(&self, frames: &[Frame]) -> Vec<Vec<bool>> {
+        frames
+            .par_iter()
+            .map(|f| {
+                let margin = 0.25 * f64::from(f.camera.intr.width.max(f.camera.intr.height));
+                self.tiles.iter().map(|t| t.may_be_seen(&f.camera, margin)).collect()
+            })
+            .collect()
+    }
+
+    fn depth_maps(&self, frames: &[Frame], vis: &[Vec<bool>]) -> Vec<DepthMap> {
+        frames
+            .par_iter()
+            .zip(vis)
+            .map(|(f, v)| {
+                DepthMap::splat(&f.camera, &self.points, &self.spacing, &self.tiles, v, self.opts.splat_scale)
+            })
+            .collect()
+    }
+
+    /// Viewing geometry of point `i` from camera centre `c`: (incidence angle °, range m), or
+    /// `None` when a filter rejects it.
+    #[inline]
+    fn geometry(&self, i: usize, c: &Point3<f64>) -> Option<(f32, f32)> {
+        let ray = c - Point3::from(self.points[i]);
+        let range = ray.norm();
+        let cos = (self.normals[i].dot(&ray) / range).abs().min(1.0);
+        let angle = cos.acos().to_degrees();
+        if self.opts.max_incidence.is_some_and(|m| angle > m) || self.opts.max_range.is_some_and(|m| range > m) {
+            return None;
+        }
+        Some((angle as f32, range as f32))
+    }
+
+    fn add_zbuffer(&mut self, frames: &[Frame]) -> Vec<u64> {
+        let vis = self.visibility(frames);
+        let depth = self.depth_maps(frames, &vis);
+        let counts: Vec<AtomicU64> = frames.iter().map(|_| AtomicU64::new(0)).collect();
+        let centers: Vec<Point3<f64>> = frames.iter().map(|f| f.camera.center()).collect();
+        let max_d = self.opts.max_distance;
+        let mut stats = std::mem::take(&mut self.stats);
+        {
+            let this = &*self;
+            stats.par_chunks_mut(TILE).zip(this.tiles.par_iter()).enumerate().for_each(
+                |(ti, (st, tile))| {
+                    for (fi, f) in frames.iter().enumerate() {
+                        if !vis[fi][ti] {
+                            continue;
+                        }
+                        let mut n = 0u64;
+                        for (k, i) in (tile.start..tile.end).enumerate() {
+                            let p = Point3::from(this.points[i]);
+                            let Some(pr) = f.camera.project(&p) else { continue };
+                            if !f.camera.intr.contains(pr.u, pr.v) {
+                                continue;
+                            }
+                            if let Some(m) = max_d {
+                                let zb = f64::from(depth[fi].at(pr.u, pr.v));
+                                let behind = (pr.depth - zb).max(0.0)
+                                    * (1.0 + pr.x * pr.x + pr.y * pr.y).sqrt();
+                                if behind > m {
+                                    continue;
+                                }
+                            }
+                            let value = f.image.bilinear(pr.u, pr.v);
+                            if !value.is_finite() {
+                                continue;
+                            }
+                            let Some((angle, range)) = this.geometry(i, &centers[fi]) else { continue };
+                            st[k].push(value, angle, range);
+                            n += 1;
+                        }
+                        counts[fi].fetch_add(n, Ordering::Relaxed);
+                    }
+                },
+            );
+        }
+        self.stats = stats;
+        counts.into_iter().map(AtomicU64::into_inner).collect()
+    }
+
+    fn add_ray(&mut self, frames: &[Frame]) -> Vec<u64> {
+        let depth = if self.mesh.is_none() {
+            let vis = self.visibility(frames);
+            Some(self.depth_maps(frames, &vis))
+        } else {
+            None
+        };
+        let obs: Vec<Vec<Obs>> = frames
+            .par_iter()
+            .enumerate()
+            .map(|(fi, f)| self.ray_frame(f, depth.as_ref().map(|d| &d[fi])))
+            .collect();
+        let counts = obs.iter().map(|o| o.len() as u64).collect();
+        for o in obs.iter().flatten() {
+            self.stats[o.point as usize].push(o.value, o.angle, o.range);
+        }
+        counts
+    }
+
+    fn ray_frame(&self, f: &Frame, depth: Option<&DepthMap>) -> Vec<Obs> {
+        let cam = &f.camera;
+        let c = cam.center();
+        let rt = cam.r.transpose();
+        let (w, h) = (f.image.width, f.image.height);
+        let max_d = self.opts.max_distance;
+        (0..h)
+            .into_par_iter()
+            .flat_map_iter(|y| {
+                let mut row = Vec::new();
+                for x in 0..w {
+                    let value = f.image.at(x, y);
+                    if !value.is_finite() {
+                        continue;
+                    }
+                    let Some((nx, ny)) = cam.intr.from_pixel(x as f64, y as f64) else { continue };
+                    let stretch = (1.0 + nx * nx + ny * ny).sqrt();
+                    let dir = rt * Vector3::new(nx, ny, 1.0) / stretch;
+                    let toi = match (&self.mesh, depth) {
+                        (Some(mesh), _) => match mesh.cast(&c, &dir, f64::MAX) {
+                            Some(hit) => hit.toi,
+                            None => continue,
+                        },
+                        (None, Some(d)) => {
+                            let z = d.z[y * w + x];
+                            if !z.is_finite() {
+                                continue;
+                            }
+                            f64::from(z) * stretch
+                        }
+                        (None, None) => continue,
+                    };
+                    let hit = c + dir * toi;
+                    let (i, dist) = self.neighbours.nearest(&[hit.x, hit.y, hit.z]);
+                    if max_d.is_some_and(|m| dist > m) {
+                        continue;
+                    }
+                    let Some((angle, range)) = self.geometry(i as usize, &c) else { continue };
+                    row.push(Obs { point: i, value, angle, range });
+                }
+                row
+            })
+            .collect()
+    }
+
+    /// The per-point statistics, in input order.
+    pub fn result(&self) -> FusedArrays {
+        let stats = self.unsort(&self.stats);
+        FusedArrays::from_stats(stats.iter())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Intrinsics;
+    use nalgebra::{Matrix3, Vector3};
+
+    /// A camera at height `h` above (x0, y0) looking straight down (x_cam = x, y_cam = −y).
+    fn nadir(x0: f64, y0: f64, h: f64) -> Camera {
+        let r = Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0);
+        let c = Vector3::new(x0, y0, h);
+        Camera::new(Intrinsics::pinhole(64, 48, 60.0), r, -(r * c)).unwrap()
+    }
+
+    fn plane(n: usize, s: f64) -> Vec<[f64; 3]> {
+        (0..n * n).map(|i| [(i % n) as f64 * s - 2.0, (i / n) as f64 * s - 2.0, 0.0]).collect()
+    }
+
+    #[test]
+    fn a_uniform_image_gives_its_value_with_zero_spread() {
+        let pts = plane(41, 0.1);
+        for method in [Method::ZBuffer, Method::Ray] {
+            let opts = FusionOptions { method, ..Default::default() };
+            let mut fu = Fuser::new(&pts, None, None, opts).unwrap();
+            let data = vec![12.5f32; 64 * 48];
+            let frames: Vec<Frame> = [(0.0, 0.0), (0.3, -0.2)]
+                .iter()
+                .map(|&(x, y)| Frame { camera: nadir(x, y, 10.0), image: ImageView { width: 64, height: 48, data: &data } })
+                .collect();
+            let counts = fu.add_frames(&frames).unwrap();
+            assert!(counts.iter().all(|&c| c > 0));
+            let r = fu.result();
+            let seen: Vec<usize> = (0..pts.len()).filter(|&i| r.count[i] > 0).collect();
+            assert!(seen.len() > 500, "{method:?}: {} points seen", seen.len());
+            for &i in &seen {
+                assert_eq!(r.mean[i], 12.5);
+                assert_eq!(r.sd[i], 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn the_image_gradient_reaches_the_points_under_each_pixel() {
+        // Image value = 100 + u; the point under pixel column u must get ≈ that value.
+        let pts = plane(41, 0.1);
+        let mut fu = Fuser::new(&pts, None, None, FusionOptions::default()).unwrap();
+        let data: Vec<f32> = (0..64 * 48).map(|i| 100.0 + (i % 64) as f32).collect();
+        let cam = nadir(0.0, 0.0, 10.0);
+        fu.add_frames(&[Frame { camera: cam, image: ImageView { width: 64, height: 48, data: &data } }]).unwrap();
+        let r = fu.result();
+        for (i, p) in pts.iter().enumerate() {
+            if r.count[i] == 0 {
+                continue;
+            }
+            let u = cam.project(&Point3::from(*p)).unwrap().u;
+            assert!((f64::from(r.mean[i]) - (100.0 + u.clamp(0.0, 63.0))).abs() < 1e-4);
+            // Horizontal plane seen from (0, 0, 10): range = |c − p|, incidence = acos(10 / range).
+            let range = (p[0] * p[0] + p[1] * p[1] + 100.0).sqrt();
+            assert!((f64::from(r.range[i]) - range).abs() < 1e-4);
+            assert!((f64::from(r.angle[i]) - (10.0 / range).acos().to_degrees()).abs() < 1e-3);
+        }
+    }
+
+    #[test]
+    fn refuses_bad_input() {
+        assert!(Fuser::new(&[], None, None, FusionOptions::default()).is_err());
+        assert!(Fuser::new(&[[f64::NAN, 0.0, 0.0]], None, None, FusionOptions::default()).is_err());
+        let mut fu = Fuser::new(&plane(5, 0.1), None, None, FusionOptions::default()).unwrap();
+        let data = vec![0.0f32; 10];
+        let bad = Frame { camera: nadir(0.0, 0.0, 10.0), image: ImageView { width: 5, height: 2, data: &data } };
+        assert!(fu.add_frames(&[bad]).is_err());
+    }
+}

@@ -1,0 +1,60 @@
+//! A borrowed temperature image (f32 °C, NaN = no data) and its sampling.
+
+/// Row-major H×W view.
+#[derive(Clone, Copy)]
+pub struct ImageView<'a> {
+    pub width: usize,
+    pub height: usize,
+    pub data: &'a [f32],
+}
+
+impl<'a> ImageView<'a> {
+    /// Value at integer pixel (x, y), which must be inside.
+    #[inline]
+    pub fn at(&self, x: usize, y: usize) -> f32 {
+        self.data[y * self.width + x]
+    }
+
+    /// Bilinear interpolation at pixel coordinates (u, v) (pixel centres at integers); edges are
+    /// clamped. Where a neighbour is NaN, the nearest pixel's value is used instead (NaN when
+    /// that too is NaN), so that no-data never leaks into a valid value.
+    #[inline]
+    pub fn bilinear(&self, u: f64, v: f64) -> f32 {
+        let wmax = (self.width - 1) as f64;
+        let hmax = (self.height - 1) as f64;
+        let uc = u.clamp(0.0, wmax);
+        let vc = v.clamp(0.0, hmax);
+        let x0 = uc.floor() as usize;
+        let y0 = vc.floor() as usize;
+        let x1 = (x0 + 1).min(self.width - 1);
+        let y1 = (y0 + 1).min(self.height - 1);
+        let fx = (uc - x0 as f64) as f32;
+        let fy = (vc - y0 as f64) as f32;
+        let (a, b, c, d) = (self.at(x0, y0), self.at(x1, y0), self.at(x0, y1), self.at(x1, y1));
+        let val = (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy;
+        if val.is_finite() {
+            val
+        } else {
+            self.at((uc + 0.5).floor().min(wmax) as usize, (vc + 0.5).floor().min(hmax) as usize)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bilinear_interpolates_a_plane_exactly_and_avoids_nan() {
+        let (w, h) = (8, 6);
+        let data: Vec<f32> = (0..w * h).map(|i| (i % w) as f32 * 2.0 + (i / w) as f32 * 0.5).collect();
+        let img = ImageView { width: w, height: h, data: &data };
+        let v = img.bilinear(2.25, 3.5);
+        assert!((v - (4.5 + 1.75)).abs() < 1e-5);
+        let mut d2 = data.clone();
+        d2[3 * w + 3] = f32::NAN;
+        let img2 = ImageView { width: w, height: h, data: &d2 };
+        assert_eq!(img2.bilinear(2.2, 2.2), img2.at(2, 2));
+        assert!(img2.bilinear(2.9, 2.9).is_nan());
+    }
+}
