@@ -67,24 +67,28 @@ def _las_info(path: Path) -> CloudInfo:
     import laspy
 
     try:
-        las = laspy.read(path)
+        with laspy.open(path) as reader:
+            h = reader.header
+            names = list(h.point_format.dimension_names)
+            wanted = [n for n in names if n.startswith(THERMAL_PREFIX)]
+            columns = {}
+            if wanted:  # decode the points only when there are thermal values to summarise
+                points = reader.read_points(h.point_count)
+                columns = {n: np.asarray(points[n]) for n in wanted}
     except (laspy.errors.LaspyException, OSError, ValueError) as e:
         raise FormatError(f"not a readable LAS/LAZ file ({e})", path=path,
                           fix="give a LAS 1.2–1.4, LAZ or EPT (ept.json) file") from None
-    h = las.header
     try:
         crs = h.parse_crs()
     except Exception:  # noqa: BLE001 - an unreadable CRS record: report the cloud without one
         crs = None
-    names = list(h.point_format.dimension_names)
     thermal = {}
-    for name in names:
-        if name.startswith(THERMAL_PREFIX) and name != "thermal_count":
-            s = _stats(las[name])
+    for name, values in columns.items():
+        if name != "thermal_count":
+            s = _stats(values)
             if s is not None:
                 thermal[name] = s
-    observed = int((np.asarray(las["thermal_count"]) > 0).sum()) if "thermal_count" in names \
-        else None
+    observed = int((columns["thermal_count"] > 0).sum()) if "thermal_count" in columns else None
     kind = f"{'LAZ' if path.suffix.lower() == '.laz' else 'LAS'} {h.version} " \
            f"point format {h.point_format.id}"
     bounds = [float(v) for v in (*h.mins, *h.maxs)]

@@ -187,7 +187,7 @@ THERMAL_NO_DATA = {"thermal_mean": -9999.0, "thermal_sd": -9999.0, "thermal_min"
 
 
 def _cloud_dimensions(cloud: Any) -> list[Dimension]:
-    """The dimensions of a :class:`thermogis.cloud.Cloud` (xyz, rgb, classification, dims)."""
+    """The dimensions of a :class:`thermogis.cloud.Cloud` (xyz, classification, rgb, normals, dims)."""
     xyz = np.asarray(cloud.xyz, dtype=np.float64)
     if xyz.ndim != 2 or xyz.shape[1] != 3:
         raise InputError(f"the cloud's xyz must have shape (N, 3), got {xyz.shape}")
@@ -209,6 +209,10 @@ def _cloud_dimensions(cloud: Any) -> list[Dimension]:
         rgb = np.asarray(cloud.rgb, dtype=np.uint16)
         for k, name in enumerate(("Red", "Green", "Blue")):
             dims.append(Dimension(_unique(name, used), np.ascontiguousarray(rgb[:, k])))
+    if getattr(cloud, "normals", None) is not None:
+        normals = np.asarray(cloud.normals, dtype=np.float32)
+        for k, name in enumerate(("NormalX", "NormalY", "NormalZ")):
+            dims.append(Dimension(_unique(name, used), np.ascontiguousarray(normals[:, k])))
     for name, values in (getattr(cloud, "dims", None) or {}).items():
         values = np.asarray(values)
         if values.dtype == np.bool_:

@@ -1,0 +1,70 @@
+"""cloud_info: what the QGIS "Point cloud info" algorithm reports, for LAS/LAZ and EPT."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import laspy
+import numpy as np
+import pyproj
+import pytest
+
+from thermogis.cloudinfo import cloud_info
+from thermogis.ept import write_ept
+from thermogis.errors import FormatError, InputError
+
+
+def _fused(path: Path) -> laspy.LasData:
+    rng = np.random.default_rng(7)
+    n = 2000
+    header = laspy.LasHeader(point_format=7, version="1.4")
+    header.scales = np.array([0.001] * 3)
+    header.offsets = np.array([456000.0, 5428000.0, 0.0])
+    header.add_extra_dims([
+        laspy.ExtraBytesParams("thermal_mean", "f4", no_data=[-9999.0]),
+        laspy.ExtraBytesParams("thermal_sd", "f4", no_data=[-9999.0]),
+        laspy.ExtraBytesParams("thermal_count", "u2"),
+    ])
+    header.add_crs(pyproj.CRS.from_epsg(25832))
+    las = laspy.LasData(header)
+    las.x = 456000 + rng.uniform(0, 10, n)
+    las.y = 5428000 + rng.uniform(0, 10, n)
+    las.z = rng.uniform(100, 110, n)
+    count = rng.integers(0, 4, n).astype(np.uint16)
+    mean = rng.normal(5, 2, n).astype(np.float32)
+    mean[count == 0] = -9999.0
+    las.thermal_mean, las.thermal_count = mean, count
+    las.thermal_sd = np.where(count > 1, 0.5, -9999.0).astype(np.float32)
+    las.write(path)
+    return las
+
+
+def test_las_and_ept_agree(tmp_path: Path):
+    las = _fused(tmp_path / "fused.laz")
+    valid = las.thermal_mean[las.thermal_count > 0]
+    info = cloud_info(tmp_path / "fused.laz")
+    assert info.points == 2000 and info.crs_authid == "EPSG:25832"
+    assert info.kind == "LAZ 1.4 point format 7"
+    assert info.observed == int((las.thermal_count > 0).sum())
+    assert info.thermal["thermal_mean"]["minimum"] == pytest.approx(float(valid.min()))
+    assert info.thermal["thermal_mean"]["count"] == valid.size
+    assert info.thermal["thermal_sd"]["maximum"] == pytest.approx(0.5)
+    np.testing.assert_allclose(info.bounds[:3], [las.x.min(), las.y.min(), las.z.min()])
+    assert "thermal_count" in info.dimensions and "red" in info.dimensions
+    write_ept(tmp_path / "fused.laz", tmp_path / "ept")
+    ept = cloud_info(tmp_path / "ept")
+    assert ept.points == 2000 and ept.crs_authid == "EPSG:25832"
+    assert ept.kind.startswith("EPT")
+    assert ept.thermal["thermal_mean"]["maximum"] == pytest.approx(float(valid.max()))
+    np.testing.assert_allclose(ept.bounds, info.bounds)
+    assert any("thermal_mean" in line for line in info.lines())
+
+
+def test_real_file_and_errors(shared_data: Path, tmp_path: Path):
+    info = cloud_info(shared_data / "las" / "autzen_trim.laz")
+    assert info.points == 110_000 and info.thermal == {} and info.observed is None
+    with pytest.raises(InputError, match="does not exist"):
+        cloud_info(tmp_path / "none.laz")
+    (tmp_path / "x.laz").write_bytes(b"junk")
+    with pytest.raises(FormatError):
+        cloud_info(tmp_path / "x.laz")
