@@ -187,7 +187,7 @@ THERMAL_NO_DATA = {"thermal_mean": -9999.0, "thermal_sd": -9999.0, "thermal_min"
 
 
 def _cloud_dimensions(cloud: Any) -> list[Dimension]:
-    """The dimensions of a :class:`thermogis.cloud.Cloud` (xyz, classification, rgb, normals, dims)."""
+    """The dimensions of a :class:`thermogis.cloud.Cloud` (xyz, class, rgb, normals, dims)."""
     xyz = np.asarray(cloud.xyz, dtype=np.float64)
     if xyz.ndim != 2 or xyz.shape[1] != 3:
         raise InputError(f"the cloud's xyz must have shape (N, 3), got {xyz.shape}")
