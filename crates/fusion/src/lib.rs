@@ -9,6 +9,7 @@ pub mod depthmap;
 pub mod error;
 pub mod fusion;
 pub mod image;
+pub mod kdtree;
 pub mod mesh;
 pub mod neighbours;
 pub mod tiles;

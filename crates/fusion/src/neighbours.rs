@@ -1,36 +1,31 @@
-//! Neighbourhood work on the cloud: KD-tree, local point spacing and PCA normals.
+//! Neighbourhood work on the cloud: nearest points, local point spacing and PCA normals.
 
-use std::num::NonZero;
-
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 
+use crate::kdtree::KdTree;
+
 /// A KD-tree over the cloud's points (local coordinates).
 pub struct Neighbours {
-    tree: ImmutableKdTree<f64, 3>,
+    tree: KdTree,
 }
 
 impl Neighbours {
     /// Build the tree.
     pub fn new(points: &[[f64; 3]]) -> Self {
-        Self { tree: ImmutableKdTree::new_from_slice(points) }
+        Self { tree: KdTree::new(points) }
     }
 
     /// Index of the point nearest to `q` and its distance.
     #[inline]
     pub fn nearest(&self, q: &[f64; 3]) -> (u32, f64) {
-        let nn = self.tree.nearest_one::<SquaredEuclidean>(q);
-        (nn.item as u32, nn.distance.sqrt())
+        let (i, d2) = self.tree.nearest(q).unwrap_or((u32::MAX, f64::INFINITY));
+        (i, d2.sqrt())
     }
 
     /// Indices of the `k` nearest points (the point itself included when it is in the cloud).
     pub fn knn(&self, q: &[f64; 3], k: usize) -> Vec<(u32, f64)> {
-        self.tree
-            .nearest_n::<SquaredEuclidean>(q, NonZero::new(k.max(1)).unwrap_or(NonZero::<usize>::MIN))
-            .into_iter()
-            .map(|n| (n.item as u32, n.distance.sqrt()))
-            .collect()
+        self.tree.knn(q, k).into_iter().map(|(i, d2)| (i, d2.sqrt())).collect()
     }
 }
 

@@ -1,0 +1,203 @@
+//! A static 3-D KD-tree for nearest-neighbour queries on point clouds.
+//!
+//! Median splits on the widest axis, leaf buckets, points stored in leaf order for cache
+//! locality. Unlike trees that bucket by unique split values, it is indifferent to repeated
+//! coordinates — common in LAS clouds, which are quantised to millimetres (a flat roof or a
+//! ground plane shares one z for thousands of points).
+
+const LEAF: usize = 12;
+const LEAF_AXIS: u32 = 3;
+
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    split: f64,
+    /// 0, 1, 2: split axis; 3: leaf.
+    axis: u32,
+    /// Internal: left child; leaf: first slot.
+    a: u32,
+    /// Internal: right child; leaf: one past the last slot.
+    b: u32,
+}
+
+/// The tree. Item ids are the indices of the points given to [`KdTree::new`].
+pub struct KdTree {
+    nodes: Vec<Node>,
+    pts: Vec<[f64; 3]>,
+    ids: Vec<u32>,
+}
+
+#[inline]
+fn d2(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    let (x, y, z) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+    x * x + y * y + z * z
+}
+
+impl KdTree {
+    /// Build the tree over `points` (at most 2³² − 1).
+    pub fn new(points: &[[f64; 3]]) -> Self {
+        let mut ids: Vec<u32> = (0..points.len() as u32).collect();
+        let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 1);
+        if !points.is_empty() {
+            build(points, &mut ids, 0, &mut nodes);
+        }
+        let pts = ids.iter().map(|&i| points[i as usize]).collect();
+        Self { nodes, pts, ids }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.pts.len()
+    }
+
+    /// True when the tree holds no point.
+    pub fn is_empty(&self) -> bool {
+        self.pts.is_empty()
+    }
+
+    /// The nearest point to `q`: `(id, squared distance)`; `None` for an empty tree.
+    pub fn nearest(&self, q: &[f64; 3]) -> Option<(u32, f64)> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let mut best = (u32::MAX, f64::INFINITY);
+        let mut stack: [(u32, f64); 64] = [(0, 0.0); 64];
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let (n, bound) = stack[top];
+            if bound >= best.1 {
+                continue;
+            }
+            let node = self.nodes[n as usize];
+            if node.axis == LEAF_AXIS {
+                for s in node.a..node.b {
+                    let d = d2(&self.pts[s as usize], q);
+                    if d < best.1 {
+                        best = (s, d);
+                    }
+                }
+                continue;
+            }
+            let diff = q[node.axis as usize] - node.split;
+            let (near, far) = if diff < 0.0 { (node.a, node.b) } else { (node.b, node.a) };
+            // Far side first on the stack, so the near side is searched first.
+            stack[top] = (far, diff * diff);
+            stack[top + 1] = (near, bound);
+            top += 2;
+        }
+        Some((self.ids[best.0 as usize], best.1))
+    }
+
+    /// The `k` nearest points to `q`, nearest first: `(id, squared distance)`.
+    pub fn knn(&self, q: &[f64; 3], k: usize) -> Vec<(u32, f64)> {
+        let k = k.min(self.pts.len());
+        if k == 0 {
+            return Vec::new();
+        }
+        let mut best: Vec<(u32, f64)> = Vec::with_capacity(k + 1);
+        let mut worst = f64::INFINITY;
+        let mut stack: Vec<(u32, f64)> = Vec::with_capacity(64);
+        stack.push((0, 0.0));
+        while let Some((n, bound)) = stack.pop() {
+            if bound >= worst {
+                continue;
+            }
+            let node = self.nodes[n as usize];
+            if node.axis == LEAF_AXIS {
+                for s in node.a..node.b {
+                    let d = d2(&self.pts[s as usize], q);
+                    if best.len() < k || d < worst {
+                        let pos = best.partition_point(|&(_, bd)| bd <= d);
+                        best.insert(pos, (s, d));
+                        if best.len() > k {
+                            best.pop();
+                        }
+                        if best.len() == k {
+                            worst = best[k - 1].1;
+                        }
+                    }
+                }
+                continue;
+            }
+            let diff = q[node.axis as usize] - node.split;
+            let (near, far) = if diff < 0.0 { (node.a, node.b) } else { (node.b, node.a) };
+            stack.push((far, diff * diff));
+            stack.push((near, bound));
+        }
+        best.into_iter().map(|(s, d)| (self.ids[s as usize], d)).collect()
+    }
+}
+
+fn build(points: &[[f64; 3]], ids: &mut [u32], offset: u32, nodes: &mut Vec<Node>) -> u32 {
+    let me = nodes.len() as u32;
+    let n = ids.len();
+    if n <= LEAF {
+        nodes.push(Node { split: 0.0, axis: LEAF_AXIS, a: offset, b: offset + n as u32 });
+        return me;
+    }
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for &i in ids.iter() {
+        let p = &points[i as usize];
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
+    if hi[axis] - lo[axis] <= 0.0 {
+        // All points coincide: one (large) leaf.
+        nodes.push(Node { split: 0.0, axis: LEAF_AXIS, a: offset, b: offset + n as u32 });
+        return me;
+    }
+    let mid = n / 2;
+    ids.select_nth_unstable_by(mid, |&a, &b| {
+        points[a as usize][axis].total_cmp(&points[b as usize][axis])
+    });
+    let split = points[ids[mid] as usize][axis];
+    nodes.push(Node { split, axis: axis as u32, a: 0, b: 0 });
+    let (left, right) = ids.split_at_mut(mid);
+    let l = build(points, left, offset, nodes);
+    let r = build(points, right, offset + mid as u32, nodes);
+    nodes[me as usize].a = l;
+    nodes[me as usize].b = r;
+    me
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn brute(pts: &[[f64; 3]], q: &[f64; 3], k: usize) -> Vec<f64> {
+        let mut d: Vec<f64> = pts.iter().map(|p| d2(p, q)).collect();
+        d.sort_by(f64::total_cmp);
+        d.truncate(k);
+        d
+    }
+
+    #[test]
+    fn matches_brute_force_with_many_repeated_coordinates() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        // A quantised plane plus a random blob: repeated z, repeated x/y, exact duplicates.
+        let mut pts: Vec<[f64; 3]> = (0..3000)
+            .map(|i| [f64::from(i % 50) * 0.1, f64::from(i / 50) * 0.1, 0.0])
+            .collect();
+        pts.extend((0..1000).map(|_| [rng.gen_range(0.0..5.0), rng.gen_range(0.0..5.0), rng.gen_range(0.0..2.0)]));
+        pts.extend(std::iter::repeat([1.0, 1.0, 0.0]).take(100));
+        let tree = KdTree::new(&pts);
+        for _ in 0..300 {
+            let q = [rng.gen_range(-1.0..6.0), rng.gen_range(-1.0..6.0), rng.gen_range(-0.5..2.5)];
+            let (id, d) = tree.nearest(&q).unwrap();
+            let want = brute(&pts, &q, 8);
+            assert!((d - want[0]).abs() < 1e-12 && (d2(&pts[id as usize], &q) - d).abs() < 1e-12);
+            let got: Vec<f64> = tree.knn(&q, 8).into_iter().map(|(_, d)| d).collect();
+            assert_eq!(got.len(), 8);
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() < 1e-12);
+            }
+        }
+        assert!(KdTree::new(&[]).nearest(&[0.0; 3]).is_none());
+    }
+}

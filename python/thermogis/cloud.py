@@ -1,0 +1,290 @@
+"""Point clouds: reading LAS/LAZ/PLY, writing LAS 1.4 with thermal extra bytes and a CRS.
+
+LAS details (DESIGN.md "LAS / LAZ output", REFERENCE.md §2): LAS 1.4, point format 7 (RGB) or 8
+(RGB + NIR), scale 0.001 m unless the input had its own, the CRS as an OGC WKT VLR with the
+global-encoding WKT bit (laspy's ``add_crs``), every input dimension kept, thermal attributes as
+extra bytes of one family (``thermal_*``), a Classification Lookup VLR and a Text Area
+Description VLR with a JSON summary of the run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .atomic import atomic_path, refuse_overwrite
+from .errors import FormatError, InputError, OutputError
+
+if TYPE_CHECKING:
+    import laspy
+    import pyproj
+
+    from .fusion import FusionResult
+
+NO_DATA = -9999.0
+
+# name, numpy type, description (unit in the description, REFERENCE.md §2.2)
+THERMAL_DIMS: tuple[tuple[str, str, str], ...] = (
+    ("thermal_mean", "f4", "fused temperature [degC]"),
+    ("thermal_sd", "f4", "SD of observations [K]"),
+    ("thermal_count", "u2", "number of observations"),
+    ("thermal_min", "f4", "min observation [degC]"),
+    ("thermal_max", "f4", "max observation [degC]"),
+    ("thermal_angle", "f4", "mean incidence angle [deg]"),
+    ("thermal_range", "f4", "mean camera distance [m]"),
+)
+
+#: Class codes and their lookup names (DESIGN.md "Classes"; at most 15 characters).
+CLASS_NAMES: dict[int, str] = {
+    1: "unclassified", 2: "ground", 3: "low_veg", 4: "medium_veg", 5: "high_veg",
+    6: "building", 7: "low_noise", 9: "water", 18: "high_noise",
+    64: "roof", 65: "facade", 66: "roof_equipment", 67: "glazing", 68: "ground_equip",
+    69: "vehicle", 70: "other_struct",
+}
+
+
+@dataclass
+class Cloud:
+    """A point cloud in a projected CRS (f64 coordinates) with its attributes.
+
+    ``las`` keeps the source record when the cloud was read from LAS/LAZ, so that writing it
+    back keeps every dimension and VLR; ``dims`` holds further per-point arrays (from PLY or
+    added by the caller), written as extra bytes.
+    """
+
+    xyz: np.ndarray
+    crs: pyproj.CRS | None = None
+    rgb: np.ndarray | None = None
+    classification: np.ndarray | None = None
+    normals: np.ndarray | None = None
+    dims: dict[str, np.ndarray] = field(default_factory=dict)
+    las: laspy.LasData | None = None
+    path: Path | None = None
+
+    def __len__(self) -> int:
+        return len(self.xyz)
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper corners of the bounding box."""
+        return self.xyz.min(axis=0), self.xyz.max(axis=0)
+
+
+def _check_xyz(xyz: np.ndarray, path: Path | None) -> np.ndarray:
+    xyz = np.ascontiguousarray(xyz, dtype=np.float64)
+    if xyz.ndim != 2 or xyz.shape[1] != 3:
+        raise InputError(f"coordinates must have shape (N, 3), got {xyz.shape}", path=path)
+    if len(xyz) == 0:
+        raise InputError("the cloud has no points", path=path, fix="give a non-empty cloud")
+    if not np.all(np.isfinite(xyz)):
+        bad = int((~np.isfinite(xyz).all(axis=1)).sum())
+        raise InputError(f"{bad} points have NaN or infinite coordinates", path=path,
+                         fix="remove them (e.g. with PDAL filters.range) and retry")
+    return xyz
+
+
+def _parse_crs(crs: Any) -> pyproj.CRS | None:
+    if crs is None:
+        return None
+    import pyproj
+
+    try:
+        return pyproj.CRS.from_user_input(crs)
+    except pyproj.exceptions.CRSError:
+        raise InputError(f"unknown CRS {crs!r}", fix="give an EPSG code such as EPSG:25832") from None
+
+
+def read_cloud(path: str | os.PathLike[str], crs: Any = None) -> Cloud:
+    """Read a LAS/LAZ (laspy + lazrs) or PLY cloud.
+
+    ``crs`` overrides (or supplies, for PLY) the coordinate reference system.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("no such file", path=path, fix="check the --cloud path")
+    suffix = path.suffix.lower()
+    if suffix in (".las", ".laz"):
+        cloud = _read_las(path)
+    elif suffix == ".ply":
+        cloud = _read_ply_cloud(path)
+    else:
+        raise FormatError(f"unknown point-cloud format {suffix!r}", path=path,
+                          fix="give a .las, .laz or .ply file")
+    if crs is not None:
+        cloud.crs = _parse_crs(crs)
+    return cloud
+
+
+def _read_las(path: Path) -> Cloud:
+    import laspy
+
+    try:
+        las = laspy.read(path)
+    except (laspy.errors.LaspyException, OSError, ValueError, EOFError) as e:
+        raise FormatError(f"not a readable LAS/LAZ file ({e})", path=path,
+                          fix="check the file (e.g. with lasinfo) or re-export it") from None
+    xyz = _check_xyz(np.column_stack([las.x, las.y, las.z]), path)
+    try:
+        crs = las.header.parse_crs(prefer_wkt=True)
+    except Exception:  # noqa: BLE001 - an unparseable CRS is reported as absent
+        crs = None
+    names = set(las.point_format.dimension_names)
+    rgb = None
+    if {"red", "green", "blue"} <= names:
+        rgb = np.column_stack([las.red, las.green, las.blue]).astype(np.uint16)
+    normals = None
+    for trio in (("normal_x", "normal_y", "normal_z"), ("nx", "ny", "nz")):
+        if set(trio) <= names:
+            normals = np.column_stack([np.asarray(las[n], dtype=np.float64) for n in trio])
+    return Cloud(xyz=xyz, crs=crs, rgb=rgb, classification=np.asarray(las.classification,
+                 dtype=np.uint8), normals=normals, las=las, path=path)
+
+
+def _read_ply_cloud(path: Path) -> Cloud:
+    from .ply import read_ply
+
+    v, _ = read_ply(path)
+    if not {"x", "y", "z"} <= set(v):
+        raise FormatError("PLY vertices lack x, y, z", path=path, fix="re-export the cloud")
+    xyz = _check_xyz(np.column_stack([v.pop("x"), v.pop("y"), v.pop("z")]), path)
+    rgb = None
+    if {"red", "green", "blue"} <= set(v):
+        cols = [v.pop(c) for c in ("red", "green", "blue")]
+        scale = 257 if cols[0].dtype == np.uint8 else 1
+        rgb = (np.column_stack(cols).astype(np.uint32) * scale).astype(np.uint16)
+    normals = None
+    if {"nx", "ny", "nz"} <= set(v):
+        normals = np.column_stack([v.pop(c) for c in ("nx", "ny", "nz")]).astype(np.float64)
+    cls = v.pop("classification", None)
+    return Cloud(xyz=xyz, rgb=rgb, normals=normals,
+                 classification=None if cls is None else cls.astype(np.uint8), dims=v, path=path)
+
+
+def read_mesh(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Read a triangle mesh (PLY): vertices (N, 3) f64 and triangles (M, 3) u32."""
+    from .ply import read_ply
+
+    v, tris = read_ply(path)
+    if tris is None or len(tris) == 0 or not {"x", "y", "z"} <= set(v):
+        raise FormatError("no triangle faces found", path=path,
+                          fix="give a PLY mesh with vertex x, y, z and faces")
+    xyz = np.column_stack([v["x"], v["y"], v["z"]]).astype(np.float64)
+    if int(tris.max()) >= len(xyz):
+        raise FormatError("a face names a missing vertex", path=path, fix="re-export the mesh")
+    return xyz, tris
+
+
+def classification_lookup_vlr() -> laspy.VLR:
+    """The LAS Classification Lookup VLR (LASF_Spec, record 0): 256 × {u8 class, char[15]}."""
+    import laspy
+
+    data = b"".join(struct.pack("<B15s", code, name.encode("ascii")[:15])
+                    for code, name in sorted(CLASS_NAMES.items()))
+    data += b"\0" * (256 * 16 - len(data))
+    return laspy.VLR(user_id="LASF_Spec", record_id=0, description="Classification Lookup",
+                     record_data=data)
+
+
+def summary_vlr(summary: dict[str, Any]) -> laspy.VLR:
+    """A Text Area Description VLR (LASF_Spec, record 3) with a JSON summary."""
+    import laspy
+
+    text = json.dumps(summary, sort_keys=True, default=str).encode("utf-8") + b"\0"
+    return laspy.VLR(user_id="LASF_Spec", record_id=3, description="thermogis run summary",
+                     record_data=text)
+
+
+def _base_las(cloud: Cloud) -> laspy.LasData:
+    """A LAS 1.4 record set (PDRF 7, or 8 with NIR) holding every input dimension."""
+    import laspy
+
+    if cloud.las is not None:
+        src = cloud.las
+        fmt = src.header.point_format.id
+        target = 8 if fmt in (8, 10) else 7
+        if fmt != target or str(src.header.version) != "1.4":
+            las = laspy.convert(src, point_format_id=target, file_version="1.4")
+        else:
+            las = laspy.LasData(header=src.header, points=src.points.copy())
+        # Coordinates may have been changed (e.g. georeferenced); re-quantising unchanged ones
+        # gives back the same integers.
+        las.x, las.y, las.z = cloud.xyz[:, 0], cloud.xyz[:, 1], cloud.xyz[:, 2]
+        return las
+    header = laspy.LasHeader(point_format=7, version="1.4")
+    header.scales = np.array([0.001, 0.001, 0.001])
+    header.offsets = np.floor(cloud.xyz.min(axis=0))
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = cloud.xyz[:, 0], cloud.xyz[:, 1], cloud.xyz[:, 2]
+    if cloud.rgb is not None:
+        las.red, las.green, las.blue = (cloud.rgb[:, k] for k in range(3))
+    if cloud.classification is not None:
+        las.classification = cloud.classification
+    extra = [laspy.ExtraBytesParams(k, np.asarray(v).dtype) for k, v in cloud.dims.items()
+             if np.asarray(v).ndim == 1]
+    if cloud.normals is not None:
+        extra += [laspy.ExtraBytesParams(n, "f4") for n in ("normal_x", "normal_y", "normal_z")]
+    if extra:
+        las.add_extra_dims(extra)
+    for k, v in cloud.dims.items():
+        if np.asarray(v).ndim == 1:
+            las[k] = v
+    if cloud.normals is not None:
+        for k, n in enumerate(("normal_x", "normal_y", "normal_z")):
+            las[n] = cloud.normals[:, k].astype(np.float32)
+    return las
+
+
+def _set_thermal(las: laspy.LasData, result: FusionResult) -> None:
+    import laspy
+
+    have = set(las.point_format.extra_dimension_names)
+    missing = [laspy.ExtraBytesParams(name, typ, description=desc,
+                                      no_data=[0 if typ == "u2" else NO_DATA])
+               for name, typ, desc in THERMAL_DIMS if name not in have]
+    if missing:
+        las.add_extra_dims(missing)
+    count = np.minimum(result.count, np.iinfo(np.uint16).max).astype(np.uint16)
+    las["thermal_count"] = count
+    for name, arr in (("thermal_mean", result.mean), ("thermal_sd", result.sd),
+                      ("thermal_min", result.min), ("thermal_max", result.max),
+                      ("thermal_angle", result.angle), ("thermal_range", result.range)):
+        las[name] = np.where(np.isfinite(arr), arr, NO_DATA).astype(np.float32)
+
+
+def write_cloud(
+    path: str | os.PathLike[str],
+    cloud: Cloud,
+    result: FusionResult | None = None,
+    *,
+    summary: dict[str, Any] | None = None,
+) -> None:
+    """Write ``cloud`` (and a fusion ``result``) as LAS 1.4 / LAZ (by suffix), atomically.
+
+    Refuses to overwrite the cloud's own input file.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in (".las", ".laz"):
+        raise OutputError(f"unknown output format {path.suffix!r}", path=path,
+                          fix="write .las or .laz")
+    if cloud.path is not None:
+        refuse_overwrite(path, [cloud.path])
+    if result is not None and len(result.mean) != len(cloud):
+        raise ValueError("the fusion result does not belong to this cloud (sizes differ)")
+    las = _base_las(cloud)
+    if cloud.crs is not None:
+        las.header.add_crs(cloud.crs)
+    if result is not None:
+        _set_thermal(las, result)
+    las.vlrs = [v for v in las.vlrs if not (v.user_id == "LASF_Spec" and v.record_id in (0, 3))]
+    las.vlrs.append(classification_lookup_vlr())
+    if summary is not None:
+        las.vlrs.append(summary_vlr(summary))
+    las.header.generating_software = "thermogis"
+    with atomic_path(path) as tmp:
+        las.write(tmp, do_compress=path.suffix.lower() == ".laz")

@@ -1,0 +1,204 @@
+"""``fuse``: project thermal images onto a point cloud (DESIGN.md §3 "Fusion").
+
+The work happens in the Rust core (``thermogis._fusion.Fuser``); this module checks inputs,
+streams images in batches (memory O(points + batch)), reports progress and packs the result.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from . import metrics
+from .camera import sensor_array
+from .cameras import CameraSet
+from .cloud import Cloud
+from .errors import Cancelled, InputError
+from .images import read_temperature
+from .progress import ProgressCallback, report
+
+Method = Literal["zbuffer", "ray"]
+DEFAULT_BATCH = 8
+
+
+@dataclass
+class FusionResult:
+    """Per-point statistics of the thermal observations (NaN where a point was never seen).
+
+    Arrays are named like the LAS extra bytes without their ``thermal_`` prefix; ``sav`` and
+    ``emd`` judge the SD distribution (DESIGN.md "Evaluation").
+    """
+
+    mean: np.ndarray
+    sd: np.ndarray
+    count: np.ndarray
+    min: np.ndarray
+    max: np.ndarray
+    angle: np.ndarray
+    range: np.ndarray
+    sav: float
+    emd: float
+    method: str
+    max_distance: float | None
+    observations_per_image: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def n_observed(self) -> int:
+        """Points with at least one observation."""
+        return int((self.count > 0).sum())
+
+    @property
+    def n_single(self) -> int:
+        """Points with exactly one observation (no spread: left out of SAV and EMD)."""
+        return int((self.count == 1).sum())
+
+    def summary(self) -> dict[str, Any]:
+        """Numbers for reports and the LAS run summary."""
+        seen = self.count > 0
+        return {
+            "method": self.method,
+            "max_distance": self.max_distance,
+            "points": int(len(self.count)),
+            "observed": self.n_observed,
+            "single_observation": self.n_single,
+            "coverage": float(seen.mean()) if len(seen) else 0.0,
+            "observations": int(self.count.sum()),
+            "sav": _num(self.sav),
+            "emd": _num(self.emd),
+            "mean_temperature": _num(float(np.nanmean(self.mean))) if seen.any() else None,
+            "images": len(self.observations_per_image),
+        }
+
+
+def _num(v: float) -> float | None:
+    return None if v is None or not math.isfinite(v) else float(v)
+
+
+def _check_distance(max_distance: float | None) -> float | None:
+    if max_distance is None:
+        return None
+    d = float(max_distance)
+    if not (d >= 0 and math.isfinite(d)):
+        raise InputError(f"max_distance must be a non-negative number of metres, got {max_distance}",
+                         fix="give e.g. 0.3, or None for no threshold")
+    return d
+
+
+def fuse(
+    cloud: Cloud,
+    cameras: CameraSet,
+    method: Method = "zbuffer",
+    max_distance: float | None = 0.3,
+    progress: ProgressCallback | None = None,
+    *,
+    mesh: tuple[np.ndarray, np.ndarray] | None = None,
+    sensors: list[str] | None = None,
+    batch_size: int = DEFAULT_BATCH,
+    splat_scale: float = 1.0,
+    max_incidence: float | None = None,
+    max_range: float | None = None,
+) -> FusionResult:
+    """Fuse the thermal images of ``cameras`` onto ``cloud``.
+
+    Parameters
+    ----------
+    cloud, cameras
+        The RGB cloud (CRS coordinates) and the posed thermal images; the cloud is moved into the
+        cameras' local frame by subtracting ``cameras.offset``.
+    method
+        ``"zbuffer"`` (default) or ``"ray"`` (the seed's method; uses ``mesh`` when given).
+    max_distance
+        Largest distance (m) between a point and the surface the pixel sees; ``None`` = none.
+    sensors
+        Sensors whose images are fused (default: every sensor not used as a rig base, i.e. the
+        thermal ones; all images when there is a single sensor).
+    mesh
+        ``(vertices (N, 3) in CRS coordinates, triangles (M, 3))`` for the ray method.
+    """
+    from . import _fusion
+
+    if method not in ("zbuffer", "ray"):
+        raise InputError(f"unknown fusion method {method!r}", fix="use 'zbuffer' or 'ray'")
+    max_distance = _check_distance(max_distance)
+    if cloud.crs is not None and cameras.crs:
+        import pyproj
+
+        if not cloud.crs.equals(pyproj.CRS.from_user_input(cameras.crs), ignore_axis_order=True):
+            raise InputError(
+                f"the cloud's CRS ({cloud.crs.to_string()}) differs from the cameras' "
+                f"({cameras.crs})", path=cloud.path,
+                fix="reproject one of them or fix the crs in cameras.json")
+    images = _selected_images(cameras, sensors)
+    local = np.ascontiguousarray(cloud.xyz - cameras.offset, dtype=np.float64)
+    normals = None if cloud.normals is None else np.ascontiguousarray(cloud.normals, np.float64)
+    mesh_v = mesh_t = None
+    if mesh is not None:
+        mesh_v = np.ascontiguousarray(np.asarray(mesh[0], np.float64) - cameras.offset)
+        mesh_t = np.ascontiguousarray(mesh[1], dtype=np.uint32)
+    report(progress, 0.0, "preparing the cloud (neighbours, normals)")
+    try:
+        fuser = _fusion.Fuser(local, normals=normals, mesh_vertices=mesh_v, mesh_triangles=mesh_t,
+                              method=method, max_distance=max_distance, splat_scale=splat_scale,
+                              max_incidence=max_incidence, max_range=max_range)
+    except ValueError as e:
+        raise InputError(str(e), path=cloud.path) from None
+    per_image: dict[str, int] = {}
+    batch_size = max(1, int(batch_size))
+    for start in range(0, len(images), batch_size):
+        batch = images[start:start + batch_size]
+        arrays = [_load(cameras, im) for im in batch]
+        sens = [sensor_array(cameras.sensor_of(im)) for im in batch]
+        counts = fuser.add_frames(arrays, sens, [np.ascontiguousarray(im.R) for im in batch],
+                                  [np.ascontiguousarray(im.t) for im in batch])
+        for im, c in zip(batch, counts):
+            per_image[im.id] = int(c)
+            if c == 0:
+                warnings.warn(f"{cameras.image_path(im)}: this camera sees no point of the cloud "
+                              "(check its pose)", stacklevel=2)
+        done = start + len(batch)
+        try:
+            report(progress, 0.05 + 0.9 * done / len(images), f"fused {done}/{len(images)} images")
+        except Cancelled:
+            raise
+    r = fuser.result()
+    count = r["count"]
+    result = FusionResult(
+        mean=r["mean"], sd=r["sd"], count=count, min=r["min"], max=r["max"],
+        angle=r["angle"], range=r["range"],
+        sav=metrics.sav(r["sd"], count), emd=metrics.emd(r["sd"], count),
+        method=method, max_distance=max_distance, observations_per_image=per_image,
+    )
+    report(progress, 1.0, "done")
+    return result
+
+
+def _selected_images(cameras: CameraSet, sensors: list[str] | None) -> list:
+    if sensors is None:
+        bases = {r.from_sensor for r in cameras.rig.values()}
+        chosen = [s for s in cameras.sensors if s not in bases] or list(cameras.sensors)
+    else:
+        unknown = [s for s in sensors if s not in cameras.sensors]
+        if unknown:
+            raise InputError(f"unknown sensor(s) {', '.join(unknown)}",
+                             fix=f"choose from {', '.join(cameras.sensors)}")
+        chosen = sensors
+    images = [im for im in cameras.images if im.sensor in chosen]
+    if not images:
+        raise InputError("no images to fuse", fix="add posed thermal images to cameras.json")
+    return images
+
+
+def _load(cameras: CameraSet, image: Any) -> np.ndarray:
+    path = cameras.image_path(image)
+    a = read_temperature(path)
+    s = cameras.sensor_of(image)
+    if a.shape != (s.height, s.width):
+        raise InputError(
+            f"image is {a.shape[1]}×{a.shape[0]} but sensor {image.sensor!r} is "
+            f"{s.width}×{s.height}", path=path,
+            fix="fix the sensor size in cameras.json or give the matching image")
+    return np.ascontiguousarray(a, dtype=np.float32)

@@ -1,0 +1,89 @@
+"""The seed's fusion-quality metrics of the per-point SD distribution (DESIGN.md "Evaluation").
+
+* SD histogram with 0.01 °C bins over the points with at least two observations;
+* SAV, the mean SD over those points (the seed's Eq. 6);
+* EMD (Rubner et al. 2000, unequal masses) between the SD histogram and the ideal histogram:
+  all mass at SD = 0, add-one smoothing on every other bin (the seed's Eqs. 7–12), with the
+  ground distance |i − j| · bin between bins.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+BIN = 0.01
+
+
+def sd_histogram(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN) -> np.ndarray:
+    """Counts of SD per bin ``[k·bin, (k+1)·bin)`` over the points seen at least twice."""
+    s = np.asarray(sd, dtype=np.float64)[(np.asarray(count) >= 2) & np.isfinite(sd)]
+    if s.size == 0:
+        return np.zeros(1, dtype=np.int64)
+    idx = np.floor(s / bin_width + 1e-9).astype(np.int64)
+    return np.bincount(idx, minlength=1)
+
+
+def sav(sd: np.ndarray, count: np.ndarray) -> float:
+    """Mean SD over the points with at least two observations (NaN when there are none)."""
+    s = np.asarray(sd, dtype=np.float64)[(np.asarray(count) >= 2) & np.isfinite(sd)]
+    return float(s.mean()) if s.size else float("nan")
+
+
+def ideal_histogram(n_bins: int, mass: float) -> np.ndarray:
+    """The seed's ideal: ``mass`` in bin 0, add-one smoothing (weight 1) on the other bins."""
+    q = np.ones(n_bins, dtype=np.float64)
+    q[0] = mass
+    return q
+
+
+def emd_1d(p: np.ndarray, q: np.ndarray, bin_width: float = BIN) -> float:
+    """Rubner's EMD between two histograms on the same bins, masses possibly unequal.
+
+    Solves the transportation problem exactly as a min-cost flow along the line of bins:
+    the smaller total mass is moved (each bin may send up to its weight and receive up to the
+    other histogram's weight), and EMD = total cost / total flow.
+    """
+    from scipy.optimize import linprog
+
+    p = np.asarray(p, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
+    if p.shape != q.shape or p.ndim != 1:
+        raise ValueError("histograms must be 1-D and of the same length")
+    if p.sum() > q.sum():
+        p, q = q, p  # move the smaller mass: the problem is symmetric
+    total = p.sum()
+    if total <= 0:
+        return float("nan")
+    k = len(p)
+    if k == 1:
+        return 0.0
+    # Variables: r_e (flow right on edge e = (e, e+1)), l_e (flow left), a_i (absorbed at i).
+    ne = k - 1
+    nvar = 2 * ne + k
+    cost = np.concatenate([np.full(2 * ne, bin_width), np.zeros(k)])
+    from scipy.sparse import lil_matrix
+
+    a_eq = lil_matrix((k, nvar))
+    for i in range(k):
+        # inflow − outflow − absorbed = −supply
+        if i > 0:
+            a_eq[i, i - 1] += 1.0          # r_{i−1} comes in
+            a_eq[i, ne + i - 1] -= 1.0     # l_{i−1} goes out (to i−1)
+        if i < ne:
+            a_eq[i, i] -= 1.0              # r_i goes out
+            a_eq[i, ne + i] += 1.0         # l_i comes in
+        a_eq[i, 2 * ne + i] -= 1.0
+    b_eq = -p
+    bounds = [(0, None)] * (2 * ne) + [(0, float(w)) for w in q]
+    res = linprog(cost, A_eq=a_eq.tocsr(), b_eq=b_eq, bounds=bounds, method="highs")
+    if not res.success:
+        raise RuntimeError(f"EMD transport problem failed: {res.message}")
+    return float(res.fun / total)
+
+
+def emd(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN) -> float:
+    """EMD between the SD histogram and the seed's ideal histogram (see module docstring)."""
+    h = sd_histogram(sd, count, bin_width)
+    if h.sum() == 0:
+        return float("nan")
+    return emd_1d(h.astype(np.float64), ideal_histogram(len(h), float(h.sum())), bin_width)
