@@ -10,6 +10,7 @@ pub mod ept;
 pub mod error;
 pub mod fusion;
 pub mod image;
+pub mod kdtree;
 pub mod mesh;
 pub mod neighbours;
 pub mod tiles;
