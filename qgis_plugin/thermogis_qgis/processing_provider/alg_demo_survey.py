@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import inspect
 import os
 import shutil
 from typing import Any
@@ -23,7 +22,7 @@ STYLES = ("campus", "city")
 
 
 class Algorithm(ThermogisAlgorithm):
-    """thermogis.simulate.survey."""
+    """thermogis.simulate.survey.simulate_survey."""
 
     NAME = "demosurvey"
     DISPLAY_NAME = "Demo survey (simulated)"
@@ -58,17 +57,15 @@ class Algorithm(ThermogisAlgorithm):
     def run_step(self, parameters: dict[str, Any], context: QgsProcessingContext,
             feedback: QgsProcessingFeedback) -> dict[str, Any]:
         """Call simulate.survey (and write an EPT copy of the cloud for QGIS without PDAL)."""
-        simulate = guard.thermogis("simulate")
+        survey = guard.thermogis("simulate.survey")
         progress = guard.thermogis("progress")
         out = self.parameterAsString(parameters, self.OUTPUT, context)
         style = STYLES[self.parameterAsEnum(parameters, self.STYLE, context)]
-        kwargs: dict[str, Any] = {"style": style}
         load = self.parameterAsBool(parameters, self.LOAD, context)
-        callback = self.progress(feedback)
-        if "progress" in inspect.signature(simulate.survey).parameters:
-            kwargs["progress"] = progress.scaled(callback, 0.0, 0.9 if load else 1.0)
+        callback = progress.scaled(self.progress(feedback), 0.0, 0.9 if load else 1.0)
         existed = os.path.exists(out)
-        simulate.survey(out, **kwargs)
+        feedback.pushInfo(f"simulating a {style} survey into {out}")
+        survey.simulate_survey(out, survey.SurveyConfig(style=style), progress=callback)
         cloud = os.path.join(out, "cloud.laz")
         cameras = os.path.join(out, "cameras.json")
         if load:
@@ -78,7 +75,7 @@ class Algorithm(ThermogisAlgorithm):
                 try:
                     ept = guard.thermogis("ept").write_ept(
                         cloud, os.path.join(out, "cloud_ept"),
-                        progress=progress.scaled(callback, 0.9, 1.0))
+                        progress=progress.scaled(self.progress(feedback), 0.9, 1.0))
                 except BaseException:
                     if not existed:  # a cancelled run leaves no partial survey behind
                         shutil.rmtree(out, ignore_errors=True)

@@ -117,8 +117,10 @@ class Algorithm(ThermogisAlgorithm):
         cloud_path = self.parameterAsFile(parameters, self.CLOUD, context)
         out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
         ept_dir = self.parameterAsString(parameters, self.EPT, context)
-        value = parameters.get(self.MAX_DISTANCE)
-        max_distance = None if value is None or value == "" else \
+        # An explicitly empty value means "no threshold"; an absent one takes the default.
+        no_threshold = self.MAX_DISTANCE in parameters and \
+            parameters[self.MAX_DISTANCE] in (None, "")
+        max_distance = None if no_threshold else \
             self.parameterAsDouble(parameters, self.MAX_DISTANCE, context)
         method = METHODS[self.parameterAsEnum(parameters, self.METHOD, context)]
         load = self.parameterAsBool(parameters, self.LOAD, context)

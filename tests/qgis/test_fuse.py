@@ -1,0 +1,86 @@
+"""Fusion through the Processing provider on the analytic box scene (known temperatures)."""
+
+from __future__ import annotations
+
+import laspy
+import numpy as np
+import pytest
+from qgis.core import (
+    QgsPointCloudAttributeByRampRenderer,
+    QgsProcessingException,
+    QgsProcessingFeedback,
+)
+
+import thermogis
+from conftest import run_alg
+from thermogis.scene import make_box_scene
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    out = tmp_path_factory.mktemp("scene")
+    return out, make_box_scene(out, spacing=0.5, n_cameras=8)
+
+
+def test_fuse_writes_laz_and_adds_the_ept_layer(scene, tmp_path, project):
+    folder, box = scene
+    results, _ = run_alg("thermogis:fuse", {
+        "CLOUD": str(folder / "cloud.laz"), "CAMERAS": str(folder / "cameras.json"),
+        "OUTPUT": str(tmp_path / "fused.laz")})
+    assert results["OUTPUT"] == str(tmp_path / "fused.laz")
+    assert results["EPT"] == str(tmp_path / "fused_ept")
+    fused = laspy.read(tmp_path / "fused.laz")
+    count = np.asarray(fused.thermal_count)
+    seen = count >= 2
+    assert results["OBSERVED"] == int((count > 0).sum())
+    assert (count > 0).mean() > 0.8
+    # The algorithm only translates parameters: the same call of the API gives the same cloud.
+    direct = thermogis.fuse(thermogis.read_cloud(folder / "cloud.laz"),
+                            thermogis.read_cameras(folder / "cameras.json"),
+                            method="zbuffer", max_distance=0.3)
+    np.testing.assert_array_equal(count, direct.count)
+    np.testing.assert_allclose(np.asarray(fused.thermal_mean)[count > 0],
+                               direct.mean[count > 0], rtol=0, atol=1e-6)
+    assert results["SAV"] == pytest.approx(direct.sav)
+    # The scene's images are rendered exactly from the true field: fused means match it.
+    err = np.asarray(fused.thermal_mean)[seen] - box.truth[seen]
+    assert np.median(np.abs(err)) < 0.1
+    assert results["SAV"] is not None and results["SAV"] >= 0
+    assert fused.header.parse_crs().to_epsg() == 25832
+
+    (layer,) = project.mapLayersByName("fused")
+    assert layer.isValid() and layer.dataProvider().name() == "ept"
+    assert layer.crs().authid() == "EPSG:25832"
+    assert layer.pointCount() == len(fused.points)
+    names = {a.name() for a in layer.attributes().attributes()}
+    assert {"thermal_mean", "thermal_sd", "thermal_count", "Classification"} <= names
+    renderer = layer.renderer()
+    assert isinstance(renderer, QgsPointCloudAttributeByRampRenderer)
+    assert renderer.attribute() == "thermal_mean"
+    observed = np.asarray(fused.thermal_mean)[count > 0]
+    assert renderer.minimum() == pytest.approx(float(observed.min()), abs=1e-3)
+    assert renderer.maximum() == pytest.approx(float(observed.max()), abs=1e-3)
+
+
+def test_fuse_ray_method_without_threshold(scene, tmp_path, project):
+    folder, box = scene
+    results, _ = run_alg("thermogis:fuse", {
+        "CLOUD": str(folder / "cloud.laz"), "CAMERAS": str(folder / "cameras.json"),
+        "METHOD": 1, "MAX_DISTANCE": None, "LOAD": False,
+        "OUTPUT": str(tmp_path / "ray.laz")})
+    assert results["EPT"] is None and not (tmp_path / "ray_ept").exists()
+    assert project.mapLayers() == {}
+    fused = laspy.read(tmp_path / "ray.laz")
+    assert (np.asarray(fused.thermal_count) > 0).sum() == results["OBSERVED"] > 0
+
+
+def test_cancelled_fuse_leaves_no_output(scene, tmp_path, project):
+    folder, _ = scene
+    feedback = QgsProcessingFeedback()
+    feedback.progressChanged.connect(lambda v: feedback.cancel() if v > 5 else None)
+    with pytest.raises(QgsProcessingException, match="cancelled"):
+        run_alg("thermogis:fuse", {
+            "CLOUD": str(folder / "cloud.laz"), "CAMERAS": str(folder / "cameras.json"),
+            "OUTPUT": str(tmp_path / "fused.laz")}, feedback)
+    assert list(tmp_path.iterdir()) == []
+    assert project.mapLayers() == {}
