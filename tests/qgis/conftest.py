@@ -1,8 +1,8 @@
 """A headless QGIS (Debian's python3-qgis) with the Thermogis provider registered.
 
 Run with the QGIS venv (scripts/qgis-env.sh):
-``QT_QPA_PLATFORM=offscreen .venv-qgis/bin/python -m pytest tests/qgis``. Skipped where
-``qgis.core`` does not import (any other interpreter).
+``QT_QPA_PLATFORM=offscreen .venv-qgis/bin/python -m pytest tests/qgis``. In an interpreter
+without ``qgis.core`` nothing is set up here and every test module skips itself.
 """
 
 from __future__ import annotations
@@ -18,47 +18,57 @@ os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 if Path("/usr/share/proj/proj.db").is_file():
     os.environ.setdefault("PROJ_DATA", "/usr/share/proj")
 
-pytest.importorskip("qgis.core", reason="needs QGIS' Python bindings (Debian: python3-qgis)")
-
-from qgis.core import (  # noqa: E402
-    QgsApplication,
-    QgsProcessingContext,
-    QgsProcessingFeedback,
-    QgsProject,
-)
-from qgis.testing import start_app  # noqa: E402
-
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "qgis_plugin"))
+PROVIDER = None
 
-QGIS_APP = start_app()
-sys.path.append(os.path.join(QgsApplication.pkgDataPath(), "python", "plugins"))
-from processing.core.Processing import Processing  # noqa: E402
+try:
+    from qgis.core import (
+        QgsApplication,
+        QgsProcessingContext,
+        QgsProcessingFeedback,
+        QgsProject,
+    )
+except ImportError:
+    HAVE_QGIS = False
+else:
+    HAVE_QGIS = True
 
-Processing.initialize()
-import processing  # noqa: E402
-from thermogis_qgis.processing_provider.provider import Provider  # noqa: E402
 
-PROVIDER: Provider | None = None
+def _start_qgis() -> None:
+    from qgis.testing import start_app
+
+    global QGIS_APP
+    sys.path.insert(0, str(ROOT / "qgis_plugin"))
+    QGIS_APP = start_app()
+    sys.path.append(os.path.join(QgsApplication.pkgDataPath(), "python", "plugins"))
+    from processing.core.Processing import Processing
+
+    Processing.initialize()
+    register_provider()
 
 
-def register_provider() -> Provider:
+def register_provider():
     """Register a fresh provider, kept at module level (the registry does not keep it alive)."""
+    from thermogis_qgis.processing_provider.provider import Provider
+
     global PROVIDER
     PROVIDER = Provider()
     assert QgsApplication.processingRegistry().addProvider(PROVIDER)
     return PROVIDER
 
 
-register_provider()
-
-
-def run_alg(alg_id: str, params: dict, feedback: QgsProcessingFeedback | None = None):
+def run_alg(alg_id: str, params: dict, feedback=None):
     """processing.run with a context bound to the project; returns (results, context)."""
+    import processing
+
     ctx = QgsProcessingContext()
     ctx.setProject(QgsProject.instance())
     fb = feedback or QgsProcessingFeedback()
     return processing.run(alg_id, params, context=ctx, feedback=fb), ctx
+
+
+if HAVE_QGIS:
+    _start_qgis()
 
 
 @pytest.fixture()

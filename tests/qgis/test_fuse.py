@@ -5,15 +5,17 @@ from __future__ import annotations
 import laspy
 import numpy as np
 import pytest
-from qgis.core import (
+
+pytest.importorskip("qgis.core", reason="needs QGIS' Python bindings (Debian: python3-qgis)")
+from qgis.core import (  # noqa: E402
     QgsPointCloudAttributeByRampRenderer,
     QgsProcessingException,
     QgsProcessingFeedback,
 )
 
-import thermogis
-from conftest import run_alg
-from thermogis.scene import make_box_scene
+import thermogis  # noqa: E402
+from conftest import run_alg  # noqa: E402
+from thermogis.scene import make_box_scene  # noqa: E402
 
 
 @pytest.fixture(scope="module")

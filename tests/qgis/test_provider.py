@@ -10,7 +10,10 @@ import laspy
 import numpy as np
 import pyproj
 import pytest
-from qgis.core import (
+
+pytest.importorskip("qgis.core", reason="needs QGIS' Python bindings (Debian: python3-qgis)")
+import processing  # noqa: E402 - QGIS' Processing, put on sys.path by conftest
+from qgis.core import (  # noqa: E402
     QgsApplication,
     QgsMapRendererParallelJob,
     QgsMapSettings,
@@ -18,12 +21,12 @@ from qgis.core import (
     QgsProcessingException,
     QgsProcessingFeedback,
 )
-from qgis.PyQt.QtCore import QSize
-from qgis.PyQt.QtGui import QColor
-from thermogis_qgis.processing_provider import base
+from qgis.PyQt.QtCore import QSize  # noqa: E402
+from qgis.PyQt.QtGui import QColor  # noqa: E402
+from thermogis_qgis.processing_provider import base  # noqa: E402
 
-import conftest
-from conftest import processing, run_alg
+import conftest  # noqa: E402
+from conftest import run_alg  # noqa: E402
 
 ALGORITHMS = {"thermogis:demosurvey", "thermogis:fuse", "thermogis:exportept",
               "thermogis:cloudinfo"}
