@@ -126,6 +126,8 @@ def test_export_ept_adds_a_styled_layer(tmp_path, project):
     east = QColor(image.pixel(270, 100))
     assert west.blue() > 120 and west.red() < 80, west.name()
     assert east.red() > 120 and east.blue() < 80, east.name()
+    north = QColor(image.pixel(150, 5))  # the unobserved strip: grey
+    assert north.name() == "#9e9e9e"
 
 
 def test_export_ept_keeps_the_crs_of_a_real_file(shared_data, tmp_path, project):

@@ -25,6 +25,8 @@ from qgis.core import (
 from qgis.PyQt.QtGui import QColor
 
 THERMAL_ATTRIBUTE = "thermal_mean"
+NO_DATA = -9999.0  # DESIGN.md: thermal extra bytes of unobserved points
+NO_DATA_COLOUR = "#9e9e9e"
 # A cold-to-warm ramp (dark blue, blue, cyan, yellow, orange, dark red), readable for the usual
 # "blue = cold, red = warm" reading of building thermography.
 _RAMP = ["#1a237e", "#1e88e5", "#4dd0e1", "#fff176", "#fb8c00", "#b71c1c"]
@@ -68,6 +70,13 @@ def thermal_renderer(minimum: float, maximum: float,
     shader = QgsColorRampShader(minimum, maximum, thermal_ramp(),
                                 QgsColorRampShader.Interpolated)
     shader.classifyColorRamp(len(_RAMP), -1)
+    # Unobserved points carry the no-data value −9999: grey. (3.22 draws points the shader
+    # rejects in an undefined colour, so clipping is no way to hide them.)
+    below = minimum - 1e-6 * max(1.0, abs(minimum))
+    grey = QColor(NO_DATA_COLOUR)
+    shader.setColorRampItemList(
+        [QgsColorRampShader.ColorRampItem(NO_DATA, grey, "not observed"),
+         QgsColorRampShader.ColorRampItem(below, grey, "")] + shader.colorRampItemList())
     renderer.setColorRampShader(shader)
     renderer.setPointSize(2)
     return renderer
