@@ -53,6 +53,14 @@ WHEEL=$(ls "$WHEELS"/thermogis-*.whl | head -n1)
   --force-reinstall --no-deps "$WHEEL"
 "$VENV/bin/pip" install -q --disable-pip-version-check -c "$CONSTRAINTS" "$WHEEL"
 
+# Debian's pyproj inside a venv does not find PROJ's data (it warns on import): point it there
+# from a .pth file, which `site` runs for the venv and for `site.addsitedir` (QGIS startup.py).
+SITE=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
+if [ -f /usr/share/proj/proj.db ]; then
+  echo 'import os; os.environ.setdefault("PROJ_DATA", "/usr/share/proj")' \
+    > "$SITE/thermogis-proj-data.pth"
+fi
+
 # Check: QGIS, thermogis and Debian's NumPy in one interpreter.
 "$VENV/bin/python" - <<PY
 import numpy, qgis.core, thermogis, thermogis._fusion, laspy, pyproj, scipy, cv2
