@@ -10,6 +10,7 @@ the translation of thermogis' user errors into ``QgsProcessingException``.
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -110,7 +111,12 @@ class ThermogisAlgorithm(QgsProcessingAlgorithm):
         if feedback is not None and feedback.isCanceled():
             raise QgsProcessingException(f"{self.displayName()}: cancelled before it started")
         try:
-            return self.run_step(parameters, context, feedback)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                try:
+                    return self.run_step(parameters, context, feedback)
+                finally:
+                    _log_warnings(feedback, caught)
         except errors.Cancelled as e:
             raise QgsProcessingException(
                 f"{self.displayName()}: cancelled; no output was written") from e
@@ -134,3 +140,19 @@ class ThermogisAlgorithm(QgsProcessingAlgorithm):
             return not feedback.isCanceled()
 
         return callback
+
+
+def _log_warnings(feedback: QgsProcessingFeedback | None, caught: list[Any]) -> None:
+    """Show the API's warnings in the Processing log (once each) instead of on stderr."""
+    if feedback is None:
+        return
+    seen: set[str] = set()
+    for w in caught:
+        text = str(w.message)
+        if text in seen:
+            continue
+        seen.add(text)
+        if hasattr(feedback, "pushWarning"):
+            feedback.pushWarning(text)
+        else:
+            feedback.reportError(text, False)
