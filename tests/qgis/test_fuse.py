@@ -76,6 +76,18 @@ def test_fuse_ray_method_without_threshold(scene, tmp_path, project):
     assert (np.asarray(fused.thermal_count) > 0).sum() == results["OBSERVED"] > 0
 
 
+def test_crs_parameter_reaches_the_api(scene, tmp_path):
+    folder, _ = scene
+    # Overriding the cloud's CRS with one the cameras do not use: the API's one-line message.
+    with pytest.raises(QgsProcessingException,
+                       match=r"cloud's CRS \(EPSG:4647\) differs from the cameras' "
+                             r"\(EPSG:25832\)"):
+        run_alg("thermogis:fuse", {
+            "CLOUD": str(folder / "cloud.laz"), "CAMERAS": str(folder / "cameras.json"),
+            "CRS": "EPSG:4647", "OUTPUT": str(tmp_path / "x.laz")})
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_cancelled_fuse_leaves_no_output(scene, tmp_path, project):
     folder, _ = scene
     feedback = QgsProcessingFeedback()

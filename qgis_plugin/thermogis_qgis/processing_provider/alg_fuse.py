@@ -12,6 +12,7 @@ from qgis.core import (
     QgsProcessingFeedback,
     QgsProcessingOutputNumber,
     QgsProcessingParameterBoolean,
+    QgsProcessingParameterCrs,
     QgsProcessingParameterEnum,
     QgsProcessingParameterFile,
     QgsProcessingParameterFileDestination,
@@ -37,6 +38,7 @@ class Algorithm(ThermogisAlgorithm):
         "number of observations (thermal_count), min/max, mean incidence angle and range.<br><br>"
         "<b>Point cloud</b>: LAS/LAZ (or PLY) in the cameras' CRS.<br>"
         "<b>Cameras</b>: the survey's cameras.json (poses, sensors, thermal image paths).<br>"
+        "<b>Cloud CRS</b>: overrides the cloud's CRS; leave empty to keep it (PLY has none).<br>"
         "<b>Method</b>: zbuffer (default, fast: a depth buffer decides occlusion) or ray (each "
         "thermal pixel is a ray; the nearest point to its hit takes the value).<br>"
         "<b>Maximum distance</b>: largest distance in metres between a point and the surface the "
@@ -49,6 +51,7 @@ class Algorithm(ThermogisAlgorithm):
 
     CLOUD = "CLOUD"
     CAMERAS = "CAMERAS"
+    CRS = "CRS"
     METHOD = "METHOD"
     MAX_DISTANCE = "MAX_DISTANCE"
     LOAD = "LOAD"
@@ -68,11 +71,15 @@ class Algorithm(ThermogisAlgorithm):
         self.addParameter(QgsProcessingParameterFile(
             self.CAMERAS, "Cameras (cameras.json)", behavior=compat.FILE_FILE,
             fileFilter="thermogis cameras (*.json)"))
+        self.addParameter(QgsProcessingParameterCrs(
+            self.CRS, "Cloud CRS (empty = the cloud's own; needed for PLY)", optional=True))
         self.addParameter(QgsProcessingParameterEnum(
             self.METHOD, "Method", options=list(METHODS), defaultValue=0))
-        self.addParameter(QgsProcessingParameterNumber(
+        distance = QgsProcessingParameterNumber(
             self.MAX_DISTANCE, "Maximum distance point ↔ seen surface (m; empty = none)",
-            type=compat.NUMBER_DOUBLE, defaultValue=0.3, minValue=0.0, optional=True))
+            type=compat.NUMBER_DOUBLE, defaultValue=0.3, minValue=0.0, optional=True)
+        distance.setMetadata({"widget_wrapper": {"decimals": 2}})
+        self.addParameter(distance)
         self.addParameter(QgsProcessingParameterBoolean(
             self.LOAD, "Add the fused cloud to the project", defaultValue=True))
         self.addParameter(QgsProcessingParameterFileDestination(
@@ -126,7 +133,9 @@ class Algorithm(ThermogisAlgorithm):
         load = self.parameterAsBool(parameters, self.LOAD, context)
 
         feedback.pushInfo(f"fusing {cloud_path} ({method}, max_distance={max_distance})")
-        cloud = tg.read_cloud(cloud_path)
+        crs = self.parameterAsCrs(parameters, self.CRS, context)
+        crs_text = (crs.authid() or crs.toWkt()) if crs.isValid() else None
+        cloud = tg.read_cloud(cloud_path, crs=crs_text)
         cameras = tg.read_cameras(self.parameterAsFile(parameters, self.CAMERAS, context))
         result = tg.fuse(cloud, cameras, method=method, max_distance=max_distance,
                          progress=progress.scaled(callback, 0.0, 0.8))
