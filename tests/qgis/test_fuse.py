@@ -59,9 +59,10 @@ def test_fuse_writes_laz_and_adds_the_ept_layer(scene, tmp_path, project):
     renderer = layer.renderer()
     assert isinstance(renderer, QgsPointCloudAttributeByRampRenderer)
     assert renderer.attribute() == "thermal_mean"
+    # The colour range is the 2nd–98th percentile of the observed temperatures.
     observed = np.asarray(fused.thermal_mean)[count > 0]
-    assert renderer.minimum() == pytest.approx(float(observed.min()), abs=1e-3)
-    assert renderer.maximum() == pytest.approx(float(observed.max()), abs=1e-3)
+    assert renderer.minimum() == pytest.approx(float(np.percentile(observed, 2)), abs=1e-3)
+    assert renderer.maximum() == pytest.approx(float(np.percentile(observed, 98)), abs=1e-3)
 
 
 def test_fuse_ray_method_without_threshold(scene, tmp_path, project):

@@ -156,8 +156,7 @@ class Algorithm(ThermogisAlgorithm):
         feedback.pushInfo(f"{observed} of {result.count.size} points observed; "
                           f"SAV {result.sav:.3f} K, EMD {result.emd:.3f}")
         if load:
-            mean = result.mean[result.count > 0]
-            value_range = (float(mean.min()), float(mean.max())) if mean.size else None
+            value_range = layers.display_range(result.mean[result.count > 0])
             target = os.path.join(ept_dir, "ept.json") if ept_dir and not layers.has_pdal() \
                 else out
             self._load = (target, os.path.splitext(os.path.basename(out))[0], value_range)

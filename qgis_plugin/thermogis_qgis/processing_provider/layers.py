@@ -58,6 +58,18 @@ def ept_range(ept_json: str, attribute: str) -> tuple[float, float] | None:
     return None
 
 
+def display_range(values: Any, low: float = 2.0, high: float = 98.0) -> tuple[float, float] | None:
+    """The 2nd–98th percentile of ``values``: a colour range hot spots do not flatten."""
+    import numpy as np
+
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v) & (v != NO_DATA)]
+    if not v.size:
+        return None
+    lo, hi = np.percentile(v, [low, high])
+    return float(lo), float(hi)
+
+
 def thermal_renderer(minimum: float, maximum: float,
                      attribute: str = THERMAL_ATTRIBUTE) -> QgsPointCloudAttributeByRampRenderer:
     """A renderer colouring ``attribute`` from ``minimum`` (blue) to ``maximum`` (red)."""
