@@ -97,7 +97,8 @@ def _parse_crs(crs: Any) -> pyproj.CRS | None:
     try:
         return pyproj.CRS.from_user_input(crs)
     except pyproj.exceptions.CRSError:
-        raise InputError(f"unknown CRS {crs!r}", fix="give an EPSG code such as EPSG:25832") from None
+        raise InputError(f"unknown CRS {crs!r}",
+                         fix="give an EPSG code such as EPSG:25832") from None
 
 
 def read_cloud(path: str | os.PathLike[str], crs: Any = None) -> Cloud:

@@ -83,7 +83,7 @@ def _check_distance(max_distance: float | None) -> float | None:
         return None
     d = float(max_distance)
     if not (d >= 0 and math.isfinite(d)):
-        raise InputError(f"max_distance must be a non-negative number of metres, got {max_distance}",
+        raise InputError(f"max_distance must be a non-negative number of metres: {max_distance}",
                          fix="give e.g. 0.3, or None for no threshold")
     return d
 
@@ -141,8 +141,8 @@ def fuse(
         mesh_t = np.ascontiguousarray(mesh[1], dtype=np.uint32)
     report(progress, 0.0, "preparing the cloud (neighbours, normals)")
     try:
-        fuser = _fusion.Fuser(local, normals=normals, mesh_vertices=mesh_v, mesh_triangles=mesh_t,
-                              method=method, max_distance=max_distance, splat_scale=splat_scale,
+        fuser = _fusion.Fuser(local, max_distance, normals=normals, mesh_vertices=mesh_v,
+                              mesh_triangles=mesh_t, method=method, splat_scale=splat_scale,
                               max_incidence=max_incidence, max_range=max_range)
     except ValueError as e:
         raise InputError(str(e), path=cloud.path) from None
@@ -154,7 +154,7 @@ def fuse(
         sens = [sensor_array(cameras.sensor_of(im)) for im in batch]
         counts = fuser.add_frames(arrays, sens, [np.ascontiguousarray(im.R) for im in batch],
                                   [np.ascontiguousarray(im.t) for im in batch])
-        for im, c in zip(batch, counts):
+        for im, c in zip(batch, counts, strict=True):
             per_image[im.id] = int(c)
             if c == 0:
                 warnings.warn(f"{cameras.image_path(im)}: this camera sees no point of the cloud "

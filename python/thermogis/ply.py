@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -19,7 +20,7 @@ _TYPES = {
 }
 
 
-def _header(f, path: Path) -> tuple[str, list[tuple[str, int, list[tuple]]]]:
+def _header(f: BinaryIO, path: Path) -> tuple[str, list[tuple[str, int, list[tuple]]]]:
     if f.readline().strip() != b"ply":
         raise FormatError("not a PLY file (no 'ply' magic)", path=path,
                           fix="give a .ply, .las or .laz cloud")

@@ -18,18 +18,18 @@ pub struct PyFuser {
 #[pymethods]
 impl PyFuser {
     #[new]
-    #[pyo3(signature = (points, *, normals=None, mesh_vertices=None, mesh_triangles=None,
-                        method="zbuffer", max_distance=Some(0.3), splat_scale=1.0,
+    #[pyo3(signature = (points, max_distance, *, normals=None, mesh_vertices=None,
+                        mesh_triangles=None, method="zbuffer", splat_scale=1.0,
                         max_incidence=None, max_range=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         points: PyReadonlyArray2<'_, f64>,
+        max_distance: Option<f64>,
         normals: Option<PyReadonlyArray2<'_, f64>>,
         mesh_vertices: Option<PyReadonlyArray2<'_, f64>>,
         mesh_triangles: Option<PyReadonlyArray2<'_, u32>>,
         method: &str,
-        max_distance: Option<f64>,
         splat_scale: f64,
         max_incidence: Option<f64>,
         max_range: Option<f64>,

@@ -64,7 +64,9 @@ def unproject(
     return -R.T @ t, d
 
 
-def apply_rig(R_from: np.ndarray, t_from: np.ndarray, rig: RigEntry) -> tuple[np.ndarray, np.ndarray]:
+def apply_rig(
+    R_from: np.ndarray, t_from: np.ndarray, rig: RigEntry
+) -> tuple[np.ndarray, np.ndarray]:
     """Pose of the rig's sensor from the pose of the sensor it is mounted to.
 
     ``x_from = R_from·x + t_from`` and ``x_sensor = R_rig·x_from + t_rig`` give

@@ -1,0 +1,60 @@
+"""Type stubs of the compiled extension ``thermogis._fusion`` (the Rust core's binding)."""
+
+from typing import final
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["CancelledError", "Fuser", "__version__", "project", "undistort"]
+__version__: str
+
+class CancelledError(RuntimeError): ...
+
+def project(
+    sensor: npt.NDArray[np.float64],
+    r: npt.NDArray[np.float64],
+    t: npt.NDArray[np.float64],
+    points: npt.NDArray[np.float64],
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Project world points (N, 3) with a sensor's 11 numbers and a world→camera pose.
+
+    Returns pixel coordinates (N, 2), NaN behind the camera, and the camera depth (N,).
+    """
+
+def undistort(
+    sensor: npt.NDArray[np.float64], uv: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """Pixels (N, 2) to undistorted normalised coordinates (N, 2); NaN where Newton fails."""
+
+@final
+class Fuser:
+    """Accumulates thermal observations of a point cloud over batches of images."""
+
+    def __new__(
+        cls,
+        points: npt.NDArray[np.float64],
+        max_distance: float | None,
+        *,
+        normals: npt.NDArray[np.float64] | None = None,
+        mesh_vertices: npt.NDArray[np.float64] | None = None,
+        mesh_triangles: npt.NDArray[np.uint32] | None = None,
+        method: str = "zbuffer",
+        splat_scale: float = 1.0,
+        max_incidence: float | None = None,
+        max_range: float | None = None,
+    ) -> Fuser: ...
+    def __len__(self) -> int: ...
+    def add_frames(
+        self,
+        images: list[npt.NDArray[np.float32]],
+        sensors: list[npt.NDArray[np.float64]],
+        rotations: list[npt.NDArray[np.float64]],
+        translations: list[npt.NDArray[np.float64]],
+    ) -> list[int]:
+        """Fuse a batch of images; returns the number of observations each gave."""
+    def result(self) -> dict[str, npt.NDArray[np.generic]]:
+        """count, mean, sd, min, max, angle, range per point (NaN where unobserved)."""
+    def spacing(self) -> npt.NDArray[np.float32]:
+        """Local point spacing (m) per point."""
+    def normals(self) -> npt.NDArray[np.float64]:
+        """Unit normals (N, 3), given or estimated by PCA."""

@@ -1,0 +1,155 @@
+"""Reference implementation of both fusion methods in plain NumPy/SciPy.
+
+Small and readable rather than fast: the tests use it as an oracle for the Rust core on random
+scenes, and ``make bench`` as the baseline. It follows the same definitions (DESIGN.md §3):
+spacing = mean distance to the 4 nearest other points, PCA normals over 12 neighbours, square
+splats of half-width round(spacing · f / depth / 2) (≤ 6 px), the distance behind the depth buffer
+measured along the pixel ray, bilinear sampling with a nearest-pixel fallback next to no-data.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .cameras import CameraSet, Sensor
+from .fusion import _load, _selected_images
+
+MAX_HALF = 6
+
+
+def distort(s: Sensor, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Brown–Conrady distortion of normalised coordinates (as cv2.projectPoints)."""
+    r2 = x * x + y * y
+    radial = 1 + r2 * (s.k1 + r2 * (s.k2 + r2 * s.k3))
+    xd = x * radial + 2 * s.p1 * x * y + s.p2 * (r2 + 2 * x * x)
+    yd = y * radial + s.p1 * (r2 + 2 * y * y) + 2 * s.p2 * x * y
+    return xd, yd
+
+
+def undistort(s: Sensor, xd: np.ndarray, yd: np.ndarray, iterations: int = 30) -> tuple:
+    """Invert :func:`distort` by fixed-point iteration (converges for moderate distortion)."""
+    x, y = xd.copy(), yd.copy()
+    for _ in range(iterations):
+        r2 = x * x + y * y
+        radial = 1 + r2 * (s.k1 + r2 * (s.k2 + r2 * s.k3))
+        dx = 2 * s.p1 * x * y + s.p2 * (r2 + 2 * x * x)
+        dy = s.p1 * (r2 + 2 * y * y) + 2 * s.p2 * x * y
+        x, y = (xd - dx) / radial, (yd - dy) / radial
+    return x, y
+
+
+def spacing_normals(points: np.ndarray, tree: cKDTree, k: int = 12) -> tuple:
+    """Local spacing and PCA normals, as the core computes them."""
+    d, idx = tree.query(points, k=min(k, len(points)))
+    spacing = d[:, 1:5].mean(axis=1)
+    nb = points[idx]
+    centred = nb - nb.mean(axis=1, keepdims=True)
+    cov = np.einsum("nki,nkj->nij", centred, centred)
+    _, vec = np.linalg.eigh(cov)
+    return spacing, vec[:, :, 0]
+
+
+def _project(s: Sensor, R: np.ndarray, t: np.ndarray, p: np.ndarray):
+    c = p @ R.T + t
+    z = c[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x, y = c[:, 0] / z, c[:, 1] / z
+    xd, yd = distort(s, x, y)
+    return s.fx * xd + s.cx, s.fy * yd + s.cy, z, x, y
+
+
+def _depth_map(s: Sensor, u: np.ndarray, v: np.ndarray, z: np.ndarray, spacing: np.ndarray,
+               front: np.ndarray) -> np.ndarray:
+    w, h = s.width, s.height
+    depth = np.full(h * w, np.inf)
+    half = np.clip(np.round(spacing * max(s.fx, s.fy) / np.where(front, z, 1) * 0.5), 0, MAX_HALF)
+    cu, cv = np.floor(u + 0.5), np.floor(v + 0.5)
+    for dy in range(-MAX_HALF, MAX_HALF + 1):
+        for dx in range(-MAX_HALF, MAX_HALF + 1):
+            m = front & (np.abs(dx) <= half) & (np.abs(dy) <= half)
+            x, y = cu[m] + dx, cv[m] + dy
+            ok = (x >= 0) & (y >= 0) & (x < w) & (y < h)
+            np.minimum.at(depth, (y[ok] * w + x[ok]).astype(np.int64),
+                          z[m][ok].astype(np.float32).astype(np.float64))
+    return depth.reshape(h, w)
+
+
+def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    h, w = img.shape
+    uc, vc = np.clip(u, 0, w - 1), np.clip(v, 0, h - 1)
+    x0, y0 = np.floor(uc).astype(int), np.floor(vc).astype(int)
+    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
+    fx, fy = (uc - x0).astype(np.float32), (vc - y0).astype(np.float32)
+    val = ((img[y0, x0] * (1 - fx) + img[y0, x1] * fx) * (1 - fy)
+           + (img[y1, x0] * (1 - fx) + img[y1, x1] * fx) * fy)
+    near = img[np.minimum(np.floor(vc + 0.5), h - 1).astype(int),
+               np.minimum(np.floor(uc + 0.5), w - 1).astype(int)]
+    return np.where(np.isfinite(val), val, near)
+
+
+def fuse_reference(points: np.ndarray, cameras: CameraSet, method: str = "zbuffer",
+                   max_distance: float | None = 0.3,
+                   normals: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Fuse with NumPy; ``points`` are local coordinates.
+
+    Returns count, mean, sd, min, max, angle and range per point.
+    """
+    tree = cKDTree(points)
+    spacing, pca = spacing_normals(points, tree)
+    if normals is None:
+        normals = pca
+    normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    n = len(points)
+    s1, s2 = np.zeros(n), np.zeros(n)
+    cnt = np.zeros(n, np.int64)
+    mn, mx = np.full(n, np.inf), np.full(n, -np.inf)
+    ang, rng = np.zeros(n), np.zeros(n)
+    for im in _selected_images(cameras, None):
+        s = cameras.sensor_of(im)
+        img = _load(cameras, im)
+        u, v, z, x, y = _project(s, im.R, im.t, points)
+        front = z > 1e-9
+        centre = -im.R.T @ im.t
+        if method == "zbuffer":
+            inside = front & (u >= -0.5) & (v >= -0.5) & (u < s.width - 0.5) & (v < s.height - 0.5)
+            idx = np.nonzero(inside)[0]
+            if max_distance is not None:
+                depth = _depth_map(s, u, v, z, spacing, front)
+                zb = depth[np.floor(v[idx] + 0.5).astype(int), np.floor(u[idx] + 0.5).astype(int)]
+                behind = np.maximum(z[idx] - zb, 0) * np.sqrt(1 + x[idx] ** 2 + y[idx] ** 2)
+                idx = idx[behind <= max_distance]
+            val = _bilinear(img, u[idx], v[idx]).astype(np.float64)
+            ok = np.isfinite(val)
+            idx, val = idx[ok], val[ok]
+        else:
+            depth = _depth_map(s, u, v, z, spacing, front)
+            vv, uu = np.nonzero(np.isfinite(img) & np.isfinite(depth))
+            xn, yn = undistort(s, (uu - s.cx) / s.fx, (vv - s.cy) / s.fy)
+            stretch = np.sqrt(1 + xn ** 2 + yn ** 2)
+            d = np.column_stack([xn, yn, np.ones_like(xn)]) @ im.R / stretch[:, None]
+            hit = centre + d * (depth[vv, uu] * stretch)[:, None]
+            dist, idx = tree.query(hit)
+            keep = np.ones(len(idx), bool) if max_distance is None else dist <= max_distance
+            idx, val = idx[keep], img[vv[keep], uu[keep]].astype(np.float64)
+        ray = centre - points[idx]
+        r = np.linalg.norm(ray, axis=1)
+        cosang = np.minimum(np.abs(np.einsum("ij,ij->i", normals[idx], ray)) / r, 1.0)
+        np.add.at(s1, idx, val)
+        np.add.at(s2, idx, val * val)
+        np.add.at(cnt, idx, 1)
+        np.minimum.at(mn, idx, val)
+        np.maximum.at(mx, idx, val)
+        np.add.at(ang, idx, np.degrees(np.arccos(cosang)))
+        np.add.at(rng, idx, r)
+    seen = cnt > 0
+    c = np.where(seen, cnt, 1)
+    mean = s1 / c
+    var = np.maximum(s2 / c - mean ** 2, 0)
+    nan = np.where(seen, 1.0, np.nan)
+    return {"count": cnt, "mean": (mean * nan).astype(np.float32),
+            "sd": (np.sqrt(var) * nan).astype(np.float32),
+            "min": (np.where(seen, mn, np.nan)).astype(np.float32),
+            "max": (np.where(seen, mx, np.nan)).astype(np.float32),
+            "angle": (ang / c * nan).astype(np.float32),
+            "range": (rng / c * nan).astype(np.float32)}
