@@ -5,7 +5,7 @@ byte order, or a 16-bit greyscale PNG. PNG stores samples big-endian; cameras wh
 record is little-endian write the PNG samples byte-swapped (ExifTool's note "most FLIR cameras
 using the PNG format seem to write the 16-bit raw image data in the wrong byte order"; the
 ThermaCAM EX320, whose record is big-endian, does not). So: swap PNG samples when the record is
-little-endian, and let the camera's RawValueMedian overrule that when it clearly disagrees.
+little-endian, unless the other order is clearly smoother (FLIR One images break the rule).
 """
 
 from __future__ import annotations
@@ -31,6 +31,12 @@ def _decode_png(img: bytes, path: object) -> np.ndarray:
     return a
 
 
+def _roughness(a: np.ndarray) -> float:
+    """Mean absolute difference between horizontal neighbours (on a subsample)."""
+    x = a[:: max(1, a.shape[0] // 64)].astype(np.int32)
+    return float(np.abs(np.diff(x, axis=1)).mean()) if x.shape[1] > 1 else 0.0
+
+
 def raw_counts(f: fff.FFF, info: dict[str, Any]) -> tuple[np.ndarray, dict[str, Any]]:
     """The raw thermal image (H×W uint16) and facts about how it was stored."""
     width, height, img, order = fff.raw_record(f)
@@ -39,12 +45,13 @@ def raw_counts(f: fff.FFF, info: dict[str, Any]) -> tuple[np.ndarray, dict[str, 
         facts["RawThermalImageType"] = "PNG"
         a = _decode_png(img, f.path)
         swapped = a.byteswap()
-        swap = order == "<"
-        median = info.get("RawValueMedian", 0)
-        if median:
-            d_keep = abs(float(np.median(a)) - median)
-            d_swap = abs(float(np.median(swapped)) - median)
-            swap = d_swap < d_keep
+        # the right byte order gives a smooth image; the wrong one turns the low byte's
+        # noise into jumps of hundreds of counts between neighbours
+        r_keep, r_swap = _roughness(a), _roughness(swapped)
+        if max(r_keep, r_swap) > 2.0 * min(r_keep, r_swap):
+            swap = r_swap < r_keep
+        else:
+            swap = order == "<"
         a = swapped if swap else a
         facts["RawThermalImageByteSwapped"] = bool(swap)
         if a.shape != (height, width):

@@ -1,0 +1,246 @@
+"""Radiometric thermal images → calibrated temperatures (°C) with all their metadata.
+
+Formats: FLIR radiometric JPEG (APP1 FFF; also DJI Zenmuse XT/XT2/XTR, which write it), FLIR
+SEQ frames, DJI R-JPEG (APP3/APP4, through the optional ``dji-thermal-cli``), 16-bit linear
+TIFFs with a per-camera scale, and float °C/K TIFFs. The reader registers itself with
+:mod:`thermogis.images`, so ``fuse`` takes these files straight from cameras.json.
+
+A ``None`` parameter means "the file's own value". Units: °C, m, humidity in percent (0–100).
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import FormatError, InputError
+from . import dji, fff, flir, jpeg, metadata, planck, tiff
+from .overrides import check
+
+__all__ = ["ThermalImage", "read_thermal", "read_info", "read_seq", "planck"]
+
+JPEG_SUFFIXES = (".jpg", ".jpeg")
+TIFF_SUFFIXES = (".tif", ".tiff")
+SEQ_SUFFIXES = (".seq", ".fff")
+_FIX_JPEG = ("give radiometric JPEGs straight from the camera (FLIR R-JPEG or DJI R-JPEG); "
+             "a palette or edited JPEG has no temperatures")
+
+
+@dataclass
+class ThermalImage:
+    """A decoded thermal image.
+
+    Attributes
+    ----------
+    celsius : H×W float32 °C, NaN = no data.
+    raw : the sensor counts (uint16) when the format has them, else None.
+    meta : every metadata field found (EXIF, XMP, FLIR records, …), plus ``summary`` (position,
+        attitude, time, camera) and ``pose`` (initial position and orientation, or None).
+    params : the radiometric parameters actually used (``overridden`` lists the changed ones).
+    """
+
+    celsius: np.ndarray
+    raw: np.ndarray | None
+    meta: dict[str, Any]
+    params: dict[str, Any]
+    path: Path | None = None
+    format: str = ""
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(height, width) of the temperature image."""
+        return (int(self.celsius.shape[0]), int(self.celsius.shape[1]))
+
+
+def _read_bytes(path: Path) -> bytes:
+    if not path.is_file():
+        raise InputError("thermal image not found", path=path, fix="check the path")
+    try:
+        return path.read_bytes()
+    except OSError as e:
+        raise InputError(f"cannot read the file ({e.strerror})", path=path,
+                         fix="check permissions") from None
+
+
+def _finish_meta(meta: dict[str, Any]) -> None:
+    s = metadata.summary(meta)
+    meta["summary"] = s
+    meta["pose"] = metadata.initial_pose(s)
+
+
+def _flir(raw: np.ndarray, info: dict[str, Any], values: dict[str, float],
+          model: str) -> tuple[np.ndarray, dict[str, Any]]:
+    p = flir.params_from_info(info, model).with_overrides(**values)
+    t = planck.raw_to_celsius(raw, p)
+    params = p.to_dict()
+    params["overridden"] = sorted(values)
+    params["transmission"] = planck.transmission(p)
+    return t, params
+
+
+def _jpeg_meta(path: Path, data: bytes) -> tuple[list[jpeg.Segment], dict[str, Any]]:
+    try:
+        segs = jpeg.segments(data, path)
+    except FormatError:
+        raise
+    return segs, metadata.read_metadata(segs)
+
+
+def read_info(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The metadata of a thermal image without decoding temperatures (fast; no DJI decoder)."""
+    path = Path(path)
+    data = _read_bytes(path)
+    suffix = path.suffix.lower()
+    if suffix in TIFF_SUFFIXES:
+        t, raw, meta, params = tiff.read_tiff(path)
+        meta.update(format=params["format"], width=t.shape[1], height=t.shape[0])
+        _finish_meta(meta)
+        return meta
+    if suffix in SEQ_SUFFIXES or data[:4] in (b"FFF\x00", b"AFF\x00"):
+        frames = flir.seq_frames(data, path)
+        raw, meta = flir.read_fff(frames[0])
+        meta.update(format="flir-seq", frames=len(frames), width=raw.shape[1],
+                    height=raw.shape[0])
+        _finish_meta(meta)
+        return meta
+    segs, meta = _jpeg_meta(path, data)
+    blob = fff.flir_app1(segs)
+    if blob is not None:
+        raw, info = flir.read_fff(fff.parse_fff(blob, path))
+        if "GPSLatitude" in info and "GPSLatitude" not in meta:
+            meta["FLIRGPS"] = {k: info[k] for k in info if k.startswith("GPS")}
+        meta.update({k: v for k, v in info.items() if not k.startswith("GPS")})
+        meta.update(format="flir-rjpeg", width=raw.shape[1], height=raw.shape[0])
+    elif (td := dji.thermal_data(segs)) is not None:
+        raw, where = td
+        meta.update(dji.sensor_facts(str(meta.get("Model", "")), raw.shape, dji.jpeg_size(segs)))
+        meta.update(format="dji-rjpeg", ThermalDataSegment=where, width=raw.shape[1],
+                    height=raw.shape[0])
+    else:
+        raise FormatError("JPEG without radiometric data (no FLIR FFF or DJI ThermalData)",
+                          path=path, fix=_FIX_JPEG)
+    _finish_meta(meta)
+    return meta
+
+
+def read_thermal(path: str | os.PathLike[str], emissivity: float | None = None,
+                 distance: float | None = None, reflected_temperature: float | None = None,
+                 air_temperature: float | None = None, humidity: float | None = None, *,
+                 model: str = "flir", tiff_scale: float | None = None,
+                 tiff_offset: float | None = None) -> ThermalImage:
+    """Read a radiometric image and convert it to object temperatures in °C.
+
+    Parameters
+    ----------
+    path : FLIR/DJI R-JPEG, FLIR SEQ (first frame; see :func:`read_seq`) or TIFF.
+    emissivity, distance, reflected_temperature, air_temperature, humidity :
+        overrides of the file's stored values (°C, m, % 0–100); ``None`` keeps the file's.
+    model : atmosphere model of the FLIR chain, ``"flir"`` (FLIR Tools, default) or
+        ``"thermimage"`` (see :mod:`thermogis.thermal.planck`).
+    tiff_scale, tiff_offset : °C = scale·DN + offset for 16-bit TIFFs of unknown cameras.
+
+    Raises
+    ------
+    InputError, FormatError
+        Missing file, bad parameters, no radiometric data, truncated or corrupt file.
+    """
+    path = Path(path)
+    values = check({"emissivity": emissivity, "distance": distance,
+                    "reflected_temperature": reflected_temperature,
+                    "air_temperature": air_temperature, "humidity": humidity}, path)
+    suffix = path.suffix.lower()
+    try:
+        return _read(path, suffix, values, model, tiff_scale, tiff_offset)
+    except (struct.error, ValueError, IndexError, OverflowError, MemoryError) as e:
+        if isinstance(e, InputError):
+            raise
+        raise FormatError(f"corrupt radiometric data ({type(e).__name__}: {e})", path=path,
+                          fix="the file is damaged; copy it again from the camera") from None
+
+
+def _read(path: Path, suffix: str, values: dict[str, float], model: str,
+          tiff_scale: float | None, tiff_offset: float | None) -> ThermalImage:
+    if suffix in TIFF_SUFFIXES:
+        if not path.is_file():
+            raise InputError("thermal image not found", path=path, fix="check the path")
+        t, raw, meta, params = tiff.read_tiff(path, tiff_scale, tiff_offset)
+        notes = []
+        if values:
+            notes.append("radiometric overrides do not apply to TIFFs (values fixed at capture)")
+        _finish_meta(meta)
+        return ThermalImage(t, raw, meta, params, path, params["format"], notes)
+    data = _read_bytes(path)
+    if suffix in SEQ_SUFFIXES or data[:4] in (b"FFF\x00", b"AFF\x00"):
+        return read_seq(path, _data=data, _frames=1, model=model, **values)[0]
+    segs, meta = _jpeg_meta(path, data)
+    blob = fff.flir_app1(segs)
+    if blob is not None:
+        raw, info = flir.read_fff(fff.parse_fff(blob, path))
+        if "GPSLatitude" in info and "GPSLatitude" not in meta:
+            meta["FLIRGPS"] = {k: info[k] for k in info if k.startswith("GPS")}
+        meta.update({k: v for k, v in info.items() if not k.startswith("GPS")})
+        t, params = _flir(raw, info, values, model)
+        meta.update(format="flir-rjpeg", width=raw.shape[1], height=raw.shape[0])
+        _finish_meta(meta)
+        return ThermalImage(t, raw, meta, params, path, "flir-rjpeg")
+    td = dji.thermal_data(segs)
+    if td is None:
+        raise FormatError("JPEG without radiometric data (no FLIR FFF or DJI ThermalData)",
+                          path=path, fix=_FIX_JPEG)
+    raw, where = td
+    meta.update(dji.sensor_facts(str(meta.get("Model", "")), raw.shape, dji.jpeg_size(segs)))
+    meta.update(format="dji-rjpeg", ThermalDataSegment=where, width=raw.shape[1],
+                height=raw.shape[0])
+    t, params, notes = dji.decode(path, **values)
+    params["overridden"] = sorted(values)
+    _finish_meta(meta)
+    if t.shape != raw.shape:
+        notes.append(f"decoder output {t.shape[1]}×{t.shape[0]} differs from ThermalData "
+                     f"{raw.shape[1]}×{raw.shape[0]}")
+    if meta.get("SuperResolution"):
+        notes.append(f"super-resolution image: sensor {meta['SensorWidth']}×"
+                     f"{meta['SensorHeight']}, temperatures {t.shape[1]}×{t.shape[0]}")
+    return ThermalImage(t, raw, meta, params, path, "dji-rjpeg", notes)
+
+
+def read_seq(path: str | os.PathLike[str], emissivity: float | None = None,
+             distance: float | None = None, reflected_temperature: float | None = None,
+             air_temperature: float | None = None, humidity: float | None = None, *,
+             model: str = "flir", _data: bytes | None = None,
+             _frames: int | None = None) -> list[ThermalImage]:
+    """All frames of a FLIR SEQ (or FFF) file as temperature images."""
+    path = Path(path)
+    values = check({"emissivity": emissivity, "distance": distance,
+                    "reflected_temperature": reflected_temperature,
+                    "air_temperature": air_temperature, "humidity": humidity}, path)
+    data = _read_bytes(path) if _data is None else _data
+    out = []
+    for i, f in enumerate(flir.seq_frames(data, path)):
+        if _frames is not None and i >= _frames:
+            break
+        raw, info = flir.read_fff(f)
+        t, params = _flir(raw, info, values, model)
+        meta = dict(info, format="flir-seq", frame=i, width=raw.shape[1], height=raw.shape[0])
+        _finish_meta(meta)
+        out.append(ThermalImage(t, raw, meta, params, path, "flir-seq"))
+    return out
+
+
+def _temperature_reader(path: Path) -> np.ndarray:
+    return read_thermal(path).celsius
+
+
+def _register() -> None:
+    from ..images import register_reader
+
+    register_reader(JPEG_SUFFIXES + SEQ_SUFFIXES, _temperature_reader)
+    register_reader(TIFF_SUFFIXES, _temperature_reader, first=True)
+
+
+_register()

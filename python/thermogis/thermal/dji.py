@@ -1,0 +1,150 @@
+"""DJI R-JPEGs (H20T/H20N/H30T, M2EA, M30T, M3T/M3TD, M4T, XT S …): raw counts and °C.
+
+Raw counts are 16-bit little-endian samples in the APP3 segments ("ThermalData"; the XT S keeps
+them in APP4), parameters in APP4 ("ThermalParams"), calibration in APP5 (ExifTool
+``DJI.pm``/``JPEG.pm``). DJI has not published the counts → temperature model, so °C come from
+the optional, separately installed decoder ``dji-thermal-cli`` (AGPL-3.0, a pure-Python port
+of DJI's Thermal SDK; https://pypi.org/project/dji-thermal-cli/). It is never required or
+bundled: without it, DJI files still give their raw counts and metadata, and asking for °C
+raises a :class:`~thermogis.errors.FormatError` that says how to install it.
+
+Super-resolution: M30T/M3T "UHR" images show a 1280×1024 JPEG over 640×512 ThermalData, and
+some firmware writes upsampled 1280×1024 ThermalData from a 640×512 sensor. The temperatures
+are returned at the ThermalData size; ``meta`` gives the true sensor size
+(``SensorWidth``/``SensorHeight``), the JPEG size and ``SuperResolution`` so that cameras.json
+gets the intrinsics of the array actually used.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import FormatError, InputError
+from .jpeg import Segment
+
+# Native thermal sensor sizes (DJI product specifications); every other DJI thermal camera
+# listed in the module doc has a 640×512 microbolometer.
+SENSOR_SIZE = {"H30T": (1280, 1024)}
+DEFAULT_SENSOR = (640, 512)
+DECODER = "dji-thermal-cli"
+INSTALL_HINT = ("install the optional decoder with `pip install dji-thermal-cli` (AGPL-3.0, "
+                "Python ≥ 3.12; on 3.11 add --ignore-requires-python), or convert the images "
+                "to float32 °C TIFFs with DJI's Thermal Analysis Tool")
+# DJI Thermal SDK v1.x limits for user parameters (REFERENCE.md §3.3)
+LIMITS = {"distance": (1.0, 25.0), "humidity": (20.0, 100.0), "emissivity": (0.10, 1.00),
+          "reflected_temperature": (-40.0, 500.0)}
+
+
+def jpeg_size(segs: list[Segment]) -> tuple[int, int] | None:
+    """(width, height) of the JPEG picture from its SOF segment."""
+    for s in segs:
+        if s.marker in (0xC0, 0xC1, 0xC2) and len(s.payload) >= 5:
+            h = int.from_bytes(s.payload[1:3], "big")
+            w = int.from_bytes(s.payload[3:5], "big")
+            return w, h
+    return None
+
+
+def _shape_for(nbytes: int, hint: tuple[int, int] | None) -> tuple[int, int] | None:
+    cands = [(640, 512), (1280, 1024), (320, 256), (160, 120)]
+    if hint:
+        cands.insert(0, hint)
+    for w, h in cands:
+        if w * h * 2 == nbytes:
+            return w, h
+    return None
+
+
+def is_dji(segs: list[Segment]) -> bool:
+    """True for a DJI-format R-JPEG (raw counts in APP3/APP4, no FLIR FFF)."""
+    return thermal_data(segs) is not None
+
+
+def thermal_data(segs: list[Segment]) -> tuple[np.ndarray, str] | None:
+    """The raw counts (H×W uint16) and the segment they came from, or None."""
+    hint = jpeg_size(segs)
+    for marker, name in ((0xE3, "APP3"), (0xE4, "APP4")):
+        parts = [s.payload for s in segs if s.marker == marker]
+        if not parts or (marker == 0xE4 and parts[0][:4] == b"\xaa\x55\x12\x06"):
+            continue
+        data = b"".join(parts)
+        shape = _shape_for(len(data), hint)
+        if shape is None:
+            continue
+        w, h = shape
+        return np.frombuffer(data, "<u2").reshape(h, w).copy(), name
+    return None
+
+
+def sensor_facts(model: str, raw_shape: tuple[int, int],
+                 jpeg_wh: tuple[int, int] | None) -> dict[str, Any]:
+    """True sensor size, ThermalData and JPEG sizes, and the super-resolution flag."""
+    sw, sh = SENSOR_SIZE.get(model.strip().upper(), DEFAULT_SENSOR)
+    h, w = raw_shape
+    facts: dict[str, Any] = {"SensorWidth": sw, "SensorHeight": sh,
+                             "ThermalDataWidth": w, "ThermalDataHeight": h}
+    if jpeg_wh:
+        facts["JpegWidth"], facts["JpegHeight"] = jpeg_wh
+    facts["SuperResolution"] = bool(w > sw or h > sh or (jpeg_wh and jpeg_wh[0] > w))
+    return facts
+
+
+def have_decoder() -> bool:
+    """True when the optional ``dji-thermal-cli`` package is importable."""
+    return importlib.util.find_spec("dji_thermal_cli") is not None
+
+
+def decode(path: Path, emissivity: float | None = None, distance: float | None = None,
+           reflected_temperature: float | None = None, air_temperature: float | None = None,
+           humidity: float | None = None) -> tuple[np.ndarray, dict[str, Any], list[str]]:
+    """°C (float32, NaN = no data), the parameters used (°C, m, %) and clamping notes."""
+    if not have_decoder():
+        raise FormatError("DJI R-JPEG temperatures need the optional decoder "
+                          f"{DECODER}, which is not installed", path=path, fix=INSTALL_HINT)
+    notes = []
+    given = {"emissivity": emissivity, "distance": distance,
+             "reflected_temperature": reflected_temperature, "humidity": humidity}
+    for k, v in given.items():
+        if v is None:
+            continue
+        lo, hi = LIMITS[k]
+        if not lo <= v <= hi:
+            raise InputError(f"{k} {v:g} is outside the DJI Thermal SDK range {lo:g}…{hi:g}",
+                             path=path, fix=f"give a {k} within {lo:g}…{hi:g}")
+    import dji_thermal_cli as dtc
+
+    try:
+        settings = dtc.Settings(distance="embedded" if distance is None else float(distance),
+                                humidity=humidity, emissivity=emissivity,
+                                reflected_temp=reflected_temperature,
+                                ambient_temp=air_temperature, unit="C")
+        m = dtc.measure(path, settings, unit="C")
+    except dtc.SettingsError as e:
+        raise InputError(f"DJI decoder refused the parameters ({e})", path=path,
+                         fix="check emissivity, distance, humidity and temperatures") from None
+    except (ValueError, RuntimeError, OSError, KeyError, IndexError, EOFError) as e:
+        raise FormatError(f"{DECODER} cannot decode this DJI R-JPEG ({e})", path=path,
+                          fix="the file is damaged or from an unsupported model; "
+                              "update dji-thermal-cli or copy the file again") from None
+    t = np.asarray(m.temperature, dtype=np.float32).copy()
+    t[t <= -273.0] = np.nan   # its no-data value is absolute zero
+    p = m.params
+    params = {"emissivity": p.get("emissivity"), "distance": p.get("distance"),
+              "reflected_temperature": p.get("reflection"),
+              "air_temperature": p.get("ambient_temp"), "humidity": p.get("humidity"),
+              "decoder": f"{DECODER} {_version()}", "distance_source": m.distance_source}
+    notes.extend(m.notes)
+    return t, params, notes
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(DECODER)
+    except PackageNotFoundError:
+        return "?"
