@@ -31,6 +31,8 @@ _EXPORTS = {
     "FusionResult": "fusion",
     "fuse": "fusion",
     "read_temperature": "images",
+    "ThermalImage": "thermal",
+    "read_thermal": "thermal",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -126,7 +126,7 @@ def decode(path: Path, emissivity: float | None = None, distance: float | None =
     except dtc.SettingsError as e:
         raise InputError(f"DJI decoder refused the parameters ({e})", path=path,
                          fix="check emissivity, distance, humidity and temperatures") from None
-    except (ValueError, RuntimeError, OSError, KeyError, IndexError, EOFError) as e:
+    except Exception as e:  # an external decoder: any failure on a file is the file's
         raise FormatError(f"{DECODER} cannot decode this DJI R-JPEG ({e})", path=path,
                           fix="the file is damaged or from an unsupported model; "
                               "update dji-thermal-cli or copy the file again") from None

@@ -24,7 +24,10 @@ _FIX = "the file is damaged or not a FLIR radiometric image; copy it again from 
 def _decode_png(img: bytes, path: object) -> np.ndarray:
     import cv2
 
-    a = cv2.imdecode(np.frombuffer(img, np.uint8), cv2.IMREAD_UNCHANGED)
+    try:
+        a = cv2.imdecode(np.frombuffer(img, np.uint8), cv2.IMREAD_UNCHANGED)
+    except cv2.error:
+        a = None
     if a is None or a.ndim != 2 or a.dtype != np.uint16:
         raise FormatError("the raw thermal PNG cannot be decoded (corrupt or truncated)",
                           path=path, fix=_FIX)

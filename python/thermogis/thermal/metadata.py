@@ -172,9 +172,12 @@ def _capture_time(meta: dict[str, Any]) -> str | None:
     if not isinstance(s, str):
         unix = meta.get("DateTimeOriginalUnix")
         if isinstance(unix, int) and unix > 0:
-            tz = timezone(timedelta(minutes=meta.get("DateTimeOriginalTzMinutes", 0)))
-            t = datetime.fromtimestamp(unix, tz) + timedelta(
-                milliseconds=meta.get("DateTimeOriginalMs", 0))
+            try:
+                tz = timezone(timedelta(minutes=meta.get("DateTimeOriginalTzMinutes", 0)))
+                t = datetime.fromtimestamp(unix, tz) + timedelta(
+                    milliseconds=meta.get("DateTimeOriginalMs", 0))
+            except (ValueError, OverflowError, OSError):
+                return None
             return t.isoformat(timespec="milliseconds")
         return None
     s = s.strip().replace("-", ":", 2)

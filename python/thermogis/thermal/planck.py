@@ -73,15 +73,17 @@ class RadiometricParams:
 def water_content(humidity: float, air_temperature: float) -> float:
     """Water vapour term h2o of the atmospheric model (humidity in %, air in °C)."""
     t = air_temperature
-    return (humidity / 100.0) * float(
-        np.exp(1.5587 + 0.06939 * t - 0.00027816 * t**2 + 0.00000068455 * t**3))
+    with np.errstate(all="ignore"):
+        return (humidity / 100.0) * float(
+            np.exp(1.5587 + 0.06939 * t - 0.00027816 * t**2 + 0.00000068455 * t**3))
 
 
 def _tau(p: RadiometricParams, path: float, h2o: float) -> float:
     s = np.sqrt(max(path, 0.0))
-    sh = np.sqrt(h2o)
-    return float(p.atm_x * np.exp(-s * (p.alpha1 + p.beta1 * sh))
-                 + (1.0 - p.atm_x) * np.exp(-s * (p.alpha2 + p.beta2 * sh)))
+    with np.errstate(all="ignore"):
+        sh = np.sqrt(h2o)
+        return float(p.atm_x * np.exp(-s * (p.alpha1 + p.beta1 * sh))
+                     + (1.0 - p.atm_x) * np.exp(-s * (p.alpha2 + p.beta2 * sh)))
 
 
 def transmission(p: RadiometricParams) -> float:
@@ -95,7 +97,8 @@ def transmission(p: RadiometricParams) -> float:
 def signal(p: RadiometricParams, temperature_c: np.ndarray | float) -> np.ndarray:
     """Planck signal S(T) for a temperature in °C (blackbody, no atmosphere)."""
     t = np.asarray(temperature_c, dtype=np.float64) + KELVIN
-    return p.planck_r1 / (p.planck_r2 * (np.exp(p.planck_b / t) - p.planck_f)) - p.planck_o
+    with np.errstate(all="ignore"):
+        return p.planck_r1 / (p.planck_r2 * (np.exp(p.planck_b / t) - p.planck_f)) - p.planck_o
 
 
 def temperature(p: RadiometricParams, s: np.ndarray | float) -> np.ndarray:
@@ -115,6 +118,11 @@ def _terms(p: RadiometricParams) -> tuple[float, float]:
     """Gain and offset with ``S_obj = gain · S − offset`` (the chain is affine in S)."""
     if p.model not in MODELS:
         raise ValueError(f"unknown atmosphere model {p.model!r}; use one of {MODELS}")
+    with np.errstate(all="ignore"):
+        return _affine(p)
+
+
+def _affine(p: RadiometricParams) -> tuple[float, float]:
     e = p.emissivity
     tw = p.window_transmission
     s_refl = float(signal(p, p.reflected_temperature))

@@ -1,0 +1,91 @@
+"""``thermogis thermal``: inspect radiometric images and convert them to °C TIFFs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+from .progressbar import progress_bar
+
+
+@click.group("thermal")
+def thermal() -> None:
+    """Radiometric thermal images (FLIR / DJI R-JPEG, SEQ, TIFF)."""
+
+
+def _fmt(v: object, spec: str = "") -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return format(v, spec or ".4g")
+    return str(v)
+
+
+@thermal.command("info")
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print every metadata field as JSON.")
+def info(files: tuple[str, ...], as_json: bool) -> None:
+    """Show format, size, camera, stored parameters, time and position of FILES."""
+    from ..thermal import read_info
+    from ..thermal.convert import jsonable
+
+    if as_json:
+        out = {f: jsonable(read_info(f)) for f in files}
+        click.echo(json.dumps(out, indent=1, ensure_ascii=False))
+        return
+    cols = ("file", "format", "size", "camera", "E", "dist_m", "refl_C", "air_C", "RH_%",
+            "time", "lat", "lon", "alt_m")
+    rows = []
+    for f in files:
+        m = read_info(f)
+        s = m.get("summary", {})
+        rows.append((Path(f).name, m.get("format"), f"{m.get('width')}×{m.get('height')}"
+                     + (" SR" if m.get("SuperResolution") else ""),
+                     s.get("model") or m.get("CameraModel"), _fmt(m.get("Emissivity"), ".2f"),
+                     _fmt(m.get("ObjectDistance"), ".2f"),
+                     _fmt(m.get("ReflectedApparentTemperature"), ".1f"),
+                     _fmt(m.get("AtmosphericTemperature"), ".1f"),
+                     _fmt(m.get("RelativeHumidity"), ".0f"), s.get("time"),
+                     _fmt(s.get("latitude"), ".6f"), _fmt(s.get("longitude"), ".6f"),
+                     _fmt(s.get("altitude"), ".1f")))
+    table = [cols] + [tuple(_fmt(c) for c in r) for r in rows]
+    widths = [max(len(r[i]) for r in table) for i in range(len(cols))]
+    for r in table:
+        click.echo("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
+
+
+@thermal.command("convert")
+@click.argument("inputs", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+              help="Output folder for <stem>.tiff (float32 °C) and <stem>.json.")
+@click.option("--emissivity", type=float, help="Object emissivity (0–1).")
+@click.option("--distance", type=float, help="Object distance in m.")
+@click.option("--reflected-temperature", type=float, help="Reflected apparent temperature, °C.")
+@click.option("--air-temperature", type=float, help="Atmospheric temperature, °C.")
+@click.option("--humidity", type=float, help="Relative humidity in percent (0–100).")
+@click.option("--params", "params", type=click.Path(dir_okay=False),
+              help="CSV/JSON table of survey defaults and per-image values.")
+@click.option("--model", type=click.Choice(["flir", "thermimage"]), default="flir",
+              show_default=True, help="Atmosphere model of the FLIR radiometric chain.")
+@click.option("--tiff-scale", type=float, help="°C per count for 16-bit TIFFs of unknown cameras.")
+@click.option("--tiff-offset", type=float, help="°C offset for 16-bit TIFFs (default −273.15).")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def convert(inputs: tuple[str, ...], out_dir: str, emissivity: float | None,
+            distance: float | None, reflected_temperature: float | None,
+            air_temperature: float | None, humidity: float | None, params: str | None,
+            model: str, tiff_scale: float | None, tiff_offset: float | None,
+            quiet: bool) -> None:
+    """Convert radiometric INPUTS to float32 °C TIFFs with a JSON sidecar each."""
+    from ..thermal.convert import convert as run
+
+    with progress_bar("converting", quiet=quiet) as cb:
+        written = run(inputs, out_dir, emissivity=emissivity, distance=distance,
+                      reflected_temperature=reflected_temperature,
+                      air_temperature=air_temperature, humidity=humidity, params=params,
+                      model=model, tiff_scale=tiff_scale, tiff_offset=tiff_offset, progress=cb)
+    click.echo(f"wrote {len(written)} image(s) to {out_dir}")
+
+
+commands = [thermal]

@@ -1,0 +1,116 @@
+"""Batch conversion: radiometric images → float32 °C TIFFs with a JSON sidecar each."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..atomic import atomic_path, refuse_overwrite
+from ..errors import InputError, OutputError
+from ..progress import ProgressCallback, report
+from .overrides import Overrides, load_overrides
+
+SIDECAR_FORMAT = "thermogis.thermal"
+SIDECAR_VERSION = 1
+
+
+def jsonable(v: Any) -> Any:
+    """``v`` with numpy values, tuples and paths turned into JSON values (NaN/inf → None)."""
+    if isinstance(v, dict):
+        return {str(k): jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [jsonable(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return jsonable(v.tolist())
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        f = float(v)
+        return f if math.isfinite(f) else None
+    if isinstance(v, (bytes, bytearray)):
+        return v.hex()
+    if isinstance(v, Path):
+        return str(v)
+    return v
+
+
+def sidecar(image: Any) -> dict[str, Any]:
+    """The JSON sidecar of a converted image: parameters used, notes and all metadata."""
+    c = image.celsius
+    finite = c[np.isfinite(c)]
+    stats = ({"min": float(finite.min()), "mean": float(finite.mean()),
+              "max": float(finite.max())} if finite.size else {})
+    return jsonable({
+        "format": SIDECAR_FORMAT, "version": SIDECAR_VERSION,
+        "source": str(image.path) if image.path else None,
+        "source_format": image.format, "unit": "degC", "nodata": "NaN",
+        "width": c.shape[1], "height": c.shape[0], "statistics": stats,
+        "params": image.params, "notes": image.notes, "meta": image.meta,
+    })
+
+
+def write_celsius_tiff(path: Path, celsius: np.ndarray, description: str = "") -> None:
+    """Write a single-band float32 °C TIFF (deflate) atomically."""
+    import tifffile
+
+    with atomic_path(path) as tmp:
+        tifffile.imwrite(tmp, np.ascontiguousarray(celsius, dtype=np.float32),
+                         compression="zlib", description=description or None,
+                         metadata=None)
+
+
+def convert(inputs: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike[str], *,
+            emissivity: float | None = None, distance: float | None = None,
+            reflected_temperature: float | None = None, air_temperature: float | None = None,
+            humidity: float | None = None, params: str | os.PathLike[str] | Overrides | None = None,
+            model: str = "flir", tiff_scale: float | None = None,
+            tiff_offset: float | None = None,
+            progress: ProgressCallback | None = None) -> list[Path]:
+    """Convert each input to ``out_dir/<stem>.tiff`` (float32 °C) and ``<stem>.json``.
+
+    ``params`` is a CSV/JSON table of per-survey and per-image values (see
+    :mod:`thermogis.thermal.overrides`). Returns the TIFF paths written.
+    """
+    from . import read_thermal
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    table = load_overrides(params) if isinstance(params, (str, os.PathLike)) else \
+        params or Overrides()
+    call = {"emissivity": emissivity, "distance": distance,
+            "reflected_temperature": reflected_temperature,
+            "air_temperature": air_temperature, "humidity": humidity}
+    paths = [Path(p) for p in inputs]
+    if not paths:
+        raise InputError("no input images given", fix="name one or more thermal images")
+    stems: dict[str, Path] = {}
+    for p in paths:
+        key = p.stem.lower()
+        if key in stems:
+            raise OutputError(f"two inputs would both write {p.stem}.tiff", path=p,
+                              fix=f"convert {stems[key]} and {p} into different --out folders")
+        stems[key] = p
+    written = []
+    for i, p in enumerate(paths):
+        report(progress, i / len(paths), p.name)
+        target = out / f"{p.stem}.tiff"
+        refuse_overwrite(target, paths)
+        values = table.for_image(p, call)
+        image = read_thermal(p, model=model, tiff_scale=tiff_scale, tiff_offset=tiff_offset,
+                             **values)
+        side = sidecar(image)
+        if table.source:
+            side["params"]["table"] = table.source
+        write_celsius_tiff(target, image.celsius,
+                           json.dumps({"unit": "degC", "params": side["params"]}))
+        with atomic_path(out / f"{p.stem}.json") as tmp:
+            tmp.write_text(json.dumps(side, indent=1, ensure_ascii=False), encoding="utf-8")
+        written.append(target)
+    report(progress, 1.0, "done")
+    return written
