@@ -146,10 +146,23 @@ def _affine(p: RadiometricParams) -> tuple[float, float]:
 
 
 def raw_to_celsius(raw: np.ndarray, p: RadiometricParams) -> np.ndarray:
-    """Object temperature (°C, float32, NaN where the signal is out of the calibration)."""
+    """Object temperature (°C, float32, NaN where the signal is out of the calibration).
+
+    Integer counts go through a lookup table over their range (the same float64 formula per
+    count, evaluated once per distinct value: bit-identical and ~10× faster on 640×512).
+    """
+    raw = np.asarray(raw)
+    if raw.dtype.kind in "ui" and raw.size > 4096:
+        lo, hi = int(raw.min()), int(raw.max())
+        if hi - lo < 1 << 17:
+            lut = _celsius(np.arange(lo, hi + 1, dtype=np.float64), p)
+            return lut[raw - np.asarray(lo, raw.dtype)] if lo else lut[raw]
+    return _celsius(raw.astype(np.float64), p)
+
+
+def _celsius(r: np.ndarray, p: RadiometricParams) -> np.ndarray:
     gain, offset = _terms(p)
     # T(S_obj) with S_obj = gain·raw − offset: arg = R1 / (R2 · (S_obj + O)) + F
-    r = np.asarray(raw, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         denom = r * gain + (p.planck_o - offset)
         arg = p.planck_r1 / (p.planck_r2 * denom) + p.planck_f
