@@ -205,3 +205,19 @@ def test_pair_images(tmp_path):
     assert got == {("DJI_20240101120000_0001_T.JPG", "DJI_20240101120000_0001_W.JPG"),
                    ("DJI_0002_R.JPG", "DJI_0002_W.JPG"),
                    ("20210120_071203_R.jpg", "20210120_071203.jpg")}
+
+
+def test_initial_intrinsics(shared_data):
+    d = shared_data / "thermal"
+    ir = read_info(d / "flir-sc660" / "IR_2412.jpg")
+    k = ir["intrinsics"]
+    # FLIR FieldOfView is horizontal: fx = (w/2) / tan(FOV/2)
+    assert k["fx"] == pytest.approx(320 / np.tan(np.radians(ir["FieldOfView"]) / 2))
+    assert (k["cx"], k["cy"]) == (319.5, 239.5) and k["source"] == "FieldOfView"
+    h20t = read_info(d / "thermal-parser" / "DJI_H20T.jpg")["intrinsics"]
+    # 35 mm-equivalent 58 mm over the 43.27 mm diagonal: DJI states a 40.6° diagonal FOV
+    diag_fov = 2 * np.degrees(np.arctan(np.hypot(640, 512) / 2 / h20t["fx"]))
+    assert diag_fov == pytest.approx(40.6, abs=0.5)
+    # M30T: 1280×1024 JPEG, 640×512 ThermalData: intrinsics are those of the array
+    m30t = read_info(d / "thermal-parser" / "M30T" / "DJI_0001_R.JPG")["intrinsics"]
+    assert (m30t["width"], m30t["height"], m30t["cx"]) == (640, 512, 319.5)

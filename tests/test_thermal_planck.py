@@ -75,3 +75,25 @@ def test_out_of_calibration_is_nan():
     p = params()
     t = planck.raw_to_celsius(np.array([0.0, 7340.0 - 100]), p)   # S + O ≤ 0
     assert np.isnan(t).all()
+
+
+@pytest.mark.parametrize("model", planck.MODELS)
+def test_per_observation_matches_scalar_chain(model):
+    p = params(emissivity=0.95, distance=1.0, model=model)
+    raw = np.array([17000.0, 18000.0, 20000.0, 25000.0])
+    eps = np.array([0.90, 0.95, 0.80, 0.98])
+    dist = np.array([3.0, 12.0, 40.0, 0.5])
+    got = planck.observed_celsius(raw, p, emissivity=eps, distance=dist)
+    for i in range(4):
+        one = planck.raw_to_celsius(raw[i:i + 1], p.with_overrides(emissivity=float(eps[i]),
+                                                                    distance=float(dist[i])))
+        assert got[i] == pytest.approx(float(one[0]), abs=1e-5)
+    back = planck.celsius_to_raw(got.astype(np.float64), p, emissivity=eps, distance=dist)
+    np.testing.assert_allclose(back, raw, atol=0.02)
+
+
+def test_lookup_table_is_exact():
+    p = params(emissivity=0.9, distance=7.0, model="flir")
+    raw = np.random.default_rng(1).integers(9000, 40000, size=(200, 300), dtype=np.uint16)
+    np.testing.assert_array_equal(planck.raw_to_celsius(raw, p),
+                                  planck.observed_celsius(raw, p))

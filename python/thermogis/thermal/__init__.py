@@ -72,6 +72,9 @@ def _finish_meta(meta: dict[str, Any]) -> None:
     s = metadata.summary(meta)
     meta["summary"] = s
     meta["pose"] = metadata.initial_pose(s)
+    w, h = meta.get("width"), meta.get("height")
+    if isinstance(w, int) and isinstance(h, int):
+        meta["intrinsics"] = metadata.initial_intrinsics(meta, w, h)
 
 
 def _flir(raw: np.ndarray, info: dict[str, Any], values: dict[str, float],
@@ -166,6 +169,10 @@ def read_thermal(path: str | os.PathLike[str], emissivity: float | None = None,
 
 def _read(path: Path, suffix: str, values: dict[str, float], model: str,
           tiff_scale: float | None, tiff_offset: float | None) -> ThermalImage:
+    if suffix == ".csq":
+        raise FormatError("FLIR CSQ video (JPEG-LS compressed frames) is not supported",
+                          path=path, fix="export the frames as radiometric JPEGs or a SEQ file "
+                                          "with FLIR Tools / ResearchIR")
     if suffix in TIFF_SUFFIXES:
         if not path.is_file():
             raise InputError("thermal image not found", path=path, fix="check the path")
@@ -173,6 +180,7 @@ def _read(path: Path, suffix: str, values: dict[str, float], model: str,
         notes = []
         if values:
             notes.append("radiometric overrides do not apply to TIFFs (values fixed at capture)")
+        meta.update(width=t.shape[1], height=t.shape[0])
         _finish_meta(meta)
         return ThermalImage(t, raw, meta, params, path, params["format"], notes)
     data = _read_bytes(path)

@@ -324,3 +324,33 @@ def pair_images(paths: Iterable[str | Path]) -> list[tuple[Path, Path]]:
 
         pairs.append((t, min(cands, key=rank)))
     return pairs
+
+
+def initial_intrinsics(meta: dict[str, Any], width: int, height: int) -> dict[str, Any] | None:
+    """A first pinhole model for the temperature array (square pixels, centred, no distortion).
+
+    From, in order: the FLIR horizontal ``FieldOfView``; the 35 mm-equivalent focal length
+    (CIPA DC-008: equivalent to the 43.27 mm diagonal of the 36×24 mm frame); the focal length
+    with the EXIF focal-plane resolution. Computed on the array's own size, so a
+    super-resolution JPEG over a smaller ThermalData array does not mislead it. The principal
+    point is the centre, ``((w − 1) / 2, (h − 1) / 2)``, in the OpenCV pixel convention.
+    """
+    fx = None
+    source = ""
+    fov = meta.get("FieldOfView")
+    s = meta.get("summary") or summary(meta)
+    if isinstance(fov, (int, float)) and 1.0 < fov < 179.0:
+        fx, source = (width / 2.0) / math.tan(math.radians(fov) / 2.0), "FieldOfView"
+    elif s.get("focal_length_35mm"):
+        fx = s["focal_length_35mm"] * math.hypot(width, height) / math.hypot(36.0, 24.0)
+        source = "FocalLengthIn35mmFormat"
+    else:
+        res, unit = meta.get("FocalPlaneXResolution"), meta.get("FocalPlaneResolutionUnit")
+        per_mm = {2: 1 / 25.4, 3: 0.1, 4: 1.0, 5: 1000.0}.get(unit) if isinstance(unit, int) \
+            else None
+        if s.get("focal_length") and isinstance(res, (int, float)) and res > 0 and per_mm:
+            fx, source = s["focal_length"] * res * per_mm, "FocalLength×FocalPlaneResolution"
+    if fx is None or not math.isfinite(fx) or fx <= 0:
+        return None
+    return {"width": int(width), "height": int(height), "fx": fx, "fy": fx,
+            "cx": (width - 1) / 2.0, "cy": (height - 1) / 2.0, "source": source}

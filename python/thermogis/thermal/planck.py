@@ -78,20 +78,25 @@ def water_content(humidity: float, air_temperature: float) -> float:
             np.exp(1.5587 + 0.06939 * t - 0.00027816 * t**2 + 0.00000068455 * t**3))
 
 
-def _tau(p: RadiometricParams, path: float, h2o: float) -> float:
-    s = np.sqrt(max(path, 0.0))
+def _tau(p: RadiometricParams, path: Any, h2o: float) -> Any:
     with np.errstate(all="ignore"):
+        s = np.sqrt(np.maximum(path, 0.0))
         sh = np.sqrt(h2o)
-        return float(p.atm_x * np.exp(-s * (p.alpha1 + p.beta1 * sh))
-                     + (1.0 - p.atm_x) * np.exp(-s * (p.alpha2 + p.beta2 * sh)))
+        t = (p.atm_x * np.exp(-s * (p.alpha1 + p.beta1 * sh))
+             + (1.0 - p.atm_x) * np.exp(-s * (p.alpha2 + p.beta2 * sh)))
+    return float(t) if np.ndim(t) == 0 else t
 
 
-def transmission(p: RadiometricParams) -> float:
-    """Total atmospheric transmission between object and camera under ``p.model``."""
+def transmission(p: RadiometricParams, distance: Any = None) -> Any:
+    """Total atmospheric transmission between object and camera under ``p.model``.
+
+    ``distance`` (m, scalar or array) replaces ``p.distance`` when given.
+    """
+    d = p.distance if distance is None else distance
     h2o = water_content(p.humidity, p.air_temperature)
     if p.model == "thermimage":
-        return _tau(p, p.distance / 2.0, h2o) ** 2
-    return _tau(p, p.distance, h2o)
+        return _tau(p, np.divide(d, 2.0), h2o) ** 2
+    return _tau(p, d, h2o)
 
 
 def signal(p: RadiometricParams, temperature_c: np.ndarray | float) -> np.ndarray:
@@ -114,29 +119,30 @@ def _window_temperature(p: RadiometricParams) -> float:
     return p.air_temperature if p.window_temperature is None else p.window_temperature
 
 
-def _terms(p: RadiometricParams) -> tuple[float, float]:
+def _terms(p: RadiometricParams, emissivity: Any = None, distance: Any = None) -> tuple[Any, Any]:
     """Gain and offset with ``S_obj = gain · S − offset`` (the chain is affine in S)."""
     if p.model not in MODELS:
         raise ValueError(f"unknown atmosphere model {p.model!r}; use one of {MODELS}")
     with np.errstate(all="ignore"):
-        return _affine(p)
+        return _affine(p, emissivity, distance)
 
 
-def _affine(p: RadiometricParams) -> tuple[float, float]:
-    e = p.emissivity
+def _affine(p: RadiometricParams, emissivity: Any, distance: Any) -> tuple[Any, Any]:
+    e = p.emissivity if emissivity is None else np.asarray(emissivity, dtype=np.float64)
+    d = p.distance if distance is None else np.asarray(distance, dtype=np.float64)
     tw = p.window_transmission
     s_refl = float(signal(p, p.reflected_temperature))
     s_atm = float(signal(p, p.air_temperature))
     s_win = float(signal(p, _window_temperature(p)))
     if p.model == "thermimage":
-        t1 = t2 = _tau(p, p.distance / 2.0, water_content(p.humidity, p.air_temperature))
+        t1 = t2 = _tau(p, np.divide(d, 2.0), water_content(p.humidity, p.air_temperature))
         gain = 1.0 / (e * t1 * tw * t2)
         offset = ((1.0 - t1) / (e * t1) * s_atm
                   + (1.0 - t2) / (e * t1 * tw * t2) * s_atm
                   + (1.0 - tw) / (e * t1 * tw) * s_win
                   + (1.0 - e) / e * s_refl)
         return gain, offset
-    tau = transmission(p)
+    tau = transmission(p, d)
     # S = τw·(ε·τ·S_obj + (1−ε)·τ·S_refl + (1−τ)·S_atm) + (1−τw)·S_win, solved for S_obj
     gain = 1.0 / (e * tau * tw)
     offset = ((1.0 - tw) * s_win / (tw * e * tau)
@@ -160,18 +166,30 @@ def raw_to_celsius(raw: np.ndarray, p: RadiometricParams) -> np.ndarray:
     return _celsius(raw.astype(np.float64), p)
 
 
-def _celsius(r: np.ndarray, p: RadiometricParams) -> np.ndarray:
-    gain, offset = _terms(p)
+def observed_celsius(raw: np.ndarray, p: RadiometricParams, *, emissivity: Any = None,
+                     distance: Any = None) -> np.ndarray:
+    """Temperatures of individual observations with their own emissivity and distance.
+
+    For the fusion (REFERENCE.md §3.2): each (point, image) observation has its true
+    camera-to-point distance from the reconstruction and its surface's emissivity. ``raw``,
+    ``emissivity`` and ``distance`` broadcast together; ``None`` keeps ``p``'s value.
+    """
+    return _celsius(np.asarray(raw, dtype=np.float64), p, emissivity, distance)
+
+
+def _celsius(r: np.ndarray, p: RadiometricParams, emissivity: Any = None,
+             distance: Any = None) -> np.ndarray:
+    gain, offset = _terms(p, emissivity, distance)
     # T(S_obj) with S_obj = gain·raw − offset: arg = R1 / (R2 · (S_obj + O)) + F
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         denom = r * gain + (p.planck_o - offset)
         arg = p.planck_r1 / (p.planck_r2 * denom) + p.planck_f
-        t = (p.planck_b / np.log(arg) - KELVIN).astype(np.float32)
-    t[~((denom > 0) & (arg > 1.0))] = np.nan
-    return t
+        t = np.asarray(p.planck_b / np.log(arg) - KELVIN, dtype=np.float32)
+    return np.where((denom > 0) & (arg > 1.0), t, np.float32(np.nan))
 
 
-def celsius_to_raw(t_obj: np.ndarray | float, p: RadiometricParams) -> np.ndarray:
+def celsius_to_raw(t_obj: np.ndarray | float, p: RadiometricParams, *, emissivity: Any = None,
+                   distance: Any = None) -> np.ndarray:
     """Raw counts the camera would record for an object at ``t_obj`` °C (inverse chain)."""
-    gain, offset = _terms(p)
+    gain, offset = _terms(p, emissivity, distance)
     return (signal(p, t_obj) + offset) / gain
