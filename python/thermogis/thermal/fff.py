@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import FormatError
-from .jpeg import Segment, app_payloads
+from .jpeg import PathArg, Segment, app_payloads
 
 RAW_DATA = 0x01
 EMBEDDED_IMAGE = 0x0E
@@ -54,7 +54,7 @@ class FFF:
     creator: str
     version: int
     records: list[Record] = field(default_factory=list)
-    path: object = None
+    path: PathArg = None
 
     def record(self, rtype: int) -> Record | None:
         """The first record of type ``rtype`` (None when absent)."""
@@ -91,7 +91,7 @@ def flir_app1(segs: list[Segment]) -> bytes | None:
     return b"".join(p[8:] for p in chunks)
 
 
-def parse_fff(data: bytes, path: object = None, *, start: int = 0) -> FFF:
+def parse_fff(data: bytes, path: PathArg = None, *, start: int = 0) -> FFF:
     """Parse the FFF header and record directory that begins at ``start`` in ``data``.
 
     Raises

@@ -16,12 +16,13 @@ import numpy as np
 
 from ..errors import FormatError
 from . import fff
+from .jpeg import PathArg
 from .planck import RadiometricParams
 
 _FIX = "the file is damaged or not a FLIR radiometric image; copy it again from the camera"
 
 
-def _decode_png(img: bytes, path: object) -> np.ndarray:
+def _decode_png(img: bytes, path: PathArg) -> np.ndarray:
     import cv2
 
     try:
@@ -99,7 +100,7 @@ def read_fff(f: fff.FFF) -> tuple[np.ndarray, dict[str, Any]]:
     return raw, meta
 
 
-def seq_frames(data: bytes, path: object = None) -> list[fff.FFF]:
+def seq_frames(data: bytes, path: PathArg = None) -> list[fff.FFF]:
     """The FFF frames of a FLIR SEQ file (frames follow one another)."""
     frames = []
     pos = 0

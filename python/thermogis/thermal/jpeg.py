@@ -8,6 +8,7 @@ payloads (FLIR APP1, DJI APP3/APP4) and EXIF/XMP all sit there.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 from ..errors import FormatError
@@ -15,6 +16,7 @@ from ..errors import FormatError
 SOI = 0xD8
 SOS = 0xDA
 EOI = 0xD9
+PathArg = str | os.PathLike[str] | None   # a file named in error messages
 _STANDALONE = {0x01, *range(0xD0, 0xD8)}
 
 
@@ -32,7 +34,7 @@ def is_jpeg(data: bytes) -> bool:
     return data[:3] == b"\xff\xd8\xff"
 
 
-def segments(data: bytes, path: object = None) -> list[Segment]:
+def segments(data: bytes, path: PathArg = None) -> list[Segment]:
     """The marker segments of a JPEG up to its first SOS.
 
     Raises

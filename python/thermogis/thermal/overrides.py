@@ -37,7 +37,7 @@ RANGES = {"emissivity": (0.01, 1.0), "distance": (0.0, 10_000.0),
 Values = dict[str, float]
 
 
-def check(values: dict[str, float | None], where: object = None) -> Values:
+def check(values: dict[str, float | None], where: str | os.PathLike[str] | None = None) -> Values:
     """Validate parameter values (units: °C, m, % 0–100); drop the ``None`` ones."""
     out: Values = {}
     for k, v in values.items():

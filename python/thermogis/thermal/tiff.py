@@ -38,7 +38,7 @@ def read_tiff(path: Path, scale: float | None = None,
             page = tf.pages[0]
             a = page.asarray()
             meta: dict[str, Any] = {}
-            for tag in page.tags.values():
+            for tag in getattr(page, "tags", {}).values():
                 v = tag.value
                 if isinstance(v, (str, int, float)) and (not isinstance(v, str) or len(v) < 4096):
                     meta[tag.name] = v
