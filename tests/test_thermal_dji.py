@@ -79,3 +79,22 @@ def test_decoder_overrides_recorded(parser_dir):
     # a lower emissivity reads warm objects (above the 25 °C reflected) warmer still
     warm = base.celsius > 40
     assert (im.celsius[warm] > base.celsius[warm]).all()
+
+
+def test_h20t_stored_parameters(parser_dir):
+    # README / exiftool: distance 5 m, RH 70 %, emissivity 1.00, reflection 23.0 °C, ambient 21
+    meta = read_info(parser_dir / "DJI_H20T.jpg")
+    assert (meta["ObjectDistance"], meta["RelativeHumidity"], meta["Emissivity"],
+            meta["ReflectedApparentTemperature"], meta["AtmosphericTemperature"]) == \
+        (5.0, 70.0, 1.0, 23.0, 21.0)
+    assert set(meta["DJIThermalConstants"]) == {"K1", "K2", "K3", "K4", "KF", "B1", "B2"}
+    assert "Emissivity" not in read_info(parser_dir / "M3T" / "DJI_0001_R.JPG")
+
+
+def test_stored_parameters_agree_with_decoder(parser_dir):
+    pytest.importorskip("dji_thermal_cli", reason="optional AGPL decoder not installed")
+    im = read_thermal(parser_dir / "DJI_H20T.jpg")
+    p, m = im.params, im.meta
+    assert (p["distance"], p["humidity"], p["emissivity"], p["reflected_temperature"]) == \
+        pytest.approx((m["ObjectDistance"], m["RelativeHumidity"], m["Emissivity"],
+                       m["ReflectedApparentTemperature"]))

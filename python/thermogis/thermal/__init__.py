@@ -123,6 +123,7 @@ def read_info(path: str | os.PathLike[str]) -> dict[str, Any]:
     elif (td := dji.thermal_data(segs)) is not None:
         raw, where = td
         meta.update(dji.sensor_facts(str(meta.get("Model", "")), raw.shape, dji.jpeg_size(segs)))
+        meta.update(dji.thermal_params(segs))
         meta.update(format="dji-rjpeg", ThermalDataSegment=where, width=raw.shape[1],
                     height=raw.shape[0])
     else:
@@ -203,6 +204,7 @@ def _read(path: Path, suffix: str, values: dict[str, float], model: str,
                           path=path, fix=_FIX_JPEG)
     raw, where = td
     meta.update(dji.sensor_facts(str(meta.get("Model", "")), raw.shape, dji.jpeg_size(segs)))
+    meta.update(dji.thermal_params(segs))
     meta.update(format="dji-rjpeg", ThermalDataSegment=where, width=raw.shape[1],
                 height=raw.shape[0])
     t, params, notes = dji.decode(path, **values)

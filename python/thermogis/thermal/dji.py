@@ -18,6 +18,7 @@ gets the intrinsics of the array actually used.
 from __future__ import annotations
 
 import importlib.util
+import struct
 from pathlib import Path
 from typing import Any
 
@@ -148,3 +149,23 @@ def _version() -> str:
         return version(DECODER)
     except PackageNotFoundError:
         return "?"
+
+
+def thermal_params(segs: list[Segment]) -> dict[str, Any]:
+    """The stored measurement parameters of ZH20T-type APP4 "ThermalParams" (magic aa551206).
+
+    Offsets from ExifTool ``DJI.pm`` (ThermalParams, ref. forum topic 11401), little-endian:
+    0x44 ObjectDistance (m), 0x46 RelativeHumidity (%), 0x48 Emissivity (%), 0x4a Reflection
+    (0.1 °C), 0x4c AmbientTemperature (°C); 0x24–0x3c the K1–K4, KF, B1, B2 constants. Other
+    models' APP4 layouts are not public; they give an empty dict.
+    """
+    a4 = b"".join(s.payload for s in segs if s.marker == 0xE4)
+    if a4[:4] != b"\xaa\x55\x12\x06" or len(a4) < 0x5A:
+        return {}
+    k = struct.unpack_from("<7f", a4, 0x24)
+    dist, rh, emis, refl, amb = struct.unpack_from("<5H", a4, 0x44)
+    return {"ObjectDistance": float(dist), "RelativeHumidity": float(rh),
+            "Emissivity": emis / 100.0, "ReflectedApparentTemperature": refl / 10.0,
+            "AtmosphericTemperature": float(amb),
+            "DJIThermalConstants": dict(zip(("K1", "K2", "K3", "K4", "KF", "B1", "B2"),
+                                            (float(x) for x in k), strict=True))}
