@@ -98,3 +98,11 @@ def test_stored_parameters_agree_with_decoder(parser_dir):
     assert (p["distance"], p["humidity"], p["emissivity"], p["reflected_temperature"]) == \
         pytest.approx((m["ObjectDistance"], m["RelativeHumidity"], m["Emissivity"],
                        m["ReflectedApparentTemperature"]))
+
+
+def test_super_resolution_thermal_data_flagged():
+    # a 640×512 camera writing upsampled 1280×1024 ThermalData (UHR mode)
+    f = dji.sensor_facts("M3T", (1024, 1280), (1280, 1024))
+    assert f["SuperResolution"] is True and (f["SensorWidth"], f["SensorHeight"]) == (640, 512)
+    f = dji.sensor_facts("H30T", (1024, 1280), (1280, 1024))        # native 1280×1024
+    assert f["SuperResolution"] is False

@@ -221,3 +221,12 @@ def test_initial_intrinsics(shared_data):
     # M30T: 1280×1024 JPEG, 640×512 ThermalData: intrinsics are those of the array
     m30t = read_info(d / "thermal-parser" / "M30T" / "DJI_0001_R.JPG")["intrinsics"]
     assert (m30t["width"], m30t["height"], m30t["cx"]) == (640, 512, 319.5)
+
+
+def test_embedded_visible_photo(shared_data):
+    from thermogis.thermal import read_visible
+
+    d = shared_data / "thermal" / "thermal-parser"
+    rgb = read_visible(d / "FLIR_T640.jpg")
+    assert rgb.shape == (1944, 2592, 3) and rgb.dtype == np.uint8
+    assert read_visible(d / "M3T" / "DJI_0001_R.JPG") is None

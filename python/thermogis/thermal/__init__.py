@@ -22,7 +22,7 @@ from ..errors import FormatError, InputError
 from . import dji, fff, flir, jpeg, metadata, planck, tiff
 from .overrides import check
 
-__all__ = ["ThermalImage", "read_thermal", "read_info", "read_seq", "planck"]
+__all__ = ["ThermalImage", "read_thermal", "read_info", "read_seq", "read_visible", "planck"]
 
 JPEG_SUFFIXES = (".jpg", ".jpeg")
 TIFF_SUFFIXES = (".tif", ".tiff")
@@ -240,6 +240,35 @@ def read_seq(path: str | os.PathLike[str], emissivity: float | None = None,
         _finish_meta(meta)
         out.append(ThermalImage(t, raw, meta, params, path, "flir-seq"))
     return out
+
+
+def read_visible(path: str | os.PathLike[str]) -> np.ndarray | None:
+    """The visible photo a FLIR R-JPEG embeds (H×W×3 uint8 RGB), or None when it has none.
+
+    Its alignment to the thermal image is in ``meta`` (``Real2IR``, ``OffsetX/Y``, ``PiP*``).
+    """
+    import cv2
+
+    path = Path(path)
+    segs = jpeg.segments(_read_bytes(path), path)
+    blob = fff.flir_app1(segs)
+    if blob is None:
+        return None
+    f = fff.parse_fff(blob, path)
+    rec = f.record(fff.EMBEDDED_IMAGE)
+    if rec is None:
+        return None
+    img = f.payload(rec)[0x20:]
+    if not img.startswith(b"\xff\xd8\xff"):
+        return None
+    try:
+        bgr = cv2.imdecode(np.frombuffer(img, np.uint8), cv2.IMREAD_COLOR)
+    except cv2.error:
+        bgr = None
+    if bgr is None:
+        raise FormatError("the embedded visible photo cannot be decoded", path=path,
+                          fix="the file is damaged; copy it again from the camera")
+    return np.ascontiguousarray(bgr[:, :, ::-1])
 
 
 def _temperature_reader(path: Path) -> np.ndarray:
