@@ -40,12 +40,13 @@ THERMAL_DIMS: tuple[tuple[str, str, str], ...] = (
     ("thermal_range", "f4", "mean camera distance [m]"),
 )
 
-#: Class codes and their lookup names (DESIGN.md "Classes"; at most 15 characters).
+#: Class codes and their lookup names (DESIGN.md "Classes"; at most 15 characters; words are
+#: separated by spaces because some readers, laspy among them, drop other punctuation).
 CLASS_NAMES: dict[int, str] = {
-    1: "unclassified", 2: "ground", 3: "low_veg", 4: "medium_veg", 5: "high_veg",
-    6: "building", 7: "low_noise", 9: "water", 18: "high_noise",
-    64: "roof", 65: "facade", 66: "roof_equipment", 67: "glazing", 68: "ground_equip",
-    69: "vehicle", 70: "other_struct",
+    1: "unclassified", 2: "ground", 3: "low veg", 4: "medium veg", 5: "high veg",
+    6: "building", 7: "low noise", 9: "water", 18: "high noise",
+    64: "roof", 65: "facade", 66: "roof equipment", 67: "glazing", 68: "ground equip",
+    69: "vehicle", 70: "other struct",
 }
 
 

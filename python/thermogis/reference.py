@@ -2,7 +2,7 @@
 
 Small and readable rather than fast: the tests use it as an oracle for the Rust core on random
 scenes, and ``make bench`` as the baseline. It follows the same definitions (DESIGN.md §3):
-spacing = mean distance to the 4 nearest other points, PCA normals over 12 neighbours, square
+spacing = mean distance to the 4 nearest points at other positions, PCA normals over 12 neighbours, square
 splats of half-width round(spacing · f / depth / 2) (≤ 6 px), the distance behind the depth buffer
 measured along the pixel ray, bilinear sampling with a nearest-pixel fallback next to no-data.
 """
@@ -42,7 +42,11 @@ def undistort(s: Sensor, xd: np.ndarray, yd: np.ndarray, iterations: int = 30) -
 def spacing_normals(points: np.ndarray, tree: cKDTree, k: int = 12) -> tuple:
     """Local spacing and PCA normals, as the core computes them."""
     d, idx = tree.query(points, k=min(k, len(points)))
-    spacing = d[:, 1:5].mean(axis=1)
+    # mean of the 4 nearest distances to points at other positions (duplicates skipped)
+    distinct = d > 1e-6
+    rank = np.cumsum(distinct, axis=1)
+    use = distinct & (rank <= 4)
+    spacing = (d * use).sum(axis=1) / np.maximum(use.sum(axis=1), 1)
     nb = points[idx]
     centred = nb - nb.mean(axis=1, keepdims=True)
     cov = np.einsum("nki,nkj->nij", centred, centred)

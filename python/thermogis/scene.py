@@ -64,6 +64,19 @@ def sample_cloud(spacing: float) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(parts), np.concatenate(codes)
 
 
+def box_mesh() -> tuple[np.ndarray, np.ndarray]:
+    """The scene as a triangle mesh (local coordinates): ground square, box roof and walls."""
+    g = GROUND_HALF
+    v = [[-g, -g, 0], [g, -g, 0], [g, g, 0], [-g, g, 0]]
+    (x0, y0, _), (x1, y1, z1) = BOX_LO, BOX_HI
+    v += [[x0, y0, 0], [x1, y0, 0], [x1, y1, 0], [x0, y1, 0],
+          [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]]
+    f = [[0, 1, 2], [0, 2, 3], [8, 9, 10], [8, 10, 11]]
+    for a, b in ((4, 5), (5, 6), (6, 7), (7, 4)):
+        f += [[a, b, b + 4], [a, b + 4, a + 4]]
+    return np.array(v, dtype=np.float64), np.array(f, dtype=np.uint32)
+
+
 def look_at(center: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World→camera pose of a camera at ``center`` looking at ``target`` (image up ≈ world +z)."""
     fwd = target - center

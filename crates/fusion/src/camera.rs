@@ -131,7 +131,14 @@ impl Intrinsics {
             }
         }
         let (fx_, fy_) = self.distort(x, y);
-        ((fx_ - xd).abs() < 1e-10 && (fy_ - yd).abs() < 1e-10).then_some((x, y))
+        // A root beyond the model's fold (radial factor ≤ 0, or where the mapping stops being
+        // one-to-one) is no physical ray.
+        let r2 = x * x + y * y;
+        let radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));
+        let dr = self.k1 + r2 * (2.0 * self.k2 + 3.0 * r2 * self.k3);
+        let monotonic = radial + 2.0 * r2 * dr > 0.0;
+        let ok = (fx_ - xd).abs() < 1e-10 && (fy_ - yd).abs() < 1e-10 && radial > 0.0 && monotonic;
+        ok.then_some((x, y))
     }
 
     /// Normalised undistorted coordinates → pixel.

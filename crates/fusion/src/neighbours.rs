@@ -29,7 +29,10 @@ impl Neighbours {
     }
 }
 
-/// Per-point local spacing (mean distance to the 4 nearest other points) and, when `normals`
+/// Points closer than this (metres) count as duplicates.
+pub const DUPLICATE: f64 = 1e-6;
+
+/// Per-point local spacing (mean distance to the 4 nearest points at other positions) and, when `normals`
 /// is true, unit normals from PCA over the `k` nearest neighbours (sign arbitrary).
 pub fn spacing_and_normals(
     points: &[[f64; 3]],
@@ -37,12 +40,14 @@ pub fn spacing_and_normals(
     k: usize,
     normals: bool,
 ) -> (Vec<f32>, Option<Vec<Vector3<f64>>>) {
-    let k = k.max(5).min(points.len().max(1));
+    let k = k.max(8).min(points.len().max(1));
     let per_point: Vec<(f32, Vector3<f64>)> = points
         .par_iter()
         .map(|p| {
-            let nn = nb.knn(p, if normals { k } else { 5.min(k) });
-            let others: Vec<f64> = nn.iter().skip(1).take(4).map(|&(_, d)| d).collect();
+            let nn = nb.knn(p, k);
+            // Duplicates (distance 0) say nothing about the spacing: skip them.
+            let others: Vec<f64> =
+                nn.iter().map(|&(_, d)| d).filter(|&d| d > DUPLICATE).take(4).collect();
             let spacing = if others.is_empty() {
                 0.0
             } else {
