@@ -5,6 +5,9 @@
 * EMD (Rubner et al. 2000, unequal masses) between the SD histogram and the ideal histogram:
   all mass at SD = 0, add-one smoothing on every other bin (the seed's Eqs. 7–12), with the
   ground distance |i − j| · bin between bins.
+
+EMD here is Rubner's: the optimal transport cost divided by the total flow (the smaller mass).
+OpenCV's ``cv2.EMD`` finds the same flow but divides by the larger mass; the tests compare both.
 """
 
 from __future__ import annotations

@@ -1,0 +1,67 @@
+"""SAV, SD histogram and EMD on hand-made distributions, EMD cross-checked with cv2.EMD."""
+
+import cv2
+import numpy as np
+import pytest
+
+from thermogis import metrics
+
+
+def cv2_emd(p, q, bin_width=0.01):
+    """cv2.EMD rescaled to Rubner's normalisation.
+
+    OpenCV finds the same optimal flow but divides its cost by the *larger* total mass
+    (cv2.EMD of [1, 0] vs [0, 2] is 0.005 for a single unit moved 0.01); Rubner's EMD divides by
+    the total flow, i.e. the smaller mass.
+    """
+    pos = np.arange(len(p), dtype=np.float32) * bin_width
+    s1 = np.column_stack([p, pos]).astype(np.float32)
+    s2 = np.column_stack([q, pos]).astype(np.float32)
+    value = cv2.EMD(s1, s2, cv2.DIST_L1)[0]
+    return value * max(p.sum(), q.sum()) / min(p.sum(), q.sum())
+
+
+def test_opencv_normalises_by_the_larger_mass():
+    pos = np.zeros((2, 1), np.float32) + [[0.0], [0.01]]
+    one = np.column_stack([[1.0, 0.0], pos]).astype(np.float32)
+    two = np.column_stack([[0.0, 2.0], pos]).astype(np.float32)
+    assert cv2.EMD(one, two, cv2.DIST_L1)[0] == pytest.approx(0.005)
+    assert metrics.emd_1d(np.array([1.0, 0.0]), np.array([0.0, 2.0])) == pytest.approx(0.01)
+
+
+def test_sav_and_histogram_ignore_single_observations():
+    sd = np.array([0.0, 0.005, 0.015, 0.25, 9.0, np.nan], np.float32)
+    count = np.array([2, 3, 2, 5, 1, 0])
+    assert metrics.sav(sd, count) == pytest.approx((0.0 + 0.005 + 0.015 + 0.25) / 4)
+    h = metrics.sd_histogram(sd, count)
+    assert h.tolist()[:3] == [2, 1, 0] and h[25] == 1 and h.sum() == 4
+
+
+def test_ideal_histogram_is_add_one_smoothed():
+    q = metrics.ideal_histogram(5, 100.0)
+    assert q.tolist() == [100.0, 1.0, 1.0, 1.0, 1.0]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_emd_1d_matches_cv2_emd_with_unequal_masses(seed):
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(3, 60))
+    p = rng.integers(0, 50, k).astype(float)
+    q = rng.integers(0, 50, k).astype(float)
+    p[0] += 1
+    q[0] += 1
+    assert metrics.emd_1d(p, q) == pytest.approx(cv2_emd(p, q), rel=1e-4, abs=1e-7)
+
+
+def test_emd_against_the_ideal_on_known_cases():
+    # Everything at SD 0: nothing moves.
+    sd, count = np.zeros(100, np.float32), np.full(100, 3)
+    assert metrics.emd(sd, count) == 0.0
+    # 10 points in bin 3; the ideal has 10 at bin 0 and one add-one unit on bins 1, 2, 3:
+    # one point stays (0), one moves to bin 2 (0.01), one to bin 1 (0.02), seven to bin 0
+    # (7 · 0.03) → EMD = 0.24 / 10.
+    sd = np.full(10, 0.035, np.float32)
+    assert metrics.emd(sd, np.full(10, 2)) == pytest.approx(0.024)
+    h = metrics.sd_histogram(sd, np.full(10, 2))
+    assert metrics.emd_1d(h.astype(float), metrics.ideal_histogram(len(h), 10.0)) == pytest.approx(
+        cv2_emd(h.astype(float), metrics.ideal_histogram(len(h), 10.0)), rel=1e-5)
