@@ -144,6 +144,9 @@ impl Intrinsics {
     /// Normalised undistorted coordinates → pixel.
     #[inline]
     pub fn to_pixel(&self, x: f64, y: f64) -> (f64, f64) {
+        if self.is_pinhole() {
+            return (self.fx * x + self.cx, self.fy * y + self.cy);
+        }
         let (xd, yd) = self.distort(x, y);
         (self.fx * xd + self.cx, self.fy * yd + self.cy)
     }
@@ -199,7 +202,8 @@ impl Camera {
         if c.z <= 1e-9 {
             return None;
         }
-        let (x, y) = (c.x / c.z, c.y / c.z);
+        let iz = 1.0 / c.z;
+        let (x, y) = (c.x * iz, c.y * iz);
         let (u, v) = self.intr.to_pixel(x, y);
         Some(Projection { u, v, depth: c.z, x, y })
     }

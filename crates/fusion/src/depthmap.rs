@@ -3,6 +3,7 @@
 use nalgebra::Point3;
 
 use crate::camera::Camera;
+use crate::image::nearest_pixel;
 use crate::tiles::Tile;
 
 /// Largest splat half-width in pixels (bounds the cost of very near or very sparse points).
@@ -32,9 +33,10 @@ impl DepthMap {
         for (tile, _) in tiles.iter().zip(visible).filter(|(_, &v)| v) {
             for i in tile.start..tile.end {
                 let Some(pr) = cam.project(&Point3::from(points[i])) else { continue };
-                let half = ((splat_scale * f64::from(spacing[i]) * f / pr.depth) * 0.5).round() as i64;
+                // round-half-up of a non-negative number without a libm call
+                let half = ((splat_scale * f64::from(spacing[i]) * f / pr.depth) * 0.5 + 0.5) as i64;
                 let half = half.clamp(0, MAX_HALF);
-                let (cu, cv) = ((pr.u + 0.5).floor() as i64, (pr.v + 0.5).floor() as i64);
+                let (cu, cv) = (nearest_pixel(pr.u), nearest_pixel(pr.v));
                 if cu + half < 0 || cv + half < 0 || cu - half >= w as i64 || cv - half >= h as i64 {
                     continue;
                 }
@@ -57,8 +59,8 @@ impl DepthMap {
     /// Depth at the pixel containing (u, v); ∞ outside or where nothing was splatted.
     #[inline]
     pub fn at(&self, u: f64, v: f64) -> f32 {
-        let (x, y) = ((u + 0.5).floor(), (v + 0.5).floor());
-        if x < 0.0 || y < 0.0 || x >= self.width as f64 || y >= self.height as f64 {
+        let (x, y) = (nearest_pixel(u), nearest_pixel(v));
+        if x < 0 || y < 0 || x >= self.width as i64 || y >= self.height as i64 {
             return f32::INFINITY;
         }
         self.z[y as usize * self.width + x as usize]

@@ -62,6 +62,17 @@ impl Default for FusionOptions {
     }
 }
 
+/// `acos(x)` in degrees for 0 ≤ x ≤ 1, by Abramowitz & Stegun 4.4.46 (|error| ≤ 2e-8 rad).
+#[inline]
+pub fn acos_deg(x: f64) -> f64 {
+    const A: [f64; 8] = [
+        1.570_796_305_0, -0.214_598_801_3, 0.088_978_987_4, -0.050_174_304_3,
+        0.030_891_881_0, -0.017_088_125_6, 0.006_670_090_1, -0.001_262_491_1,
+    ];
+    let p = A.iter().rev().fold(0.0, |acc, &a| acc * x + a);
+    ((1.0 - x).max(0.0).sqrt() * p).to_degrees()
+}
+
 /// One thermal image with the pose of the camera that took it.
 #[derive(Clone, Copy)]
 pub struct Frame<'a> {
@@ -220,7 +231,7 @@ impl Fuser {
         let ray = c - Point3::from(self.points[i]);
         let range = ray.norm();
         let cos = (self.normals[i].dot(&ray) / range).abs().min(1.0);
-        let angle = cos.acos().to_degrees();
+        let angle = acos_deg(cos);
         if self.opts.max_incidence.is_some_and(|m| angle > m) || self.opts.max_range.is_some_and(|m| range > m) {
             return None;
         }
@@ -404,6 +415,14 @@ mod tests {
             let range = (p[0] * p[0] + p[1] * p[1] + 100.0).sqrt();
             assert!((f64::from(r.range[i]) - range).abs() < 1e-4);
             assert!((f64::from(r.angle[i]) - (10.0 / range).acos().to_degrees()).abs() < 1e-3);
+        }
+    }
+
+    #[test]
+    fn fast_acos_is_accurate() {
+        for i in 0..=1000 {
+            let x = f64::from(i) / 1000.0;
+            assert!((acos_deg(x) - x.acos().to_degrees()).abs() < 2e-6, "{x}");
         }
     }
 

@@ -1,5 +1,18 @@
 //! A borrowed temperature image (f32 °C, NaN = no data) and its sampling.
 
+/// `floor` as an integer without a libm call (inlined; exact for |x| < 2⁵³).
+#[inline(always)]
+pub fn floor_i64(x: f64) -> i64 {
+    let i = x as i64;
+    if (i as f64) > x { i - 1 } else { i }
+}
+
+/// Index of the pixel whose centre is nearest to `x` (pixel centres at integers).
+#[inline(always)]
+pub fn nearest_pixel(x: f64) -> i64 {
+    floor_i64(x + 0.5)
+}
+
 /// Row-major H×W view.
 #[derive(Clone, Copy)]
 pub struct ImageView<'a> {
@@ -24,8 +37,8 @@ impl<'a> ImageView<'a> {
         let hmax = (self.height - 1) as f64;
         let uc = u.clamp(0.0, wmax);
         let vc = v.clamp(0.0, hmax);
-        let x0 = uc.floor() as usize;
-        let y0 = vc.floor() as usize;
+        let x0 = uc as usize; // uc, vc ≥ 0: truncation is floor
+        let y0 = vc as usize;
         let x1 = (x0 + 1).min(self.width - 1);
         let y1 = (y0 + 1).min(self.height - 1);
         let fx = (uc - x0 as f64) as f32;
@@ -35,7 +48,7 @@ impl<'a> ImageView<'a> {
         if val.is_finite() {
             val
         } else {
-            self.at((uc + 0.5).floor().min(wmax) as usize, (vc + 0.5).floor().min(hmax) as usize)
+            self.at((uc + 0.5).min(wmax) as usize, (vc + 0.5).min(hmax) as usize)
         }
     }
 }

@@ -94,11 +94,14 @@ impl KdTree {
         if k == 0 {
             return Vec::new();
         }
-        let mut best: Vec<(u32, f64)> = Vec::with_capacity(k + 1);
+        // Sorted best list; insertion from the end (k is small).
+        let mut best: Vec<(u32, f64)> = vec![(u32::MAX, f64::INFINITY); k];
         let mut worst = f64::INFINITY;
-        let mut stack: Vec<(u32, f64)> = Vec::with_capacity(64);
-        stack.push((0, 0.0));
-        while let Some((n, bound)) = stack.pop() {
+        let mut stack: [(u32, f64); 64] = [(0, 0.0); 64];
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let (n, bound) = stack[top];
             if bound >= worst {
                 continue;
             }
@@ -106,23 +109,23 @@ impl KdTree {
             if node.axis == LEAF_AXIS {
                 for s in node.a..node.b {
                     let d = d2(&self.pts[s as usize], q);
-                    if best.len() < k || d < worst {
-                        let pos = best.partition_point(|&(_, bd)| bd <= d);
-                        best.insert(pos, (s, d));
-                        if best.len() > k {
-                            best.pop();
+                    if d < worst {
+                        let mut j = k - 1;
+                        while j > 0 && best[j - 1].1 > d {
+                            best[j] = best[j - 1];
+                            j -= 1;
                         }
-                        if best.len() == k {
-                            worst = best[k - 1].1;
-                        }
+                        best[j] = (s, d);
+                        worst = best[k - 1].1;
                     }
                 }
                 continue;
             }
             let diff = q[node.axis as usize] - node.split;
             let (near, far) = if diff < 0.0 { (node.a, node.b) } else { (node.b, node.a) };
-            stack.push((far, diff * diff));
-            stack.push((near, bound));
+            stack[top] = (far, diff * diff);
+            stack[top + 1] = (near, bound);
+            top += 2;
         }
         best.into_iter().map(|(s, d)| (self.ids[s as usize], d)).collect()
     }

@@ -1,0 +1,43 @@
+# thermogis — `make demo` runs the main job on the built-in simulated survey, `make test` runs
+# every test. Both set up the virtual environment (.venv) and build the Rust extension first.
+
+VENV    ?= .venv
+PY      := $(VENV)/bin/python
+PIP     := $(VENV)/bin/pip
+PYTHON3 ?= python3
+export PYO3_PYTHON := $(abspath $(PY))
+
+.PHONY: install demo test test-rust lint test-python bench clean
+
+$(PY):
+	$(PYTHON3) -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+
+# Build the extension in release mode into the package folder (editable install) with the
+# package's dependencies and the dev tools.
+install: $(PY)
+	$(PIP) install --quiet "maturin>=1.5,<2"
+	$(VENV)/bin/maturin develop --release --extras dev --quiet
+
+demo: install
+	$(VENV)/bin/thermogis demo --out demo_out
+
+test: install test-rust lint test-python
+
+test-rust:
+	cargo test --workspace --exclude fusion-py
+	cargo clippy --workspace --all-targets -- -D warnings
+
+lint:
+	$(VENV)/bin/ruff check python tests benchmarks
+	$(PY) -m mypy.stubtest thermogis._fusion
+
+test-python:
+	$(PY) -m pytest
+
+bench: install
+	$(PY) benchmarks/bench_fusion.py
+	$(PY) benchmarks/bench_thermal.py
+
+clean:
+	rm -rf target $(VENV) demo_out bench_out dist

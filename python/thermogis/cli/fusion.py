@@ -1,0 +1,73 @@
+"""``thermogis fuse``: thermal images onto a point cloud, written as LAS/LAZ."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import click
+
+from .progressbar import progress_bar
+
+
+def parse_distance(value: str) -> float | None:
+    """``--max-distance``: metres, or ``none`` for no threshold."""
+    if value.strip().lower() in ("none", "inf", "off"):
+        return None
+    try:
+        d = float(value)
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is not a number of metres or 'none'") from None
+    if d < 0:
+        raise click.BadParameter("must be ≥ 0")
+    return d
+
+
+@click.command("fuse")
+@click.option("--cloud", "cloud_path", required=True, type=click.Path(path_type=Path),
+              help="RGB point cloud (LAS, LAZ or PLY) in the cameras' CRS.")
+@click.option("--cameras", "cameras_path", required=True, type=click.Path(path_type=Path),
+              help="cameras.json with the posed thermal images.")
+@click.option("--out", "out_path", required=True, type=click.Path(path_type=Path),
+              help="Output LAS/LAZ (LAS 1.4 with thermal_* extra bytes).")
+@click.option("--method", type=click.Choice(["zbuffer", "ray"]), default="zbuffer",
+              show_default=True, help="zbuffer: project points; ray: the seed's pixel rays.")
+@click.option("--max-distance", default="0.3", show_default=True,
+              help="Largest point-to-surface distance in metres, or 'none'.")
+@click.option("--mesh", "mesh_path", type=click.Path(path_type=Path), default=None,
+              help="Triangle mesh (PLY) for the ray method; default: the cloud itself.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: str,
+                 max_distance: str, mesh_path: Path | None, quiet: bool) -> None:
+    """Fuse thermal images onto a point cloud (per point: mean, SD, count, min, max)."""
+    from .. import __version__
+    from ..atomic import refuse_overwrite
+    from ..cameras import read_cameras
+    from ..cloud import read_cloud, read_mesh, write_cloud
+    from ..fusion import fuse
+
+    distance = parse_distance(max_distance)
+    refuse_overwrite(out_path, [cloud_path, cameras_path])
+    cloud = read_cloud(cloud_path)
+    cameras = read_cameras(cameras_path)
+    mesh = read_mesh(mesh_path) if mesh_path is not None else None
+    with warnings.catch_warnings(record=True) as caught, progress_bar("fusing", quiet=quiet) as cb:
+        warnings.simplefilter("always")
+        result = fuse(cloud, cameras, method=method, max_distance=distance, progress=cb,
+                      mesh=mesh)
+    for w in caught:
+        click.echo(f"warning: {w.message}", err=True)
+    summary = {"software": f"thermogis {__version__}", "inputs": {
+        "cloud": str(cloud_path), "cameras": str(cameras_path),
+        "mesh": None if mesh_path is None else str(mesh_path)}, **result.summary()}
+    write_cloud(out_path, cloud, result, summary=summary)
+    s = result.summary()
+    click.echo(f"{out_path}: {s['points']} points, {s['observed']} observed "
+               f"({100 * s['coverage']:.1f} %), SAV {_fmt(s['sav'])} K, EMD {_fmt(s['emd'])} K")
+
+
+def _fmt(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:.4f}"
+
+
+commands = [fuse_command]
