@@ -1,0 +1,239 @@
+"""Calibration boards: pattern geometry, image loading and corner detection.
+
+A :class:`Board` describes a chessboard (``cols × rows`` *inner* corners, as OpenCV counts them)
+or an asymmetric circle grid (``cols`` circles per row, ``rows`` rows). Detection returns
+sub-pixel image points in the project's pixel convention (pixel (0, 0) is the centre of the
+top-left pixel, as in OpenCV).
+
+Thermal boards (a heated board, or a board with a tin-foil sheet so that solid and foil squares
+emit differently) rarely look like a printed board: the contrast is low, inverted, blurred and
+the image is small. :func:`detect` therefore tries a sequence of pre-processings when plain
+detection fails: robust-percentile 8-bit conversion, inversion, CLAHE and upscaling
+(:data:`ATTEMPTS`).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..errors import FormatError, InputError
+
+PATTERNS = ("chessboard", "circles")
+IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".pgm")
+
+# Pre-processings tried in turn: (name, invert, clahe, upscale factor).
+ATTEMPTS: tuple[tuple[str, bool, bool, int], ...] = (
+    ("plain", False, False, 1),
+    ("inverted", True, False, 1),
+    ("clahe", False, True, 1),
+    ("clahe+inverted", True, True, 1),
+    ("upscaled x2", False, True, 2),
+    ("upscaled x2+inverted", True, True, 2),
+)
+
+
+@dataclass(frozen=True)
+class Board:
+    """A calibration pattern.
+
+    Parameters
+    ----------
+    pattern
+        ``"chessboard"`` or ``"circles"`` (asymmetric circle grid).
+    cols, rows
+        Chessboard: inner corners per row and per column. Circles: circles per row, rows.
+    square
+        Chessboard: side of a square in metres. Circles: the row spacing; circles in a row are
+        ``2 · square`` apart and every other row is shifted by ``square`` (OpenCV's layout).
+    """
+
+    pattern: str
+    cols: int
+    rows: int
+    square: float
+
+    def __post_init__(self) -> None:
+        if self.pattern not in PATTERNS:
+            raise InputError(f"unknown pattern {self.pattern!r}",
+                             fix=f"use one of {', '.join(PATTERNS)}")
+        if self.cols < 2 or self.rows < 2:
+            raise InputError(f"a {self.cols}×{self.rows} pattern is too small",
+                             fix="give --cols and --rows of at least 2 (inner corners)")
+        if not self.square > 0:
+            raise InputError("the square size must be positive", fix="give --square in metres")
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """OpenCV's pattern size ``(cols, rows)``."""
+        return (self.cols, self.rows)
+
+    @property
+    def count(self) -> int:
+        """Number of points on the board."""
+        return self.cols * self.rows
+
+    def describe(self) -> str:
+        """E.g. ``9×6 chessboard``."""
+        return f"{self.cols}×{self.rows} {self.pattern}"
+
+    def object_points(self) -> np.ndarray:
+        """Board points (N, 3) in metres on the plane z = 0, in OpenCV's detection order."""
+        j, i = np.meshgrid(np.arange(self.cols), np.arange(self.rows))
+        i = i.ravel().astype(np.float64)
+        j = j.ravel().astype(np.float64)
+        if self.pattern == "chessboard":
+            x, y = j * self.square, i * self.square
+        else:
+            x, y = (2.0 * j + i % 2) * self.square, i * self.square
+        return np.column_stack([x, y, np.zeros_like(x)])
+
+
+@dataclass
+class Detection:
+    """Board points found in one image.
+
+    ``points`` are (N, 2) float64 pixels in :meth:`Board.object_points` order; ``method`` names
+    the pre-processing that found them (one of :data:`ATTEMPTS`).
+    """
+
+    points: np.ndarray
+    method: str
+
+
+def list_images(folder: str | os.PathLike[str]) -> list[Path]:
+    """Image files of a folder, in natural order (``img2`` before ``img10``)."""
+    import re
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError("not a folder", path=folder, fix="give the folder of board images")
+    files = [p for p in folder.iterdir()
+             if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES and not p.name.startswith(".")]
+    if not files:
+        raise InputError("no images in the folder", path=folder,
+                         fix=f"put {', '.join(IMAGE_SUFFIXES)} board images there")
+
+    def key(p: Path) -> list[object]:
+        return [int(s) if s.isdigit() else s.lower() for s in re.split(r"(\d+)", p.name)]
+
+    return sorted(files, key=key)
+
+
+def read_board_image(path: str | os.PathLike[str], *, thermal: bool = False) -> np.ndarray:
+    """Read a board image as one band: 8-bit grey, 16-bit counts or float temperatures.
+
+    With ``thermal=True`` the project's temperature readers (:mod:`thermogis.images`) are tried
+    first, so that radiometric images give temperatures rather than a palette rendering.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("image file not found", path=path, fix="check the folder")
+    if thermal:
+        from ..images import read_temperature
+
+        try:
+            return read_temperature(path)
+        except FormatError:
+            pass
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None:
+        if path.suffix.lower() in (".tif", ".tiff"):
+            import tifffile
+
+            try:
+                img = np.squeeze(tifffile.imread(path))
+            except (ValueError, OSError, KeyError, IndexError):
+                img = None
+        if img is None:
+            raise FormatError("not a readable image", path=path,
+                              fix="give JPEG, PNG or TIFF board images")
+    if img.ndim == 3:
+        if img.shape[2] == 4:
+            img = img[:, :, :3]
+        img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.shape[2] == 3 else img[:, :, 0]
+    return img
+
+
+def to_8bit(img: np.ndarray, low: float = 0.5, high: float = 99.5) -> np.ndarray:
+    """Scale an image to 8 bits between robust percentiles (NaN → the low value).
+
+    8-bit images are returned unchanged; 16-bit counts and float temperatures are stretched
+    so that the ``low``…``high`` percentile range fills 0…255 (outliers such as a hot lamp do
+    not flatten the board's contrast).
+    """
+    if img.dtype == np.uint8:
+        return img
+    a = img.astype(np.float64)
+    finite = np.isfinite(a)
+    if not finite.any():
+        return np.zeros(a.shape, np.uint8)
+    lo, hi = np.percentile(a[finite], [low, high])
+    if not hi > lo:
+        hi = lo + 1.0
+    a = np.where(finite, a, lo)
+    return np.clip((a - lo) * (255.0 / (hi - lo)), 0, 255).round().astype(np.uint8)
+
+
+def _corner_window(points: np.ndarray, board: Board) -> int:
+    """Half-size of the cornerSubPix window: a third of the smallest corner spacing, 2…11."""
+    grid = points.reshape(board.rows, board.cols, 2)
+    d = np.concatenate([np.linalg.norm(np.diff(grid, axis=0), axis=2).ravel(),
+                        np.linalg.norm(np.diff(grid, axis=1), axis=2).ravel()])
+    return int(np.clip(np.floor(d.min() / 3.0), 2, 11))
+
+
+def _find(gray: np.ndarray, board: Board) -> np.ndarray | None:
+    if board.pattern == "chessboard":
+        flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+        ok, pts = cv2.findChessboardCorners(gray, board.size, flags=flags)
+        if not ok:
+            return None
+        pts = pts.reshape(-1, 2).astype(np.float32)
+        win = _corner_window(pts.astype(np.float64), board)
+        crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-4)
+        pts = cv2.cornerSubPix(gray, pts.reshape(-1, 1, 2), (win, win), (-1, -1), crit)
+        return pts.reshape(-1, 2).astype(np.float64)
+    ok, pts = cv2.findCirclesGrid(gray, board.size, flags=cv2.CALIB_CB_ASYMMETRIC_GRID)
+    if not ok:
+        return None
+    return pts.reshape(-1, 2).astype(np.float64)
+
+
+def detect(img: np.ndarray, board: Board, *, thermal: bool | None = None) -> Detection | None:
+    """Find the board in an image; ``None`` when it is not (fully) visible.
+
+    Plain detection is tried first; for thermal images (``thermal=True``, or ``None`` and a
+    non-8-bit image) the pre-processings of :data:`ATTEMPTS` follow until one succeeds.
+    Upscaled detections are mapped back to the original pixel grid.
+    """
+    gray8 = to_8bit(img)
+    if thermal is None:
+        thermal = img.dtype != np.uint8
+    attempts = ATTEMPTS if thermal else ATTEMPTS[:1]
+    clahe = cv2.createCLAHE(clipLimit=3.0, tileGridSize=(8, 8))
+    for name, invert, use_clahe, scale in attempts:
+        g = gray8
+        if use_clahe:
+            g = clahe.apply(g)
+        if invert:
+            g = 255 - g
+        if scale != 1:
+            g = cv2.resize(g, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
+        pts = _find(g, board)
+        if pts is None:
+            continue
+        if scale != 1:
+            # cv2.resize aligns pixel centres: u_big + 0.5 = s · (u + 0.5)
+            pts = (pts + 0.5) / scale - 0.5
+        return Detection(points=pts, method=name)
+    return None
+
+
+def image_size(img: np.ndarray) -> tuple[int, int]:
+    """``(width, height)`` of an image array."""
+    return int(img.shape[1]), int(img.shape[0])
