@@ -9,7 +9,7 @@ Thermal boards (a heated board, or a board with a tin-foil sheet so that solid a
 emit differently) rarely look like a printed board: the contrast is low, inverted, blurred and
 the image is small. :func:`detect` therefore tries a sequence of pre-processings when plain
 detection fails: robust-percentile 8-bit conversion, inversion, CLAHE and upscaling
-(:data:`ATTEMPTS`).
+(:data:`STAGES`).
 """
 
 from __future__ import annotations
@@ -26,14 +26,13 @@ from ..errors import FormatError, InputError
 PATTERNS = ("chessboard", "circles")
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".pgm")
 
-# Pre-processings tried in turn: (name, invert, clahe, upscale factor).
-ATTEMPTS: tuple[tuple[str, bool, bool, int], ...] = (
-    ("plain", False, False, 1),
-    ("inverted", True, False, 1),
-    ("clahe", False, True, 1),
-    ("clahe+inverted", True, True, 1),
-    ("upscaled x2", False, True, 2),
-    ("upscaled x2+inverted", True, True, 2),
+# Pre-processing stages tried in turn for thermal images: (name, CLAHE, upscale factor). Each
+# stage is tried with both polarities (a foil board may look hot or cold); when both find the
+# board the better-fitting detection wins (see :func:`plane_residual`).
+STAGES: tuple[tuple[str, bool, int], ...] = (
+    ("plain", False, 1),
+    ("clahe", True, 1),
+    ("upscaled x2", True, 2),
 )
 
 
@@ -98,7 +97,7 @@ class Detection:
     """Board points found in one image.
 
     ``points`` are (N, 2) float64 pixels in :meth:`Board.object_points` order; ``method`` names
-    the pre-processing that found them (one of :data:`ATTEMPTS`).
+    the pre-processing that found them (see :data:`STAGES`).
     """
 
     points: np.ndarray
@@ -204,33 +203,49 @@ def _find(gray: np.ndarray, board: Board) -> np.ndarray | None:
     return pts.reshape(-1, 2).astype(np.float64)
 
 
+def plane_residual(points: np.ndarray, board: Board) -> float:
+    """RMS distance (px) of detected points from the best homography of the board plane.
+
+    A correct detection fits a homography to within lens distortion and noise; a grid shifted
+    onto the board's border (a wrong polarity guess) fits much worse.
+    """
+    H, _ = cv2.findHomography(board.object_points()[:, :2], points, 0)
+    if H is None:
+        return float("inf")
+    fit = cv2.perspectiveTransform(board.object_points()[None, :, :2], H)[0]
+    return float(np.sqrt(np.mean(np.sum((fit - points) ** 2, axis=1))))
+
+
 def detect(img: np.ndarray, board: Board, *, thermal: bool | None = None) -> Detection | None:
     """Find the board in an image; ``None`` when it is not (fully) visible.
 
-    Plain detection is tried first; for thermal images (``thermal=True``, or ``None`` and a
-    non-8-bit image) the pre-processings of :data:`ATTEMPTS` follow until one succeeds.
-    Upscaled detections are mapped back to the original pixel grid.
+    Visible images get plain detection. Thermal images (``thermal=True``, or ``None`` and a
+    non-8-bit image) go through the :data:`STAGES` until one finds the board, each with both
+    polarities; upscaled detections are mapped back to the original pixel grid.
     """
     gray8 = to_8bit(img)
     if thermal is None:
         thermal = img.dtype != np.uint8
-    attempts = ATTEMPTS if thermal else ATTEMPTS[:1]
+    if not thermal:
+        pts = _find(gray8, board)
+        return None if pts is None else Detection(points=pts, method="plain")
     clahe = cv2.createCLAHE(clipLimit=3.0, tileGridSize=(8, 8))
-    for name, invert, use_clahe, scale in attempts:
-        g = gray8
-        if use_clahe:
-            g = clahe.apply(g)
-        if invert:
-            g = 255 - g
+    for name, use_clahe, scale in STAGES:
+        g = clahe.apply(gray8) if use_clahe else gray8
         if scale != 1:
             g = cv2.resize(g, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
-        pts = _find(g, board)
-        if pts is None:
-            continue
-        if scale != 1:
-            # cv2.resize aligns pixel centres: u_big + 0.5 = s · (u + 0.5)
-            pts = (pts + 0.5) / scale - 0.5
-        return Detection(points=pts, method=name)
+        found = []
+        for invert in (False, True):
+            pts = _find(255 - g if invert else g, board)
+            if pts is None:
+                continue
+            if scale != 1:
+                # cv2.resize aligns pixel centres: u_big + 0.5 = s · (u + 0.5)
+                pts = (pts + 0.5) / scale - 0.5
+            found.append((plane_residual(pts, board), invert, pts))
+        if found:
+            _, invert, pts = min(found, key=lambda f: f[0])
+            return Detection(points=pts, method=name + ("+inverted" if invert else ""))
     return None
 
 

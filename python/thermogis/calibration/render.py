@@ -122,3 +122,40 @@ def look_at_pose(center: np.ndarray, target: np.ndarray, roll_deg: float = 0.0,
     R = Rz @ R
     rvec, _ = cv2.Rodrigues(R)
     return rvec.ravel(), -R @ center
+
+
+def board_views(board: Board, sensor: Sensor, count: int, rng: np.random.Generator, *,
+                distance: tuple[float, float] = (0.6, 1.2), reach: float = 0.75,
+                tilt_deg: float = 30.0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Board poses ``(rvec, tvec)`` whose whole board stays in view, spread over the image.
+
+    The board centre is aimed at points spread over ``reach`` of the half field of view, with
+    random tilts up to ``tilt_deg`` and rolls up to 20°; poses whose corners leave the image
+    (with a 3 % margin) are drawn again.
+    """
+    obj = board.object_points()
+    centre = obj.mean(axis=0)
+    w, h = sensor.width, sensor.height
+    poses: list[tuple[np.ndarray, np.ndarray]] = []
+    tries = 0
+    while len(poses) < count and tries < 200 * count:
+        tries += 1
+        k = len(poses)
+        # aim points on a spiral over the field of view
+        a = 2.4 * k
+        rad = reach * np.sqrt((k + 0.5) / count)
+        su, sv = rad * np.cos(a), rad * np.sin(a)
+        d = rng.uniform(*distance)
+        tilt = np.radians(rng.uniform(-tilt_deg, tilt_deg, 2))
+        # camera at distance d in front of the board centre, tilted, then panned
+        R, _ = cv2.Rodrigues(np.array([tilt[0], tilt[1], np.radians(rng.uniform(-20, 20))]))
+        t = np.array([su * d * (w / 2) / sensor.fx, sv * d * (h / 2) / sensor.fy, d])
+        tvec = t - R @ centre
+        rvec, _ = cv2.Rodrigues(R)
+        proj, _ = cv2.projectPoints(obj, rvec, tvec, sensor.K, sensor.dist)
+        p = proj.reshape(-1, 2)
+        m = 0.03
+        if (p[:, 0].min() > m * w and p[:, 0].max() < (1 - m) * w and p[:, 1].min() > m * h
+                and p[:, 1].max() < (1 - m) * h):
+            poses.append((rvec.ravel(), tvec))
+    return poses
