@@ -242,7 +242,9 @@ def calibrate_folder(
     folder: str | os.PathLike[str], board: Board, *, thermal: bool | None = None,
     progress: ProgressCallback | None = None, **options: Any,
 ) -> IntrinsicsResult:
-    """Detect the board in every image of ``folder`` and calibrate (options: :func:`calibrate_views`).
+    """Detect the board in every image of ``folder`` and calibrate.
+
+    Options are those of :func:`calibrate_views`.
 
     ``thermal=True`` reads radiometric images as temperatures and tries the thermal
     pre-processings; ``None`` decides per image (non-8-bit images count as thermal).

@@ -1,8 +1,9 @@
 """Calibration results in cameras.json, and thermal poses derived from RGB poses and the rig.
 
 ``sensor.json`` (from ``thermogis calibrate``) and ``rig.json`` (from ``thermogis
-calibrate-rig``) are cameras.json documents without images, so :func:`thermogis.cameras.read_cameras`
-reads them; ``rig.json`` also carries a ``registration`` object (the homography and the errors).
+calibrate-rig``) are cameras.json documents without images, so
+:func:`thermogis.cameras.read_cameras` reads them; ``rig.json`` also carries a
+``registration`` object (the homography and the errors).
 """
 
 from __future__ import annotations

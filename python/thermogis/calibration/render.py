@@ -1,8 +1,9 @@
 """Synthetic board images seen by a known camera, for tests and demonstrations.
 
 Each output pixel is supersampled: its sub-pixel positions are undistorted with OpenCV
-(``cv2.undistortPoints`` with tight criteria, the inverse of ``cv2.projectPoints``' Brown–Conrady model), the rays
-are intersected with the board plane z = 0 and the pattern's reflectance is averaged. Thermal
+(``cv2.undistortPoints`` with tight criteria, the inverse of ``cv2.projectPoints``'
+Brown–Conrady model), the rays are intersected with the board plane z = 0 and the pattern's
+reflectance is averaged. Thermal
 looks (low resolution, optics blur, noise, inverted contrast) are applied on top by
 :func:`thermal_look`.
 """
@@ -36,7 +37,8 @@ class BoardRenderer:
         uu, vv = np.meshgrid(u, v)
         pts = np.column_stack([uu.ravel(), vv.ravel()]).reshape(-1, 1, 2)
         crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10)
-        xy = cv2.undistortPoints(pts, self.sensor.K, self.sensor.dist, R=None, P=None, criteria=crit)
+        xy = cv2.undistortPoints(pts, self.sensor.K, self.sensor.dist, R=None, P=None,
+                                 criteria=crit)
         self._rays = xy.reshape(-1, 2)
 
     def reflectance(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
@@ -55,7 +57,8 @@ class BoardRenderer:
         else:
             pts = b.object_points()[:, :2]
             r = 0.5 * sq * 0.9
-            lo, hi = pts.min(0) - 2 * sq * (1 + self.margin), pts.max(0) + 2 * sq * (1 + self.margin)
+            pad = 2 * sq * (1 + self.margin)
+            lo, hi = pts.min(0) - pad, pts.max(0) + pad
             on = (X >= lo[0]) & (X < hi[0]) & (Y >= lo[1]) & (Y < hi[1])
             val = np.ones_like(X)
             for px, py in pts:

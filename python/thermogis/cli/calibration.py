@@ -1,0 +1,207 @@
+"""``thermogis calibrate``, ``calibrate-rig``, ``register-images`` and ``rig-poses``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..atomic import refuse_overwrite
+from .progressbar import progress_bar
+
+_board_options = [
+    click.option("--pattern", type=click.Choice(["chessboard", "circles"]), default="chessboard",
+                 show_default=True, help="Board type (circles = asymmetric circle grid)."),
+    click.option("--cols", type=int, required=True, help="Inner corners (or circles) per row."),
+    click.option("--rows", type=int, required=True, help="Inner corners per column (or rows)."),
+    click.option("--square", type=float, required=True, help="Square size in metres."),
+]
+
+
+def _board(f):  # noqa: ANN001, ANN202 - click decorator
+    for opt in reversed(_board_options):
+        f = opt(f)
+    return f
+
+
+def _echo_warnings(warnings: list[str]) -> None:
+    for w in warnings:
+        click.echo(f"warning: {w}", err=True)
+
+
+@click.command("calibrate")
+@click.option("--images", "images", type=click.Path(path_type=Path), required=True,
+              help="Folder of board images from one camera.")
+@_board
+@click.option("--out", type=click.Path(path_type=Path), required=True,
+              help="sensor.json to write (one sensor, cameras.json form).")
+@click.option("--name", default=None, help="Sensor name [rgb, or thermal with --thermal].")
+@click.option("--thermal/--visible", default=None,
+              help="Thermal images (temperature readers, thermal pre-processing) or visible; "
+                   "default: decided per image.")
+@click.option("--min-views", type=int, default=5, show_default=True,
+              help="Fewest usable views accepted.")
+@click.option("--fix-k3", is_flag=True, help="Hold k3 at 0 (few views, narrow lenses).")
+@click.option("--report", "report_dir", type=click.Path(path_type=Path), default=None,
+              help="Report folder [<out>.report beside --out].")
+@click.option("--cameras", type=click.Path(path_type=Path), default=None,
+              help="Also write the sensor into this cameras.json (updated in place).")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def calibrate_cmd(images: Path, pattern: str, cols: int, rows: int, square: float, out: Path,
+                  name: str | None, thermal: bool | None, min_views: int, fix_k3: bool,
+                  report_dir: Path | None, cameras: Path | None, quiet: bool) -> None:
+    """Calibrate one camera's intrinsics and distortion from board images."""
+    from ..calibration.boards import Board
+    from ..calibration.intrinsics import calibrate_folder
+    from ..calibration.posing import sensor_doc, write_json
+    from ..calibration.report import write_intrinsics_report
+
+    board = Board(pattern, cols, rows, square)
+    name = name or ("thermal" if thermal else "rgb")
+    with progress_bar("calibrating", quiet=quiet) as cb:
+        res = calibrate_folder(images, board, thermal=thermal, min_views=min_views,
+                               fix_k3=fix_k3, progress=cb)
+    write_json(out, sensor_doc(name, res.sensor))
+    rep = write_intrinsics_report(report_dir or out.with_suffix(".report"), res,
+                                  thermal=bool(thermal))
+    if cameras is not None:
+        _update_cameras(cameras, {name: res.sensor}, [])
+    _echo_warnings(res.warnings)
+    s = res.sensor
+    click.echo(f"{name}: {len(res.used)} of {len(res.views)} views, RMS {res.rms:.3f} px, "
+               f"fx {s.fx:.1f} fy {s.fy:.1f} cx {s.cx:.1f} cy {s.cy:.1f} k1 {s.k1:.4f} "
+               f"→ {out} (report: {rep})")
+
+
+def _update_cameras(path: Path, sensors: dict, rig: list) -> None:  # noqa: ANN001
+    from ..calibration.posing import update_cameras
+    from ..cameras import read_cameras, write_cameras
+
+    write_cameras(path, update_cameras(read_cameras(path), sensors=sensors, rig=rig))
+
+
+@click.command("calibrate-rig")
+@click.option("--rgb", type=click.Path(path_type=Path), required=True,
+              help="Folder of RGB board images.")
+@click.option("--thermal", type=click.Path(path_type=Path), required=True,
+              help="Folder of thermal board images (same names, or _W/_T style suffixes).")
+@_board
+@click.option("--rgb-sensor", type=click.Path(path_type=Path), default=None,
+              help="sensor.json of the RGB camera [calibrated from --rgb].")
+@click.option("--thermal-sensor", type=click.Path(path_type=Path), default=None,
+              help="sensor.json of the thermal camera [calibrated from --thermal].")
+@click.option("--rgb-name", default="rgb", show_default=True)
+@click.option("--thermal-name", default="thermal", show_default=True)
+@click.option("--min-pairs", type=int, default=3, show_default=True)
+@click.option("--out", type=click.Path(path_type=Path), required=True,
+              help="rig.json to write (both sensors, the rig, the homography).")
+@click.option("--report", "report_dir", type=click.Path(path_type=Path), default=None,
+              help="Report folder [<out>.report beside --out].")
+@click.option("--cameras", type=click.Path(path_type=Path), default=None,
+              help="Also write sensors and rig into this cameras.json (updated in place).")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def calibrate_rig_cmd(rgb: Path, thermal: Path, pattern: str, cols: int, rows: int,
+                      square: float, rgb_sensor: Path | None, thermal_sensor: Path | None,
+                      rgb_name: str, thermal_name: str, min_pairs: int, out: Path,
+                      report_dir: Path | None, cameras: Path | None, quiet: bool) -> None:
+    """Calibrate the thermal ⇐ RGB pose of a dual camera from synchronized board pairs."""
+    from ..calibration.boards import Board
+    from ..calibration.posing import read_sensor_file, write_json
+    from ..calibration.report import write_rig_report
+    from ..calibration.rig import calibrate_rig
+
+    board = Board(pattern, cols, rows, square)
+    rs = read_sensor_file(rgb_sensor)[1] if rgb_sensor else None
+    ts = read_sensor_file(thermal_sensor)[1] if thermal_sensor else None
+    with progress_bar("calibrating rig", quiet=quiet) as cb:
+        res = calibrate_rig(rgb, thermal, board, rgb_sensor=rs, thermal_sensor=ts,
+                            rgb_name=rgb_name, thermal_name=thermal_name, min_pairs=min_pairs,
+                            progress=cb)
+    write_json(out, res.to_cameras_doc())
+    rep = write_rig_report(report_dir or out.with_suffix(".report"), res)
+    if cameras is not None:
+        _update_cameras(cameras, {rgb_name: res.rgb, thermal_name: res.thermal}, [res.rig])
+    _echo_warnings(res.warnings)
+    d = res.to_dict()
+    click.echo(f"rig {thermal_name} ⇐ {rgb_name}: {len(res.used)} of {len(res.pairs)} pairs, "
+               f"baseline {1000 * d['baseline_m']:.1f} mm, rotation {d['rotation_deg']:.3f}°; "
+               f"registration error {res.rig_rms:.3f} px (rig), {res.homography_rms:.3f} px "
+               f"(homography) → {out} (report: {rep})")
+
+
+@click.command("register-images")
+@click.option("--rig", "rig_path", type=click.Path(path_type=Path), required=True,
+              help="rig.json from calibrate-rig.")
+@click.option("--rgb", type=click.Path(path_type=Path), required=True,
+              help="RGB image or folder.")
+@click.option("--thermal", type=click.Path(path_type=Path), required=True,
+              help="Thermal image or folder.")
+@click.option("--out", type=click.Path(path_type=Path), required=True, help="Output folder.")
+@click.option("--method", type=click.Choice(["rig", "homography"]), default="rig",
+              show_default=True)
+@click.option("--distance", type=float, default=None,
+              help="Scene distance in metres for --method rig [far field].")
+@click.option("--no-overlay", is_flag=True, help="Skip the inspection PNGs.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def register_images_cmd(rig_path: Path, rgb: Path, thermal: Path, out: Path, method: str,
+                        distance: float | None, no_overlay: bool, quiet: bool) -> None:
+    """Warp thermal images onto their RGB images: 4-band RGB+T TIFFs and overlays."""
+    import numpy as np
+
+    from ..calibration.posing import read_rig_file, the_rig
+    from ..calibration.register import register_pairs
+    from ..errors import FormatError
+
+    cams, reg = read_rig_file(rig_path)
+    rig = the_rig(cams, rig_path)
+    H = None
+    if method == "homography":
+        if "homography" not in reg:
+            raise FormatError("has no homography", path=rig_path, fix="use --method rig")
+        H = np.asarray(reg["homography"], dtype=np.float64)
+    refuse_overwrite(out, [rgb, thermal])
+    with progress_bar("registering", quiet=quiet) as cb:
+        written, warnings = register_pairs(
+            [rgb] if rgb.is_file() else rgb, [thermal] if thermal.is_file() else thermal, out,
+            cams.sensors[rig.from_sensor], cams.sensors[rig.sensor],
+            rig=rig if H is None else None, distance=distance, homography=H,
+            write_overlay=not no_overlay, progress=cb)
+    _echo_warnings(warnings)
+    click.echo(f"{len(written)} file(s) written to {out}")
+
+
+@click.command("rig-poses")
+@click.option("--cameras", type=click.Path(path_type=Path), required=True,
+              help="cameras.json with posed RGB images.")
+@click.option("--rig", "rig_path", type=click.Path(path_type=Path), required=True,
+              help="rig.json from calibrate-rig.")
+@click.option("--thermal", type=click.Path(path_type=Path), default=None,
+              help="Folder of thermal images to add [only re-pose listed ones].")
+@click.option("--out", type=click.Path(path_type=Path), required=True,
+              help="cameras.json to write (may be --cameras).")
+def rig_poses_cmd(cameras: Path, rig_path: Path, thermal: Path | None, out: Path) -> None:
+    """Derive every thermal image's pose from its RGB image's pose and the rig."""
+    from ..calibration.boards import list_images
+    from ..calibration.posing import derive_rig_poses, read_rig_file, the_rig, update_cameras
+    from ..cameras import read_cameras, write_cameras
+    from ..errors import InputError
+
+    if out.resolve().parent != cameras.resolve().parent:
+        raise InputError("the output must lie in the folder of --cameras", path=out,
+                         fix="image paths are relative to the json file: write it beside "
+                             "the input")
+    rc, _ = read_rig_file(rig_path)
+    rig = the_rig(rc, rig_path)
+    cams = read_cameras(cameras)
+    sensors = {k: rc.sensors[k] for k in (rig.sensor, rig.from_sensor)
+               if k == rig.sensor or k not in cams.sensors}
+    cams = update_cameras(cams, sensors=sensors, rig=[rig])
+    paths = list_images(thermal) if thermal else []
+    new, unmatched = derive_rig_poses(cams, rig, paths)
+    write_cameras(out, new)
+    _echo_warnings([f"no {rig.from_sensor} partner, left as it was: {n}" for n in unmatched])
+    n = sum(1 for im in new.images if im.sensor == rig.sensor)
+    click.echo(f"{n} {rig.sensor} image pose(s) derived through the rig → {out}")
+
+
+commands = [calibrate_cmd, calibrate_rig_cmd, register_images_cmd, rig_poses_cmd]
