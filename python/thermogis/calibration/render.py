@@ -60,9 +60,11 @@ class BoardRenderer:
             pad = 2 * sq * (1 + self.margin)
             lo, hi = pts.min(0) - pad, pts.max(0) + pad
             on = (X >= lo[0]) & (X < hi[0]) & (Y >= lo[1]) & (Y < hi[1])
-            val = np.ones_like(X)
-            for px, py in pts:
-                val[(X - px) ** 2 + (Y - py) ** 2 < r * r] = 0.0
+            # nearest circle: rows are sq apart and r < sq / 2, so only the nearest row counts
+            i = np.clip(np.round(Y / sq), 0, b.rows - 1)
+            j = np.clip(np.round((X - (i % 2) * sq) / (2 * sq)), 0, b.cols - 1)
+            cx, cy = (2 * j + i % 2) * sq, i * sq
+            val = np.where((X - cx) ** 2 + (Y - cy) ** 2 < r * r, 0.0, 1.0)
         return np.where(on, val, np.nan)
 
     def render(self, rvec: np.ndarray, tvec: np.ndarray, background: float = 0.45) -> np.ndarray:

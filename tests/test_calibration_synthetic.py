@@ -1,0 +1,346 @@
+"""Calibration, rig and registration on boards rendered with known cameras.
+
+The dual camera is FLIR Duo-like: RGB 960×768 and a thermal 640×512 camera with a similar field
+of view, 35 mm apart with a small rotation. Thermal boards are foil boards: low resolution,
+blurred, noisy and with the contrast inverted (printed-black squares hot, foil cold).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import tifffile
+from click.testing import CliRunner
+
+from thermogis.calibration.boards import Board, detect
+from thermogis.calibration.intrinsics import calibrate_views, detect_views
+from thermogis.calibration.posing import derive_rig_poses, read_rig_file, the_rig
+from thermogis.calibration.register import register_pairs, registration_maps, warp_thermal
+from thermogis.calibration.render import (
+    BoardRenderer,
+    board_views,
+    rgb_look,
+    thermal_look,
+)
+from thermogis.calibration.rig import (
+    Pair,
+    _align_order,
+    calibrate_rig,
+    calibrate_rig_views,
+    pair_images,
+    pair_key,
+)
+from thermogis.cameras import (
+    CameraSet,
+    ImageEntry,
+    RigEntry,
+    Sensor,
+    read_cameras,
+    rotation_angle_deg,
+    write_cameras,
+)
+from thermogis.errors import InputError
+
+BOARD = Board("chessboard", 9, 6, 0.04)
+RGB = Sensor(960, 768, 1150.0, 1152.0, 484.0, 380.0, -0.12, 0.08, 0.0005, -0.0003, 0.0)
+THERMAL = Sensor(640, 512, 770.0, 771.0, 322.0, 254.0, -0.05, 0.02, 0.0, 0.0, 0.0)
+RIG = RigEntry("thermal", "rgb", cv2.Rodrigues(np.radians([0.4, -0.3, 0.2]))[0],
+               np.array([0.035, 0.004, -0.002]))
+
+
+def rgb_pose(rvec_t, tvec_t):
+    """RGB pose of a board seen by the thermal camera at (rvec_t, tvec_t): the rig inverted."""
+    Rt, _ = cv2.Rodrigues(rvec_t)
+    return RIG.R.T @ Rt, RIG.R.T @ (tvec_t - RIG.t)
+
+
+@pytest.fixture(scope="module")
+def renderers():
+    return BoardRenderer(RGB, BOARD), BoardRenderer(THERMAL, BOARD)
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory, renderers):
+    """18 synchronized pairs written as RGB PNGs (``NNNN_W.png``) and °C TIFFs (``NNNN_T.tif``)."""
+    root = tmp_path_factory.mktemp("rig")
+    (root / "rgb").mkdir()
+    (root / "thermal").mkdir()
+    rng = np.random.default_rng(1)
+    rr, rt = renderers
+    poses = board_views(BOARD, THERMAL, 18, rng, distance=(0.45, 0.9), tilt_deg=40, reach=0.7)
+    truth = {}
+    for i, (rvec, tvec) in enumerate(poses):
+        Rg, tg = rgb_pose(rvec, tvec)
+        rgb = rgb_look(rr.render(cv2.Rodrigues(Rg)[0].ravel(), tg), rng)
+        th = thermal_look(rt.render(rvec, tvec), rng)
+        cv2.imwrite(str(root / "rgb" / f"{i:04d}_W.png"), rgb)
+        tifffile.imwrite(root / "thermal" / f"{i:04d}_T.tif", th)
+        truth[f"{i:04d}"] = (Rg, tg, rvec, tvec)
+    return root, truth
+
+
+@pytest.fixture(scope="module")
+def detected(scene):
+    root, _ = scene
+    rgb = detect_views(sorted((root / "rgb").iterdir()), BOARD, thermal=False)
+    th = detect_views(sorted((root / "thermal").iterdir()), BOARD, thermal=True)
+    return rgb, th
+
+
+@pytest.fixture(scope="module")
+def intrinsics(detected):
+    rgb, th = copy.deepcopy(detected)
+    return calibrate_views(rgb, BOARD), calibrate_views(th, BOARD)
+
+
+@pytest.fixture(scope="module")
+def rig_result(detected, intrinsics):
+    rgb, th = copy.deepcopy(detected)
+    pairs = [Pair(a.name[:4], a, b) for a, b in zip(rgb, th, strict=True)]
+    return calibrate_rig_views(pairs, BOARD, intrinsics[0].sensor, intrinsics[1].sensor)
+
+
+def true_points(sensor, R, t, board=BOARD):
+    rvec = cv2.Rodrigues(np.asarray(R))[0] if np.shape(R) == (3, 3) else R
+    proj, _ = cv2.projectPoints(board.object_points(), rvec, t, sensor.K, sensor.dist)
+    return proj.reshape(-1, 2)
+
+
+def test_thermal_boards_need_and_get_preprocessing(scene, detected):
+    _, truth = scene
+    rgb, th = detected
+    assert sum(v.detection is not None for v in th) >= 16
+    methods = {v.detection.method for v in th if v.detection is not None}
+    assert any("inverted" in m for m in methods)
+    for a, b in zip(rgb, th, strict=True):
+        Rg, tg, rvec, tvec = truth[a.name[:4]]
+        if b.detection is not None:
+            pts = b.detection.points
+            ref = true_points(THERMAL, rvec, tvec)
+            if a.detection is not None:
+                pts = _align_order(a.detection.points, pts, BOARD)
+            else:  # no RGB partner to orient by: compare either order
+                if np.abs(pts[::-1] - ref).max() < np.abs(pts - ref).max():
+                    pts = pts[::-1]
+            assert np.abs(pts - ref).max() < 0.6, b.name
+        if a.detection is not None:
+            assert np.abs(a.detection.points - true_points(RGB, Rg, tg)).max() < 0.6, a.name
+
+
+def test_plain_8bit_detection_fails_on_thermal(scene):
+    root, _ = scene
+    th = tifffile.imread(root / "thermal" / "0000_T.tif")
+    assert detect(th, BOARD, thermal=True) is not None
+    from thermogis.calibration.boards import to_8bit
+
+    g = to_8bit(th)
+    assert g.dtype == np.uint8 and g.min() == 0 and g.max() == 255
+    # a naive linear scaling of the float image to 8 bits (°C as grey levels) loses the board
+    naive = np.clip(th, 0, 255).astype(np.uint8)
+    assert detect(naive, BOARD, thermal=False) is None
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_intrinsics_recovered(intrinsics, which):
+    res = intrinsics[which]
+    true = (RGB, THERMAL)[which]
+    for k in ("fx", "fy", "cx", "cy"):
+        assert getattr(res.sensor, k) == pytest.approx(getattr(true, k), rel=0.005), k
+    assert res.sensor.k1 == pytest.approx(true.k1, abs=0.02)
+    assert res.rms < 0.2
+
+
+def test_rig_pose_recovered(rig_result):
+    res = rig_result
+    assert np.abs(res.rig.t - RIG.t).max() < 1e-3
+    assert rotation_angle_deg(res.rig.R, RIG.R) < 0.05
+    assert res.rig.sensor == "thermal" and res.rig.from_sensor == "rgb"
+    assert res.rig_rms < 0.3
+    # one homography cannot hold for boards 0.45 … 0.9 m away with a 35 mm baseline
+    assert res.homography_rms > 3 * res.rig_rms
+    used = res.used
+    assert len(used) >= 14
+    assert all(p.rig_rms is not None and p.homography_rms is not None for p in used)
+    assert any("not found" in w for w in res.warnings)  # boards outside one camera's frame
+
+
+def test_derived_thermal_poses_reproject_board_corners(scene, rig_result, intrinsics):
+    root, truth = scene
+    cams = CameraSet(sensors={"rgb": intrinsics[0].sensor, "thermal": intrinsics[1].sensor},
+                     images=[], rig={}, root=root)
+    for key, (Rg, tg, _, _) in truth.items():
+        cams.images.append(ImageEntry(id=key, sensor="rgb", path=f"rgb/{key}_W.png", R=Rg, t=tg))
+    new, unmatched = derive_rig_poses(cams, rig_result.rig,
+                                      sorted((root / "thermal").iterdir()))
+    assert unmatched == []
+    th = [im for im in new.images if im.sensor == "thermal"]
+    assert len(th) == len(truth)
+    worst = 0.0
+    for im in th:
+        key = im.path.split("/")[1][:4]
+        _, _, rvec, tvec = truth[key]
+        assert im.path == f"thermal/{key}_T.tif"
+        got = true_points(intrinsics[1].sensor, im.R, im.t)
+        ref = true_points(THERMAL, rvec, tvec)
+        worst = max(worst, float(np.sqrt(np.mean(np.sum((got - ref) ** 2, axis=1)))))
+    assert worst < 0.5
+
+
+def test_unsynchronized_pairs_rejected(detected, intrinsics):
+    rgb, th = copy.deepcopy(detected)
+    pairs = [Pair(a.name[:4], a, b) for a, b in zip(rgb, th, strict=True)]
+    ok = [p for p in pairs if p.rgb.detection is not None and p.thermal.detection is not None]
+    # the thermal camera fired while the board moved: swap two pairs' thermal frames
+    ok[0].thermal, ok[1].thermal = ok[1].thermal, ok[0].thermal
+    res = calibrate_rig_views(pairs, BOARD, intrinsics[0].sensor, intrinsics[1].sensor)
+    assert ok[0].status == "outlier" and ok[1].status == "outlier"
+    assert any(ok[0].key in w and "rejected" in w for w in res.warnings)
+    assert np.abs(res.rig.t - RIG.t).max() < 1e-3
+
+
+def test_rig_bad_input(detected, intrinsics):
+    rgb, th = copy.deepcopy(detected)
+    pairs = [Pair(a.name[:4], a, b) for a, b in zip(rgb, th, strict=True)]
+    pairs[2].thermal.size = (320, 256)
+    res = calibrate_rig_views(pairs, BOARD, intrinsics[0].sensor, intrinsics[1].sensor)
+    assert pairs[2].status == "wrong size"
+    assert any("320" not in w and "sizes differ" in w and pairs[2].key in w
+               for w in res.warnings)
+    with pytest.raises(InputError, match="at least 40 are needed"):
+        calibrate_rig_views(pairs, BOARD, intrinsics[0].sensor, intrinsics[1].sensor,
+                            min_pairs=40)
+
+
+def test_pairing_by_name():
+    assert pair_key("DJI_0001_T.JPG") == pair_key("DJI_0001_W.JPG") == "dji_0001"
+    assert pair_key("board-12-thermal.tif") == pair_key("board-12-rgb.png") == "board-12"
+    assert pair_key("calibration") == "calibration"
+    rgb = [Path(f"r/{n}") for n in ("a_W.jpg", "b_W.jpg", "c_W.jpg")]
+    th = [Path(f"t/{n}") for n in ("a_T.tif", "c_T.tif", "d_T.tif")]
+    pairs, lone_rgb, lone_th = pair_images(rgb, th)
+    assert [k for k, _, _ in pairs] == ["a", "c"]
+    assert lone_rgb == [Path("r/b_W.jpg")] and lone_th == [Path("t/d_T.tif")]
+    with pytest.raises(InputError, match="same name"):
+        pair_images([Path("x_W.jpg"), Path("x_V.jpg")], th)
+
+
+def test_calibrate_rig_from_folders_lists_unmatched(scene, intrinsics, tmp_path):
+    root, _ = scene
+    # a partial copy: five thermal frames, one without an RGB partner
+    th = tmp_path / "thermal"
+    th.mkdir()
+    for p in sorted((root / "thermal").iterdir())[:5]:
+        (th / p.name).symlink_to(p)
+    (th / "9999_T.tif").symlink_to(root / "thermal" / "0000_T.tif")
+    res = calibrate_rig(root / "rgb", th, BOARD, rgb_sensor=intrinsics[0].sensor,
+                        thermal_sensor=intrinsics[1].sensor)
+    assert any("without a thermal partner" in w and "0017_W.png" in w for w in res.warnings)
+    assert any("without an RGB partner: 9999_T.tif" in w for w in res.warnings)
+    assert len(res.pairs) == 5
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "zzz_T.tif").symlink_to(root / "thermal" / "0000_T.tif")
+    with pytest.raises(InputError, match="none of the 18 RGB images has a thermal partner"):
+        calibrate_rig(root / "rgb", other, BOARD)
+
+
+def test_register_fronto_parallel_board(tmp_path, renderers):
+    """Warping through the rig at the right distance puts the thermal board on the RGB board."""
+    rng = np.random.default_rng(7)
+    d = 0.8
+    centre = BOARD.object_points().mean(axis=0)
+    Rg = np.eye(3)
+    tg = np.array([0.0, 0.0, d]) - centre  # board facing the RGB camera at depth d
+    Rt, tt = RIG.R @ Rg, RIG.R @ tg + RIG.t
+    rgb = rgb_look(renderers[0].render(np.zeros(3), tg), rng)
+    th = thermal_look(renderers[1].render(cv2.Rodrigues(Rt)[0].ravel(), tt), rng)
+    ref = detect(rgb, BOARD).points
+    warped = warp_thermal(th, registration_maps(RGB, THERMAL, rig=RIG, distance=d))
+    assert np.isnan(warped).any() and np.isfinite(warped).mean() > 0.5
+    got = detect(np.nan_to_num(warped, nan=float(np.nanmean(warped))), BOARD, thermal=True)
+    pts = _align_order(ref, got.points, BOARD)
+    err = np.linalg.norm(pts - ref, axis=1)  # RGB pixels (1.5 × finer than thermal ones)
+    assert np.sqrt(np.mean(err ** 2)) < 0.5 and err.max() < 1.0
+    # far-field registration ignores the 35 mm baseline: off by about f·b/d
+    far = warp_thermal(th, registration_maps(RGB, THERMAL, rig=RIG, distance=None))
+    gf = detect(np.nan_to_num(far, nan=float(np.nanmean(far))), BOARD, thermal=True)
+    shift = np.median(_align_order(ref, gf.points, BOARD) - ref, axis=0)
+    assert abs(shift[0]) == pytest.approx(RGB.fx * 0.035 / d, rel=0.15)
+    # the 4-band RGB+T file
+    (tmp_path / "r").mkdir()
+    (tmp_path / "t").mkdir()
+    cv2.imwrite(str(tmp_path / "r" / "p_W.png"), cv2.cvtColor(rgb, cv2.COLOR_GRAY2BGR))
+    tifffile.imwrite(tmp_path / "t" / "p_T.tif", th)
+    written, warnings = register_pairs(tmp_path / "r", tmp_path / "t", tmp_path / "out", RGB,
+                                       THERMAL, rig=RIG, distance=d)
+    assert warnings == []
+    assert [p.name for p in written] == ["p_W.rgbt.tif", "p_W.overlay.png"]
+    stack = tifffile.imread(written[0])
+    assert stack.shape == (768, 960, 4) and stack.dtype == np.float32
+    assert np.array_equal(stack[:, :, 0], rgb.astype(np.float32))
+    np.testing.assert_array_equal(stack[:, :, 3], warped)
+
+
+def test_circle_grid(tmp_path):
+    board = Board("circles", 4, 11, 0.02)
+    rng = np.random.default_rng(3)
+    poses = board_views(board, RGB, 2, rng, distance=(0.5, 0.6), tilt_deg=20, reach=0.3)
+    r = BoardRenderer(RGB, board, supersample=2)
+    for rvec, tvec in poses:
+        img = rgb_look(r.render(rvec, tvec), rng)
+        det = detect(img, board)
+        assert det is not None
+        assert np.abs(det.points - true_points(RGB, rvec, tvec, board)).max() < 0.5
+        # inverted (thermal-like) circles are found through the pre-processing
+        th = thermal_look(r.render(rvec, tvec), rng)
+        dt = detect(th, board, thermal=True)
+        assert dt is not None
+        assert np.abs(dt.points - true_points(RGB, rvec, tvec, board)).max() < 0.5
+
+
+def test_cli_rig_poses_and_register(scene, intrinsics, tmp_path):
+    from thermogis.calibration.posing import sensor_doc, write_json
+    from thermogis.cli import main
+
+    root, truth = scene
+    write_json(tmp_path / "rgb.json", sensor_doc("rgb", intrinsics[0].sensor))
+    write_json(tmp_path / "th.json", sensor_doc("thermal", intrinsics[1].sensor))
+    run = CliRunner().invoke
+    r = run(main, ["calibrate-rig", "--rgb", str(root / "rgb"), "--thermal", str(root / "thermal"),
+                   "--cols", "9", "--rows", "6", "--square", "0.04", "--rgb-sensor",
+                   str(tmp_path / "rgb.json"), "--thermal-sensor", str(tmp_path / "th.json"),
+                   "--out", str(tmp_path / "rig.json"), "--quiet"])
+    assert r.exit_code == 0, r.output
+    cams, reg = read_rig_file(tmp_path / "rig.json")
+    rig = the_rig(cams)
+    assert np.abs(rig.t - RIG.t).max() < 1e-3
+    assert reg["rig_rms_px"] < reg["homography_rms_px"]
+    report = json.loads((tmp_path / "rig.report" / "report.json").read_text())
+    assert report["pairs_used"] >= 14
+    assert (tmp_path / "rig.report" / "corners.png").is_file()
+    # cameras.json with the RGB poses → thermal poses through the rig
+    cset = CameraSet(sensors={"rgb": intrinsics[0].sensor}, images=[], root=root)
+    for key, (Rg, tg, _, _) in truth.items():
+        cset.images.append(ImageEntry(id=key, sensor="rgb", path=f"rgb/{key}_W.png", R=Rg, t=tg))
+    write_cameras(root / "cameras.json", cset)
+    r = run(main, ["rig-poses", "--cameras", str(root / "cameras.json"), "--rig",
+                   str(tmp_path / "rig.json"), "--thermal", str(root / "thermal"), "--out",
+                   str(root / "cameras.json")])
+    assert r.exit_code == 0, r.output
+    new = read_cameras(root / "cameras.json")
+    assert set(new.sensors) == {"rgb", "thermal"} and "thermal" in new.rig
+    th = {im.id: im for im in new.images if im.sensor == "thermal"}
+    _, _, rvec, tvec = truth["0003"]
+    got = true_points(new.sensors["thermal"], th["0003_thermal"].R, th["0003_thermal"].t)
+    assert np.abs(got - true_points(THERMAL, rvec, tvec)).max() < 0.5
+    r = run(main, ["register-images", "--rig", str(tmp_path / "rig.json"), "--rgb",
+                   str(root / "rgb" / "0003_W.png"), "--thermal",
+                   str(root / "thermal" / "0003_T.tif"), "--out", str(tmp_path / "reg"),
+                   "--method", "homography", "--quiet"])
+    assert r.exit_code == 0, r.output
+    assert tifffile.imread(tmp_path / "reg" / "0003_W.rgbt.tif").shape == (768, 960, 4)
