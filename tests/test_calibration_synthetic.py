@@ -29,7 +29,7 @@ from thermogis.calibration.render import (
 )
 from thermogis.calibration.rig import (
     Pair,
-    _align_order,
+    align_order,
     calibrate_rig,
     calibrate_rig_views,
     pair_images,
@@ -123,7 +123,7 @@ def test_thermal_boards_need_and_get_preprocessing(scene, detected):
             pts = b.detection.points
             ref = true_points(THERMAL, rvec, tvec)
             if a.detection is not None:
-                pts = _align_order(a.detection.points, pts, BOARD)
+                pts = align_order(a.detection.points, pts, BOARD)
             else:  # no RGB partner to orient by: compare either order
                 if np.abs(pts[::-1] - ref).max() < np.abs(pts - ref).max():
                     pts = pts[::-1]
@@ -263,13 +263,13 @@ def test_register_fronto_parallel_board(tmp_path, renderers):
     warped = warp_thermal(th, registration_maps(RGB, THERMAL, rig=RIG, distance=d))
     assert np.isnan(warped).any() and np.isfinite(warped).mean() > 0.5
     got = detect(np.nan_to_num(warped, nan=float(np.nanmean(warped))), BOARD, thermal=True)
-    pts = _align_order(ref, got.points, BOARD)
+    pts = align_order(ref, got.points, BOARD)
     err = np.linalg.norm(pts - ref, axis=1)  # RGB pixels (1.5 × finer than thermal ones)
     assert np.sqrt(np.mean(err ** 2)) < 0.5 and err.max() < 1.0
     # far-field registration ignores the 35 mm baseline: off by about f·b/d
     far = warp_thermal(th, registration_maps(RGB, THERMAL, rig=RIG, distance=None))
     gf = detect(np.nan_to_num(far, nan=float(np.nanmean(far))), BOARD, thermal=True)
-    shift = np.median(_align_order(ref, gf.points, BOARD) - ref, axis=0)
+    shift = np.median(align_order(ref, gf.points, BOARD) - ref, axis=0)
     assert abs(shift[0]) == pytest.approx(RGB.fx * 0.035 / d, rel=0.15)
     # the 4-band RGB+T file
     (tmp_path / "r").mkdir()

@@ -82,9 +82,9 @@ class Board:
 
     def object_points(self) -> np.ndarray:
         """Board points (N, 3) in metres on the plane z = 0, in OpenCV's detection order."""
-        j, i = np.meshgrid(np.arange(self.cols), np.arange(self.rows))
-        i = i.ravel().astype(np.float64)
-        j = j.ravel().astype(np.float64)
+        jj, ii = np.meshgrid(np.arange(self.cols), np.arange(self.rows))
+        i = ii.ravel().astype(np.float64)
+        j = jj.ravel().astype(np.float64)
         if self.pattern == "chessboard":
             x, y = j * self.square, i * self.square
         else:

@@ -206,7 +206,7 @@ def calibrate_views(
             fix="take more views of the whole board (check --cols/--rows count inner corners)")
     obj = board.object_points()
     flags = cv2.CALIB_FIX_K3 if fix_k3 else 0
-    rejected = []
+    rejected: list[View] = []
     while True:
         report(progress, 0.1 + 0.8 * len(rejected) / max(len(views), 1),
                f"calibrating from {len(good)} views")

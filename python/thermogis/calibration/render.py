@@ -86,7 +86,7 @@ class BoardRenderer:
 def rgb_look(reflectance: np.ndarray, rng: np.random.Generator, *, blur: float = 0.5,
              noise: float = 2.0) -> np.ndarray:
     """An 8-bit camera image: slight blur and sensor noise (in grey levels)."""
-    img = 20.0 + 215.0 * reflectance
+    img: np.ndarray = 20.0 + 215.0 * reflectance.astype(np.float64)
     if blur > 0:
         img = cv2.GaussianBlur(img, (0, 0), blur)
     img = img + rng.normal(0.0, noise, img.shape)
@@ -100,7 +100,7 @@ def thermal_look(reflectance: np.ndarray, rng: np.random.Generator, *, hot: floa
     The contrast is inverted with respect to the visible image (white foil reflects the cold
     sky, the solid board emits), the optics blur the edges and the noise is NETD-like.
     """
-    img = cold + (hot - cold) * (1.0 - reflectance.astype(np.float64))
+    img: np.ndarray = cold + (hot - cold) * (1.0 - reflectance.astype(np.float64))
     if blur > 0:
         img = cv2.GaussianBlur(img, (0, 0), blur)
     img = img + rng.normal(0.0, noise, img.shape)

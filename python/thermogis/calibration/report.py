@@ -13,20 +13,23 @@ import numpy as np
 from ..atomic import atomic_dir
 from .boards import Board, read_board_image, to_8bit
 from .intrinsics import IntrinsicsResult, View
-from .rig import RigResult
+from .rig import RigResult, align_order
 
 
-def _corner_image(view: View, board: Board, thermal: bool, width: int = 480) -> np.ndarray | None:
+def _corner_image(view: View, board: Board, thermal: bool, width: int = 480,
+                  points: np.ndarray | None = None, label: str | None = None) -> np.ndarray | None:
     if view.path is None or view.detection is None:
         return None
+    points = view.detection.points if points is None else points
     img = to_8bit(read_board_image(view.path, thermal=thermal))
     bgr = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
-    cv2.drawChessboardCorners(bgr, board.size, view.detection.points.astype(np.float32)
-                              .reshape(-1, 1, 2), True)
+    cv2.drawChessboardCorners(bgr, board.size, points.astype(np.float32).reshape(-1, 1, 2),
+                              True)
     scale = width / bgr.shape[1]
     bgr = cv2.resize(bgr, (width, max(1, round(bgr.shape[0] * scale))),
                      interpolation=cv2.INTER_AREA)
-    label = f"{view.name} {view.status}" + ("" if view.rms is None else f" {view.rms:.2f} px")
+    if label is None:
+        label = f"{view.name} {view.status}" + ("" if view.rms is None else f" {view.rms:.2f} px")
     cv2.putText(bgr, label, (6, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 255, 255), 1,
                 cv2.LINE_AA)
     return bgr
@@ -47,11 +50,11 @@ def _montage(rows: list[list[np.ndarray]]) -> np.ndarray:
 
 
 def _markdown(title: str, d: dict[str, Any], rows: list[dict[str, Any]], keys: list[str],
-              lines: list[str]) -> str:
+              lines: list[str], section: str = "Views") -> str:
     md = [f"# {title}", "", *lines, ""]
     if d.get("warnings"):
         md += ["## Warnings", ""] + [f"- {w}" for w in d["warnings"]] + [""]
-    md += ["## Views", "", "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    md += [f"## {section}", "", "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     for r in rows:
         md.append("| " + " | ".join("" if r.get(k) is None else str(r.get(k)) for k in keys)
                   + " |")
@@ -92,11 +95,16 @@ def write_rig_report(folder: str | os.PathLike[str], result: RigResult, *,
              f"- stereo calibration RMS: {result.stereo_rms:.3f} px"]
     md = _markdown("Rig calibration", d, d["pairs"],
                    ["key", "rgb", "thermal", "status", "rig_rms_px", "homography_rms_px",
-                    "board_distance_m"], lines)
+                    "board_distance_m"], lines, section="Pairs")
     rows = []
     for p in result.used[:max_pairs]:
-        a = _corner_image(p.rgb, result.board, False)
-        b = _corner_image(p.thermal, result.board, True)
+        assert p.rgb.detection is not None and p.thermal.detection is not None
+        a = _corner_image(p.rgb, result.board, False, label=f"{p.rgb.name}")
+        b = _corner_image(p.thermal, result.board, True,
+                          points=align_order(p.rgb.detection.points, p.thermal.detection.points,
+                                              result.board),
+                          label=f"{p.thermal.name}: rig {p.rig_rms:.2f} px, "
+                                f"homography {p.homography_rms:.2f} px")
         if a is not None and b is not None:
             rows.append([a, b])
     return _write(folder, d, md, rows)

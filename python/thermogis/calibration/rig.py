@@ -149,7 +149,7 @@ class RigResult:
                 "intrinsics": {k: v.to_dict() for k, v in self.intrinsics.items()}}
 
 
-def _align_order(rgb_pts: np.ndarray, th_pts: np.ndarray, board: Board) -> np.ndarray:
+def align_order(rgb_pts: np.ndarray, th_pts: np.ndarray, board: Board) -> np.ndarray:
     """Thermal points in the RGB detection's order.
 
     A chessboard with an even × odd square count looks the same turned by 180° with its colours
@@ -251,7 +251,7 @@ def calibrate_rig_views(
     while True:
         report(progress, 0.2, f"stereo calibration from {len(good)} pairs")
         rgb_pts = [p.rgb.detection.points for p in good]  # type: ignore[union-attr]
-        th_pts = [_align_order(a, p.thermal.detection.points, board)  # type: ignore[union-attr]
+        th_pts = [align_order(a, p.thermal.detection.points, board)  # type: ignore[union-attr]
                   for a, p in zip(rgb_pts, good, strict=True)]
         stereo_rms, _, _, _, _, R, T, _, _ = cv2.stereoCalibrate(
             [obj.astype(np.float32)] * len(good),

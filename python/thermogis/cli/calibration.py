@@ -42,6 +42,9 @@ def _echo_warnings(warnings: list[str]) -> None:
 @click.option("--min-views", type=int, default=5, show_default=True,
               help="Fewest usable views accepted.")
 @click.option("--fix-k3", is_flag=True, help="Hold k3 at 0 (few views, narrow lenses).")
+@click.option("--size", default=None, metavar="WxH",
+              help="Image size to calibrate for; images of other sizes are left out "
+                   "[the most common size].")
 @click.option("--report", "report_dir", type=click.Path(path_type=Path), default=None,
               help="Report folder [<out>.report beside --out].")
 @click.option("--cameras", type=click.Path(path_type=Path), default=None,
@@ -49,7 +52,8 @@ def _echo_warnings(warnings: list[str]) -> None:
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def calibrate_cmd(images: Path, pattern: str, cols: int, rows: int, square: float, out: Path,
                   name: str | None, thermal: bool | None, min_views: int, fix_k3: bool,
-                  report_dir: Path | None, cameras: Path | None, quiet: bool) -> None:
+                  size: str | None, report_dir: Path | None, cameras: Path | None,
+                  quiet: bool) -> None:
     """Calibrate one camera's intrinsics and distortion from board images."""
     from ..calibration.boards import Board
     from ..calibration.intrinsics import calibrate_folder
@@ -58,9 +62,10 @@ def calibrate_cmd(images: Path, pattern: str, cols: int, rows: int, square: floa
 
     board = Board(pattern, cols, rows, square)
     name = name or ("thermal" if thermal else "rgb")
+    wh = _parse_size(size) if size else None
     with progress_bar("calibrating", quiet=quiet) as cb:
         res = calibrate_folder(images, board, thermal=thermal, min_views=min_views,
-                               fix_k3=fix_k3, progress=cb)
+                               fix_k3=fix_k3, size=wh, progress=cb)
     write_json(out, sensor_doc(name, res.sensor))
     rep = write_intrinsics_report(report_dir or out.with_suffix(".report"), res,
                                   thermal=bool(thermal))
@@ -71,6 +76,17 @@ def calibrate_cmd(images: Path, pattern: str, cols: int, rows: int, square: floa
     click.echo(f"{name}: {len(res.used)} of {len(res.views)} views, RMS {res.rms:.3f} px, "
                f"fx {s.fx:.1f} fy {s.fy:.1f} cx {s.cx:.1f} cy {s.cy:.1f} k1 {s.k1:.4f} "
                f"→ {out} (report: {rep})")
+
+
+def _parse_size(text: str) -> tuple[int, int]:
+    from ..errors import InputError
+
+    try:
+        w, h = (int(v) for v in text.lower().replace("×", "x").split("x"))
+    except ValueError:
+        raise InputError(f"--size {text!r} is not WIDTHxHEIGHT",
+                         fix="write e.g. 1280x720") from None
+    return w, h
 
 
 def _update_cameras(path: Path, sensors: dict, rig: list) -> None:  # noqa: ANN001
