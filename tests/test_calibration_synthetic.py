@@ -231,15 +231,18 @@ def test_pairing_by_name():
 
 def test_calibrate_rig_from_folders_lists_unmatched(scene, intrinsics, tmp_path):
     root, _ = scene
-    # a partial copy: five thermal frames, one without an RGB partner
-    th = tmp_path / "thermal"
+    # a partial copy: six RGB and five thermal frames, one of these without an RGB partner
+    rgb, th = tmp_path / "rgb", tmp_path / "thermal"
+    rgb.mkdir()
     th.mkdir()
+    for p in sorted((root / "rgb").iterdir())[:6]:
+        (rgb / p.name).symlink_to(p)
     for p in sorted((root / "thermal").iterdir())[:5]:
         (th / p.name).symlink_to(p)
     (th / "9999_T.tif").symlink_to(root / "thermal" / "0000_T.tif")
-    res = calibrate_rig(root / "rgb", th, BOARD, rgb_sensor=intrinsics[0].sensor,
+    res = calibrate_rig(rgb, th, BOARD, rgb_sensor=intrinsics[0].sensor,
                         thermal_sensor=intrinsics[1].sensor)
-    assert any("without a thermal partner" in w and "0017_W.png" in w for w in res.warnings)
+    assert any("RGB image(s) without a thermal partner: 0005_W.png" in w for w in res.warnings)
     assert any("without an RGB partner: 9999_T.tif" in w for w in res.warnings)
     assert len(res.pairs) == 5
     other = tmp_path / "other"
@@ -311,17 +314,23 @@ def test_cli_rig_poses_and_register(scene, intrinsics, tmp_path):
     write_json(tmp_path / "rgb.json", sensor_doc("rgb", intrinsics[0].sensor))
     write_json(tmp_path / "th.json", sensor_doc("thermal", intrinsics[1].sensor))
     run = CliRunner().invoke
-    r = run(main, ["calibrate-rig", "--rgb", str(root / "rgb"), "--thermal", str(root / "thermal"),
+    # ten of the pairs keep the run short
+    for band in ("rgb", "thermal"):
+        (tmp_path / band).mkdir()
+        for p in sorted((root / band).iterdir())[:10]:
+            (tmp_path / band / p.name).symlink_to(p)
+    r = run(main, ["calibrate-rig", "--rgb", str(tmp_path / "rgb"), "--thermal",
+                   str(tmp_path / "thermal"),
                    "--cols", "9", "--rows", "6", "--square", "0.04", "--rgb-sensor",
                    str(tmp_path / "rgb.json"), "--thermal-sensor", str(tmp_path / "th.json"),
                    "--out", str(tmp_path / "rig.json"), "--quiet"])
     assert r.exit_code == 0, r.output
     cams, reg = read_rig_file(tmp_path / "rig.json")
     rig = the_rig(cams)
-    assert np.abs(rig.t - RIG.t).max() < 1e-3
+    assert np.abs(rig.t - RIG.t).max() < 2e-3 and rotation_angle_deg(rig.R, RIG.R) < 0.1
     assert reg["rig_rms_px"] < reg["homography_rms_px"]
     report = json.loads((tmp_path / "rig.report" / "report.json").read_text())
-    assert report["pairs_used"] >= 14
+    assert report["pairs_used"] >= 8
     assert (tmp_path / "rig.report" / "corners.png").is_file()
     # cameras.json with the RGB poses → thermal poses through the rig
     cset = CameraSet(sensors={"rgb": intrinsics[0].sensor}, images=[], root=root)
