@@ -34,6 +34,7 @@ from thermogis.calibration.rig import (
     calibrate_rig_views,
     pair_images,
     pair_key,
+    rgb_board_pose,
 )
 from thermogis.cameras import (
     CameraSet,
@@ -66,13 +67,13 @@ def renderers():
 
 @pytest.fixture(scope="module")
 def scene(tmp_path_factory, renderers):
-    """18 synchronized pairs written as RGB PNGs (``NNNN_W.png``) and °C TIFFs (``NNNN_T.tif``)."""
+    """28 synchronized pairs written as RGB PNGs (``NNNN_W.png``) and °C TIFFs (``NNNN_T.tif``)."""
     root = tmp_path_factory.mktemp("rig")
     (root / "rgb").mkdir()
     (root / "thermal").mkdir()
     rng = np.random.default_rng(1)
     rr, rt = renderers
-    poses = board_views(BOARD, THERMAL, 18, rng, distance=(0.45, 0.9), tilt_deg=40, reach=0.7)
+    poses = board_views(BOARD, THERMAL, 28, rng, distance=(0.45, 0.9), tilt_deg=40, reach=0.7)
     truth = {}
     for i, (rvec, tvec) in enumerate(poses):
         Rg, tg = rgb_pose(rvec, tvec)
@@ -114,7 +115,7 @@ def true_points(sensor, R, t, board=BOARD):
 def test_thermal_boards_need_and_get_preprocessing(scene, detected):
     _, truth = scene
     rgb, th = detected
-    assert sum(v.detection is not None for v in th) >= 16
+    assert sum(v.detection is not None for v in th) >= 26
     methods = {v.detection.method for v in th if v.detection is not None}
     assert any("inverted" in m for m in methods)
     for a, b in zip(rgb, th, strict=True):
@@ -164,22 +165,30 @@ def test_rig_pose_recovered(rig_result):
     # one homography cannot hold for boards 0.45 … 0.9 m away with a 35 mm baseline
     assert res.homography_rms > 3 * res.rig_rms
     used = res.used
-    assert len(used) >= 14
+    assert len(used) >= 22
     assert all(p.rig_rms is not None and p.homography_rms is not None for p in used)
     assert any("not found" in w for w in res.warnings)  # boards outside one camera's frame
 
 
-def test_derived_thermal_poses_reproject_board_corners(scene, rig_result, intrinsics):
+def rgb_image_poses(detected, intrinsics):
+    """The RGB images' poses in the board frame, as the RGB images alone give them (PnP)."""
+    return {v.name[:4]: rgb_board_pose(BOARD.object_points(), v.detection.points,
+                                       intrinsics[0].sensor)
+            for v in detected[0] if v.detection is not None}
+
+
+def test_derived_thermal_poses_reproject_board_corners(scene, detected, rig_result, intrinsics):
     root, truth = scene
     cams = CameraSet(sensors={"rgb": intrinsics[0].sensor, "thermal": intrinsics[1].sensor},
                      images=[], rig={}, root=root)
-    for key, (Rg, tg, _, _) in truth.items():
-        cams.images.append(ImageEntry(id=key, sensor="rgb", path=f"rgb/{key}_W.png", R=Rg, t=tg))
+    poses = rgb_image_poses(detected, intrinsics)
+    for key, (R, t) in poses.items():
+        cams.images.append(ImageEntry(id=key, sensor="rgb", path=f"rgb/{key}_W.png", R=R, t=t))
     new, unmatched = derive_rig_poses(cams, rig_result.rig,
                                       sorted((root / "thermal").iterdir()))
-    assert unmatched == []
+    assert sorted(unmatched) == sorted(f"{k}_T.tif" for k in truth if k not in poses)
     th = [im for im in new.images if im.sensor == "thermal"]
-    assert len(th) == len(truth)
+    assert len(th) == len(poses) >= 22
     worst = 0.0
     for im in th:
         key = im.path.split("/")[1][:4]
@@ -248,7 +257,7 @@ def test_calibrate_rig_from_folders_lists_unmatched(scene, intrinsics, tmp_path)
     other = tmp_path / "other"
     other.mkdir()
     (other / "zzz_T.tif").symlink_to(root / "thermal" / "0000_T.tif")
-    with pytest.raises(InputError, match="none of the 18 RGB images has a thermal partner"):
+    with pytest.raises(InputError, match="none of the 28 RGB images has a thermal partner"):
         calibrate_rig(root / "rgb", other, BOARD)
 
 
@@ -306,7 +315,7 @@ def test_circle_grid(tmp_path):
         assert np.abs(dt.points - true_points(RGB, rvec, tvec, board)).max() < 0.5
 
 
-def test_cli_rig_poses_and_register(scene, intrinsics, tmp_path):
+def test_cli_rig_poses_and_register(scene, detected, intrinsics, tmp_path):
     from thermogis.calibration.posing import sensor_doc, write_json
     from thermogis.cli import main
 
@@ -334,8 +343,8 @@ def test_cli_rig_poses_and_register(scene, intrinsics, tmp_path):
     assert (tmp_path / "rig.report" / "corners.png").is_file()
     # cameras.json with the RGB poses → thermal poses through the rig
     cset = CameraSet(sensors={"rgb": intrinsics[0].sensor}, images=[], root=root)
-    for key, (Rg, tg, _, _) in truth.items():
-        cset.images.append(ImageEntry(id=key, sensor="rgb", path=f"rgb/{key}_W.png", R=Rg, t=tg))
+    for key, (R, t) in rgb_image_poses(detected, intrinsics).items():
+        cset.images.append(ImageEntry(id=key, sensor="rgb", path=f"rgb/{key}_W.png", R=R, t=t))
     write_cameras(root / "cameras.json", cset)
     r = run(main, ["rig-poses", "--cameras", str(root / "cameras.json"), "--rig",
                    str(tmp_path / "rig.json"), "--thermal", str(root / "thermal"), "--out",
@@ -353,3 +362,44 @@ def test_cli_rig_poses_and_register(scene, intrinsics, tmp_path):
                    "--method", "homography", "--quiet"])
     assert r.exit_code == 0, r.output
     assert tifffile.imread(tmp_path / "reg" / "0003_W.rgbt.tif").shape == (768, 960, 4)
+
+
+def test_small_low_contrast_board_found_by_upscaling():
+    """5–6 px squares, 3 K contrast: plain detection fails, the ×2 upscaled stage finds it."""
+    from thermogis.calibration.boards import to_8bit
+    from thermogis.calibration.render import look_at_pose
+
+    small = Sensor(320, 256, 385.0, 385.0, 160.0, 128.0)
+    r = BoardRenderer(small, BOARD)
+    centre = BOARD.object_points().mean(axis=0)
+    rvec, tvec = look_at_pose(centre + np.array([0.05, 0.03, -2.6]), centre, 5.0)
+    th = thermal_look(r.render(rvec, tvec), np.random.default_rng(0), hot=24.0, cold=21.0,
+                      blur=1.0, noise=0.1)
+    g = to_8bit(th)
+    assert detect(g, BOARD, thermal=False) is None and detect(255 - g, BOARD,
+                                                               thermal=False) is None
+    det = detect(th, BOARD, thermal=True)
+    assert det is not None and det.method.startswith("upscaled")
+    ref = true_points(small, rvec, tvec)
+    pts = det.points if np.abs(det.points - ref).max() < np.abs(det.points[::-1] - ref).max() \
+        else det.points[::-1]
+    assert np.abs(pts - ref).max() < 0.6  # refined on the original pixels
+
+
+def test_hot_spot_does_not_hide_the_board(scene):
+    """Robust percentiles: a 300 °C lamp in view must not flatten the board's contrast."""
+    root, _ = scene
+    th = tifffile.imread(root / "thermal" / "0001_T.tif")
+    th[5:25, 5:25] = 300.0
+    th[-6:-1, -6:-1] = -40.0
+    th[30:34, 30:34] = np.nan
+    from thermogis.calibration.boards import to_8bit
+
+    g = to_8bit(th)
+    # hot (31 °C) and foil (19 °C) squares keep nearly the full 8-bit range; min-max scaling
+    # would squeeze them into (31 − 19) / 340 of it, about 9 grey levels
+    board = (th > 18.0) & (th < 32.0)
+    assert np.percentile(g[board & (th > 28.0)], 50) > 230
+    assert np.percentile(g[board & (th < 22.0)], 50) < 25
+    assert g[7, 7] == 255 and g[-3, -3] == 0 and g[31, 31] == 0
+    assert detect(th, BOARD, thermal=True) is not None

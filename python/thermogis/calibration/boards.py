@@ -24,6 +24,7 @@ import numpy as np
 from ..errors import FormatError, InputError
 
 PATTERNS = ("chessboard", "circles")
+WINDOW_FRACTION = 0.6  # cornerSubPix half-window ÷ smallest corner spacing (tuned on renders)
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".pgm")
 
 # Pre-processing stages tried in turn for thermal images: (name, CLAHE, upscale factor). Each
@@ -179,24 +180,30 @@ def to_8bit(img: np.ndarray, low: float = 0.5, high: float = 99.5) -> np.ndarray
 
 
 def _corner_window(points: np.ndarray, board: Board) -> int:
-    """Half-size of the cornerSubPix window: a third of the smallest corner spacing, 2…11."""
+    """Half-size of the cornerSubPix window: a fraction of the smallest corner spacing, 2…11."""
     grid = points.reshape(board.rows, board.cols, 2)
     d = np.concatenate([np.linalg.norm(np.diff(grid, axis=0), axis=2).ravel(),
                         np.linalg.norm(np.diff(grid, axis=1), axis=2).ravel()])
-    return int(np.clip(np.floor(d.min() / 3.0), 2, 11))
+    return int(np.clip(np.round(d.min() * WINDOW_FRACTION), 2, 11))
 
 
-def _find(gray: np.ndarray, board: Board) -> np.ndarray | None:
+def refine_corners(gray: np.ndarray, points: np.ndarray, board: Board) -> np.ndarray:
+    """Sub-pixel chessboard corners (``cv2.cornerSubPix``) with a window fitted to the spacing."""
+    win = _corner_window(points, board)
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-4)
+    pts = cv2.cornerSubPix(gray, points.astype(np.float32).reshape(-1, 1, 2), (win, win),
+                           (-1, -1), crit)
+    return pts.reshape(-1, 2).astype(np.float64)
+
+
+def _find(gray: np.ndarray, board: Board, *, refine: bool = True) -> np.ndarray | None:
     if board.pattern == "chessboard":
         flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
         ok, pts = cv2.findChessboardCorners(gray, board.size, flags=flags)
         if not ok:
             return None
-        pts = pts.reshape(-1, 2).astype(np.float32)
-        win = _corner_window(pts.astype(np.float64), board)
-        crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-4)
-        pts = cv2.cornerSubPix(gray, pts.reshape(-1, 1, 2), (win, win), (-1, -1), crit)
-        return pts.reshape(-1, 2).astype(np.float64)
+        pts = pts.reshape(-1, 2).astype(np.float64)
+        return refine_corners(gray, pts, board) if refine else pts
     ok, pts = cv2.findCirclesGrid(gray, board.size, flags=cv2.CALIB_CB_ASYMMETRIC_GRID)
     if not ok:
         return None
@@ -236,12 +243,16 @@ def detect(img: np.ndarray, board: Board, *, thermal: bool | None = None) -> Det
             g = cv2.resize(g, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
         found = []
         for invert in (False, True):
-            pts = _find(255 - g if invert else g, board)
+            pts = _find(255 - g if invert else g, board, refine=scale == 1)
             if pts is None:
                 continue
             if scale != 1:
-                # cv2.resize aligns pixel centres: u_big + 0.5 = s · (u + 0.5)
+                # cv2.resize aligns pixel centres: u_big + 0.5 = s · (u + 0.5); the corners
+                # are refined on the original pixels (the interpolated ones bias cornerSubPix)
                 pts = (pts + 0.5) / scale - 0.5
+                if board.pattern == "chessboard":
+                    base = clahe.apply(gray8) if use_clahe else gray8
+                    pts = refine_corners(255 - base if invert else base, pts, board)
             found.append((plane_residual(pts, board), invert, pts))
         if found:
             _, invert, pts = min(found, key=lambda f: f[0])
