@@ -164,6 +164,13 @@ def test_rig_pose_recovered(rig_result):
     assert res.rig_rms < 0.3
     # one homography cannot hold for boards 0.45 … 0.9 m away with a 35 mm baseline
     assert res.homography_rms > 3 * res.rig_rms
+    # the far-field homography is the true rotation's: K_t R K_rgb⁻¹
+    Hf = THERMAL.K @ RIG.R @ np.linalg.inv(RGB.K)
+    probe = np.array([[100.0, 80.0], [480.0, 384.0], [900.0, 700.0]])
+    from thermogis.calibration.rig import apply_homography
+
+    assert np.abs(apply_homography(res.far_homography(), probe)
+                  - apply_homography(Hf / Hf[2, 2], probe)).max() < 1.0
     used = res.used
     assert len(used) >= 22
     assert all(p.rig_rms is not None and p.homography_rms is not None for p in used)
@@ -322,6 +329,7 @@ def test_cli_rig_poses_and_register(scene, detected, intrinsics, tmp_path):
     root, truth = scene
     write_json(tmp_path / "rgb.json", sensor_doc("rgb", intrinsics[0].sensor))
     write_json(tmp_path / "th.json", sensor_doc("thermal", intrinsics[1].sensor))
+    write_cameras(tmp_path / "c.json", CameraSet(sensors={"other": RGB}, images=[]))
     run = CliRunner().invoke
     # ten of the pairs keep the run short
     for band in ("rgb", "thermal"):
@@ -332,9 +340,16 @@ def test_cli_rig_poses_and_register(scene, detected, intrinsics, tmp_path):
                    str(tmp_path / "thermal"),
                    "--cols", "9", "--rows", "6", "--square", "0.04", "--rgb-sensor",
                    str(tmp_path / "rgb.json"), "--thermal-sensor", str(tmp_path / "th.json"),
-                   "--out", str(tmp_path / "rig.json"), "--quiet"])
+                   "--out", str(tmp_path / "rig.json"), "--cameras", str(tmp_path / "c.json"),
+                   "--quiet"])
     assert r.exit_code == 0, r.output
+    # --cameras wrote both sensors and the rig into the existing cameras.json
+    written = read_cameras(tmp_path / "c.json")
+    assert set(written.sensors) == {"rgb", "thermal", "other"}
+    assert written.sensors["thermal"] == intrinsics[1].sensor
+    assert written.rig["thermal"].from_sensor == "rgb"
     cams, reg = read_rig_file(tmp_path / "rig.json")
+    assert np.allclose(cams.rig["thermal"].t, written.rig["thermal"].t)
     rig = the_rig(cams)
     assert np.abs(rig.t - RIG.t).max() < 2e-3 and rotation_angle_deg(rig.R, RIG.R) < 0.1
     assert reg["rig_rms_px"] < reg["homography_rms_px"]

@@ -118,6 +118,15 @@ class RigResult:
         """The pairs the rig rests on."""
         return [p for p in self.pairs if p.status == "used"]
 
+    def far_homography(self) -> np.ndarray:
+        """The rig's homography at infinity, ``K_thermal · R · K_rgb⁻¹`` (no parallax).
+
+        Maps undistorted RGB pixels to undistorted thermal pixels for scene points far compared
+        with the baseline: the far-field alternative to the board-fitted :attr:`homography`.
+        """
+        H = self.thermal.K @ self.rig.R @ np.linalg.inv(self.rgb.K)
+        return H / H[2, 2]
+
     def to_cameras_doc(self) -> dict[str, Any]:
         """A cameras.json document (no images) holding both sensors, the rig and the homography."""
         from ..cameras import FORMAT, VERSION
@@ -129,6 +138,7 @@ class RigResult:
                 "images": [],
                 "registration": {
                     "homography": self.homography.tolist(),
+                    "homography_far": self.far_homography().tolist(),
                     "homography_maps": f"undistorted {self.rig.from_sensor} pixels to "
                                        f"undistorted {self.rig.sensor} pixels",
                     "rig_rms_px": round(self.rig_rms, 4),
