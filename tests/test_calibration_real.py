@@ -154,3 +154,30 @@ def test_cli_no_board_is_one_line_error(tmp_path):
     assert line.startswith("error: ") and "only 0 of 3 images" in line
     assert "at least 5 are needed" in line
     assert not (tmp_path / "s.json").exists()
+
+
+def test_large_images_are_searched_downscaled(folder, views):
+    from thermogis.calibration.boards import detect, read_board_image
+
+    img = read_board_image(folder / "calibration2.jpg")
+    big = cv2.resize(img, None, fx=3, fy=3, interpolation=cv2.INTER_CUBIC)  # 3840×2160
+    det = detect(big, BOARD)
+    assert det is not None and det.method == "downscaled"
+    native = next(v for v in views if v.name == "calibration2.jpg").detection.points
+    # refined on the full-size pixels: the same corners, three times as far out
+    assert np.abs((det.points + 0.5) / 3 - 0.5 - native).max() < 0.3
+
+
+def test_cancel_through_progress(folder):
+    from thermogis.calibration.intrinsics import calibrate_folder
+    from thermogis.errors import Cancelled
+
+    seen = []
+
+    def stop_after_two(fraction, message):
+        seen.append(fraction)
+        return len(seen) < 3
+
+    with pytest.raises(Cancelled):
+        calibrate_folder(folder, BOARD, progress=stop_after_two)
+    assert len(seen) == 3 and seen == sorted(seen)

@@ -24,6 +24,7 @@ import numpy as np
 from ..errors import FormatError, InputError
 
 PATTERNS = ("chessboard", "circles")
+MAX_DETECT_SIZE = 1600  # visible images larger than this are searched downscaled
 WINDOW_FRACTION = 0.6  # cornerSubPix half-window ÷ smallest corner spacing (tuned on renders)
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".pgm")
 
@@ -234,30 +235,43 @@ def detect(img: np.ndarray, board: Board, *, thermal: bool | None = None) -> Det
     if thermal is None:
         thermal = img.dtype != np.uint8
     if not thermal:
-        pts = _find(gray8, board)
-        return None if pts is None else Detection(points=pts, method="plain")
+        big = max(gray8.shape)
+        if board.pattern == "chessboard" and big > MAX_DETECT_SIZE:
+            pts = _find_scaled(gray8, board, MAX_DETECT_SIZE / big)
+            method = "downscaled"
+        else:
+            pts, method = _find(gray8, board), "plain"
+        return None if pts is None else Detection(points=pts, method=method)
     clahe = cv2.createCLAHE(clipLimit=3.0, tileGridSize=(8, 8))
     for name, use_clahe, scale in STAGES:
         g = clahe.apply(gray8) if use_clahe else gray8
-        if scale != 1:
-            g = cv2.resize(g, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
         found = []
         for invert in (False, True):
-            pts = _find(255 - g if invert else g, board, refine=scale == 1)
-            if pts is None:
-                continue
-            if scale != 1:
-                # cv2.resize aligns pixel centres: u_big + 0.5 = s · (u + 0.5); the corners
-                # are refined on the original pixels (the interpolated ones bias cornerSubPix)
-                pts = (pts + 0.5) / scale - 0.5
-                if board.pattern == "chessboard":
-                    base = clahe.apply(gray8) if use_clahe else gray8
-                    pts = refine_corners(255 - base if invert else base, pts, board)
-            found.append((plane_residual(pts, board), invert, pts))
+            gi = 255 - g if invert else g
+            pts = _find(gi, board) if scale == 1 else _find_scaled(gi, board, scale)
+            if pts is not None:
+                found.append((plane_residual(pts, board), invert, pts))
         if found:
             _, invert, pts = min(found, key=lambda f: f[0])
             return Detection(points=pts, method=name + ("+inverted" if invert else ""))
     return None
+
+
+def _find_scaled(gray: np.ndarray, board: Board, scale: float) -> np.ndarray | None:
+    """Find the board in a resized copy; map the points back and refine them on ``gray``.
+
+    Large visible images are searched at a reduced size (findChessboardCorners' time grows
+    with the pixel count, most of all when the board is absent), tiny thermal boards at an
+    enlarged one; the sub-pixel refinement always runs on the original pixels.
+    """
+    interp = cv2.INTER_AREA if scale < 1 else cv2.INTER_CUBIC
+    g = cv2.resize(gray, None, fx=scale, fy=scale, interpolation=interp)
+    pts = _find(g, board, refine=board.pattern != "chessboard")
+    if pts is None:
+        return None
+    # cv2.resize aligns pixel centres: u_scaled + 0.5 = s · (u + 0.5)
+    pts = (pts + 0.5) / scale - 0.5
+    return refine_corners(gray, pts, board) if board.pattern == "chessboard" else pts
 
 
 def image_size(img: np.ndarray) -> tuple[int, int]:
