@@ -418,3 +418,21 @@ def test_hot_spot_does_not_hide_the_board(scene):
     assert np.percentile(g[board & (th < 22.0)], 50) < 25
     assert g[7, 7] == 255 and g[-3, -3] == 0 and g[31, 31] == 0
     assert detect(th, BOARD, thermal=True) is not None
+
+
+def test_registration_drops_rays_outside_the_thermal_view():
+    """A wide RGB lens and a strongly distorted thermal one: no ghosts from polynomial fold-back."""
+    wide = Sensor(800, 600, 300.0, 300.0, 399.5, 299.5)  # ≈ 106° wide
+    barrel = Sensor(160, 120, 200.0, 200.0, 79.5, 59.5, k1=-0.4)
+    rig = RigEntry("thermal", "rgb", np.eye(3), np.zeros(3))
+    mu, mv = registration_maps(wide, barrel, rig=rig)
+    inside = (mu >= -0.5) & (mu <= 159.5) & (mv >= -0.5) & (mv <= 119.5)
+    # pixels mapping into the thermal frame lie within its field of view around the centre
+    x = (np.arange(800) - 399.5) / 300.0
+    y = (np.arange(600) - 299.5) / 300.0
+    r = np.hypot(*np.meshgrid(x, y))
+    assert inside.any() and r[inside].max() < 1.1 * np.hypot(80, 60) / 200.0 * 1.3
+    # with the same lens and no offset the map is the identity on the thermal frame
+    same = registration_maps(barrel, barrel, rig=rig)
+    uu, vv = np.meshgrid(np.arange(160.0), np.arange(120.0))
+    assert np.abs(same[0] - uu).max() < 1e-3 and np.abs(same[1] - vv).max() < 1e-3

@@ -25,7 +25,7 @@ from ..cameras import RigEntry, Sensor
 from ..errors import InputError
 from ..progress import ProgressCallback, report
 from .boards import list_images, to_8bit
-from .rig import apply_homography, distorted_pixels, pair_images
+from .rig import apply_homography, pair_images
 
 METHODS = ("rig", "homography")
 
@@ -37,6 +37,19 @@ def _rgb_rays(rgb: Sensor) -> np.ndarray:
     pts = np.column_stack([uu.ravel(), vv.ravel()]).reshape(-1, 1, 2)
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-10)
     return cv2.undistortPoints(pts, rgb.K, rgb.dist, R=None, P=None, criteria=crit).reshape(-1, 2)
+
+
+def _field_radius(sensor: Sensor) -> float:
+    """Largest undistorted normalised radius of the sensor's image border."""
+    w, h = sensor.width, sensor.height
+    u = np.concatenate([np.linspace(-0.5, w - 0.5, 33), np.full(33, w - 0.5),
+                        np.linspace(-0.5, w - 0.5, 33), np.full(33, -0.5)])
+    v = np.concatenate([np.full(33, -0.5), np.linspace(-0.5, h - 0.5, 33),
+                        np.full(33, h - 0.5), np.linspace(-0.5, h - 0.5, 33)])
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-12)
+    xy = cv2.undistortPoints(np.column_stack([u, v]).reshape(-1, 1, 2), sensor.K, sensor.dist,
+                             R=None, P=None, criteria=crit).reshape(-1, 2)
+    return float(np.sqrt((xy ** 2).sum(axis=1)).max())
 
 
 def registration_maps(
@@ -51,8 +64,8 @@ def registration_maps(
     xy = _rgb_rays(rgb)
     if homography is not None:
         und = np.column_stack([xy, np.ones(len(xy))]) @ rgb.K.T
-        th = distorted_pixels(apply_homography(np.asarray(homography, np.float64), und[:, :2]),
-                              thermal)
+        tu = apply_homography(np.asarray(homography, np.float64), und[:, :2])
+        pts = np.column_stack([tu, np.ones(len(tu))]) @ np.linalg.inv(thermal.K).T
     elif rig is not None:
         rays = np.column_stack([xy, np.ones(len(xy))])
         if distance is None:
@@ -62,13 +75,18 @@ def registration_maps(
                 raise InputError("the scene distance must be positive",
                                  fix="give --distance in metres, or leave it out for far field")
             pts = (distance * rays) @ rig.R.T + rig.t
-        th = np.full((len(pts), 2), np.nan)
-        front = pts[:, 2] > 1e-9
-        proj, _ = cv2.projectPoints(pts[front].reshape(-1, 1, 3), np.zeros(3), np.zeros(3),
-                                    thermal.K, thermal.dist)
-        th[front] = proj.reshape(-1, 2)
     else:
         raise ValueError("give rig or homography")
+    # Rays far outside the thermal field of view are dropped before distorting: the
+    # Brown–Conrady polynomial folds back there and would paint ghosts into the frame.
+    th = np.full((len(pts), 2), np.nan)
+    front = pts[:, 2] > 1e-9
+    r2 = np.full(len(pts), np.inf)
+    r2[front] = (pts[front, 0] ** 2 + pts[front, 1] ** 2) / pts[front, 2] ** 2
+    keep = front & (r2 <= (1.1 * _field_radius(thermal)) ** 2)
+    proj, _ = cv2.projectPoints(pts[keep].reshape(-1, 1, 3), np.zeros(3), np.zeros(3),
+                                thermal.K, thermal.dist)
+    th[keep] = proj.reshape(-1, 2)
     shape = (rgb.height, rgb.width)
     return (th[:, 0].reshape(shape).astype(np.float32),
             th[:, 1].reshape(shape).astype(np.float32))
