@@ -18,7 +18,7 @@ import tifffile
 from click.testing import CliRunner
 
 from thermogis.calibration.boards import Board, detect
-from thermogis.calibration.intrinsics import calibrate_views, detect_views
+from thermogis.calibration.intrinsics import View, calibrate_views, detect_views
 from thermogis.calibration.posing import derive_rig_poses, read_rig_file, the_rig
 from thermogis.calibration.register import register_pairs, registration_maps, warp_thermal
 from thermogis.calibration.render import (
@@ -227,6 +227,9 @@ def test_rig_bad_input(detected, intrinsics):
     assert pairs[2].status == "wrong size"
     assert any("320" not in w and "sizes differ" in w and pairs[2].key in w
                for w in res.warnings)
+    with pytest.raises(InputError, match="turned by 90°"):
+        calibrate_rig_views(pairs, Board("chessboard", 7, 7, 0.04), intrinsics[0].sensor,
+                            intrinsics[1].sensor)
     with pytest.raises(InputError, match="at least 40 are needed"):
         calibrate_rig_views(pairs, BOARD, intrinsics[0].sensor, intrinsics[1].sensor,
                             min_pairs=40)
@@ -436,3 +439,20 @@ def test_registration_drops_rays_outside_the_thermal_view():
     same = registration_maps(barrel, barrel, rig=rig)
     uu, vv = np.meshgrid(np.arange(160.0), np.arange(120.0))
     assert np.abs(same[0] - uu).max() < 1e-3 and np.abs(same[1] - vv).max() < 1e-3
+
+
+def test_circle_grid_calibration():
+    board = Board("circles", 4, 11, 0.02)
+    cam = Sensor(640, 480, 620.0, 622.0, 318.0, 243.0, k1=-0.15, k2=0.05)
+    rng = np.random.default_rng(11)
+    r = BoardRenderer(cam, board, supersample=2)
+    views = []
+    for i, (rvec, tvec) in enumerate(board_views(board, cam, 12, rng, distance=(0.45, 0.7),
+                                                 tilt_deg=40, reach=0.6)):
+        det = detect(rgb_look(r.render(rvec, tvec), rng), board)
+        views.append(View(f"c{i}", (640, 480), det))
+    res = calibrate_views(views, board)
+    assert len(res.used) >= 10
+    for k in ("fx", "fy", "cx", "cy"):
+        assert getattr(res.sensor, k) == pytest.approx(getattr(cam, k), rel=0.005), k
+    assert res.sensor.k1 == pytest.approx(-0.15, abs=0.03)

@@ -234,6 +234,10 @@ def calibrate_rig_views(
     or a wrong partner) is rejected and the calibration repeated. Fewer than ``min_pairs``
     usable pairs raise :class:`InputError`.
     """
+    if board.pattern == "chessboard" and board.cols == board.rows:
+        raise InputError(f"a square {board.describe()} looks the same turned by 90°, so the two "
+                         "cameras' corners cannot be matched",
+                         fix="use a board with different corner counts per row and column")
     warnings: list[str] = []
     obj = board.object_points()
     for p in pairs:
