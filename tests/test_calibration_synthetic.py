@@ -17,6 +17,7 @@ import pytest
 import tifffile
 from click.testing import CliRunner
 
+from thermogis import camera
 from thermogis.calibration.boards import Board, detect
 from thermogis.calibration.intrinsics import View, calibrate_views, detect_views
 from thermogis.calibration.posing import derive_rig_poses, read_rig_file, the_rig
@@ -201,7 +202,9 @@ def test_derived_thermal_poses_reproject_board_corners(scene, detected, rig_resu
         key = im.path.split("/")[1][:4]
         _, _, rvec, tvec = truth[key]
         assert im.path == f"thermal/{key}_T.tif"
-        got = true_points(intrinsics[1].sensor, im.R, im.t)
+        # projected by the project's own camera model (the Rust core), as fusion will
+        got, depth = camera.project(new.sensors["thermal"], im.R, im.t, BOARD.object_points())
+        assert np.all(depth > 0.3)
         ref = true_points(THERMAL, rvec, tvec)
         worst = max(worst, float(np.sqrt(np.mean(np.sum((got - ref) ** 2, axis=1)))))
     assert worst < 0.5
