@@ -84,9 +84,9 @@ def registration_maps(
     r2 = np.full(len(pts), np.inf)
     r2[front] = (pts[front, 0] ** 2 + pts[front, 1] ** 2) / pts[front, 2] ** 2
     keep = front & (r2 <= (1.1 * _field_radius(thermal)) ** 2)
-    proj, _ = cv2.projectPoints(pts[keep].reshape(-1, 1, 3), np.zeros(3), np.zeros(3),
-                                thermal.K, thermal.dist)
-    th[keep] = proj.reshape(-1, 2)
+    from ..camera import project  # the project's camera model (Rust core), as fusion uses it
+
+    th[keep] = project(thermal, np.eye(3), np.zeros(3), pts[keep])[0]
     shape = (rgb.height, rgb.width)
     return (th[:, 0].reshape(shape).astype(np.float32),
             th[:, 1].reshape(shape).astype(np.float32))
