@@ -1,0 +1,11 @@
+"""Camera poses: importers from photogrammetry suites, SfM with pycolmap, georeferencing, checks.
+
+Every importer returns a :class:`~thermogis.poses.model.PoseModel` in our conventions (the
+conversions themselves live in :mod:`thermogis.camera.conventions`).
+"""
+
+from __future__ import annotations
+
+from .model import PoseModel
+
+__all__ = ["PoseModel"]

@@ -1,0 +1,100 @@
+"""Reprojection statistics per image: are the imported or computed poses right?
+
+Sparse points are projected through the Rust core (:func:`thermogis.camera.project`) and
+compared with their recorded 2D observations; with a cloud and no observations, the share of
+points that land in front of each camera and inside its frame is reported instead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..camera import project
+from ..cameras import CameraSet
+from ..progress import ProgressCallback, report
+from .model import PoseModel
+
+
+@dataclass
+class ImageCheck:
+    """Reprojection errors (px) of one image's observations, or its view of a cloud."""
+
+    id: str
+    observations: int
+    median_px: float = math.nan
+    mean_px: float = math.nan
+    rms_px: float = math.nan
+    p90_px: float = math.nan
+    max_px: float = math.nan
+    behind: int = 0  # observed points behind the camera: a flipped pose
+    in_frame: float = math.nan  # share of cloud points inside the frame (cloud mode)
+
+
+def reprojection_errors(model: PoseModel) -> np.ndarray:
+    """Pixel distance between each observation and its point's projection (NaN if behind)."""
+    cams = model.cameras
+    err = np.full(len(model.observations), np.nan)
+    for i, im in enumerate(cams.images):
+        sel = np.nonzero(model.observations[:, 1] == i)[0]
+        if not len(sel):
+            continue
+        uv, depth = project(cams.sensor_of(im), im.R, im.t,
+                            model.points[model.observations[sel, 0]])
+        e = np.linalg.norm(uv - model.uv[sel], axis=1)
+        e[~(depth > 0)] = np.nan
+        err[sel] = e
+    return err
+
+
+def check_model(model: PoseModel, progress: ProgressCallback | None = None) -> list[ImageCheck]:
+    """Per-image reprojection statistics of a model's observations."""
+    err = reprojection_errors(model)
+    out = []
+    n = len(model.cameras.images)
+    for i, im in enumerate(model.cameras.images):
+        report(progress, i / max(n, 1), im.id)
+        e = err[model.observations[:, 1] == i]
+        ok = e[np.isfinite(e)]
+        c = ImageCheck(im.id, int(len(e)), behind=int(np.sum(~np.isfinite(e))))
+        if len(ok):
+            c.median_px = float(np.median(ok))
+            c.mean_px = float(ok.mean())
+            c.rms_px = float(np.sqrt((ok ** 2).mean()))
+            c.p90_px = float(np.percentile(ok, 90))
+            c.max_px = float(ok.max())
+        out.append(c)
+    report(progress, 1.0, "checked")
+    return out
+
+
+def check_cloud(cameras: CameraSet, xyz_local: np.ndarray, sample: int = 200_000,
+                progress: ProgressCallback | None = None) -> list[ImageCheck]:
+    """Per image, the share of (a sample of) cloud points in front and inside the frame."""
+    pts = np.asarray(xyz_local, dtype=np.float64).reshape(-1, 3)
+    if len(pts) > sample:
+        pts = pts[np.random.default_rng(0).choice(len(pts), sample, replace=False)]
+    out = []
+    for i, im in enumerate(cameras.images):
+        report(progress, i / max(len(cameras.images), 1), im.id)
+        s = cameras.sensor_of(im)
+        uv, depth = project(s, im.R, im.t, pts)
+        inside = ((depth > 0) & (uv[:, 0] >= -0.5) & (uv[:, 0] <= s.width - 0.5)
+                  & (uv[:, 1] >= -0.5) & (uv[:, 1] <= s.height - 0.5))
+        out.append(ImageCheck(im.id, 0, in_frame=float(inside.mean()) if len(pts) else math.nan))
+    report(progress, 1.0, "checked")
+    return out
+
+
+def summary(checks: list[ImageCheck], errors: np.ndarray | None = None) -> dict[str, float]:
+    """Overall figures: observations, median / mean / RMS error (px), images checked."""
+    d: dict[str, float] = {"images": float(len(checks)),
+                           "observations": float(sum(c.observations for c in checks))}
+    if errors is not None:
+        ok = errors[np.isfinite(errors)]
+        if len(ok):
+            d.update(median_px=float(np.median(ok)), mean_px=float(ok.mean()),
+                     rms_px=float(np.sqrt((ok ** 2).mean())))
+    return d

@@ -1,0 +1,239 @@
+"""Georeferencing: a robust similarity (Umeyama) from model coordinates to a projected CRS.
+
+Sources of correspondences: camera centres ↔ GPS positions of the images (EXIF, projected with
+pyproj into an automatic UTM zone or a given EPSG code), or ground control points in a CSV. The
+similarity is estimated by Umeyama's closed form (Umeyama 1991, "Least-squares estimation of
+transformation parameters between two point patterns", IEEE TPAMI 13(4)), made robust by a
+least-median-of-squares search over minimal samples followed by refits on the inliers.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pyproj import CRS, Transformer
+
+from ..cameras import CameraSet, ImageEntry
+from ..errors import FormatError, InputError
+
+
+@dataclass
+class Similarity:
+    """``y = scale · R · x + t``."""
+
+    scale: float
+    R: np.ndarray
+    t: np.ndarray
+
+    def apply(self, points: np.ndarray) -> np.ndarray:
+        """Transform points (N, 3)."""
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        return self.scale * p @ self.R.T + self.t
+
+    def apply_pose(self, R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A world→camera pose in the new frame (camera frame scaled with the world)."""
+        Rn = R @ self.R.T
+        return Rn, self.scale * np.asarray(t) - Rn @ self.t
+
+    def inverse(self) -> Similarity:
+        """The inverse transform."""
+        return Similarity(1.0 / self.scale, self.R.T, -(self.R.T @ self.t) / self.scale)
+
+
+def umeyama(src: np.ndarray, dst: np.ndarray, with_scale: bool = True) -> Similarity:
+    """Least-squares similarity taking ``src`` (N, 3) onto ``dst`` (N, 3), N ≥ 3."""
+    x = np.asarray(src, dtype=np.float64).reshape(-1, 3)
+    y = np.asarray(dst, dtype=np.float64).reshape(-1, 3)
+    mx, my = x.mean(0), y.mean(0)
+    xc, yc = x - mx, y - my
+    cov = yc.T @ xc / len(x)
+    U, D, Vt = np.linalg.svd(cov)
+    S = np.eye(3)
+    if np.linalg.det(U) * np.linalg.det(Vt) < 0:
+        S[2, 2] = -1.0
+    R = U @ S @ Vt
+    var = (xc ** 2).sum() / len(x)
+    s = float(np.trace(np.diag(D) @ S) / var) if with_scale and var > 0 else 1.0
+    return Similarity(s, R, my - s * R @ mx)
+
+
+def robust_similarity(src: np.ndarray, dst: np.ndarray, threshold: float | None = None,
+                      trials: int = 500, seed: int = 0) -> tuple[Similarity, np.ndarray]:
+    """Similarity robust to outliers, and the inlier mask.
+
+    Least median of squares over random minimal samples (3 points, non-collinear), then refits
+    on the points whose residual is below ``threshold`` (default: 2.5 × the robust σ from the
+    median, at least 1 % of the point spread) until the set stops changing.
+    """
+    x = np.asarray(src, dtype=np.float64).reshape(-1, 3)
+    y = np.asarray(dst, dtype=np.float64).reshape(-1, 3)
+    n = len(x)
+    if n < 3:
+        raise InputError(f"georeferencing needs at least 3 correspondences, got {n}",
+                         fix="give more images with GPS or more control points")
+    if n <= 4:
+        T = umeyama(x, y)
+        return T, np.ones(n, dtype=bool)
+    rng = np.random.default_rng(seed)
+    spread = float(np.sqrt(((y - y.mean(0)) ** 2).sum(1).mean()))
+    best, best_med = None, math.inf
+    for _ in range(trials):
+        idx = rng.choice(n, 3, replace=False)
+        a, b, c = y[idx]
+        if np.linalg.norm(np.cross(b - a, c - a)) < 1e-6 * max(spread, 1e-9) ** 2:
+            continue
+        T = umeyama(x[idx], y[idx])
+        med = float(np.median(((T.apply(x) - y) ** 2).sum(1)))
+        if med < best_med:
+            best, best_med = T, med
+    if best is None:
+        best = umeyama(x, y)
+        best_med = float(np.median(((best.apply(x) - y) ** 2).sum(1)))
+    if threshold is None:
+        sigma = 1.4826 * (1 + 5.0 / max(n - 3, 1)) * math.sqrt(best_med)
+        threshold = max(2.5 * sigma, 0.01 * spread, 1e-9)
+    T, inl = best, np.zeros(n, dtype=bool)
+    for _ in range(10):
+        new = np.linalg.norm(T.apply(x) - y, axis=1) <= threshold
+        if new.sum() < 3 or np.array_equal(new, inl):
+            break
+        inl = new
+        T = umeyama(x[inl], y[inl])
+    if inl.sum() < 3:
+        inl = np.ones(n, dtype=bool)
+        T = umeyama(x, y)
+    return T, inl
+
+
+def utm_crs(lon: float, lat: float) -> CRS:
+    """The WGS 84 / UTM zone CRS holding a location (EPSG 326zz north, 327zz south)."""
+    zone = int(math.floor((lon + 180.0) / 6.0)) % 60 + 1
+    return CRS.from_epsg((32600 if lat >= 0 else 32700) + zone)
+
+
+def parse_crs(crs: str | int | CRS) -> CRS:
+    """A pyproj CRS from ``EPSG:xxxx``, an integer code, or a CRS; must be projected."""
+    try:
+        c = crs if isinstance(crs, CRS) else CRS.from_user_input(
+            int(crs) if str(crs).isdigit() else crs)
+    except Exception:  # noqa: BLE001 - pyproj raises its own CRSError for any bad input
+        raise InputError(f"unknown CRS {crs!r}", fix="give an EPSG code such as EPSG:25832") from None
+    if not c.is_projected:
+        raise InputError(f"CRS {crs!r} is not projected (metres)",
+                         fix="give a projected CRS such as a UTM zone")
+    return c
+
+
+def gps_to_crs(lla: np.ndarray, crs: CRS) -> np.ndarray:
+    """WGS 84 latitude, longitude (degrees), ellipsoidal height (m) (N, 3) to ``crs``."""
+    a = np.asarray(lla, dtype=np.float64).reshape(-1, 3)
+    tr = Transformer.from_crs(CRS.from_epsg(4979), crs.to_3d() if hasattr(crs, "to_3d") else crs,
+                              always_xy=True)
+    x, y, z = tr.transform(a[:, 1], a[:, 0], a[:, 2])
+    return np.column_stack([x, y, z])
+
+
+@dataclass
+class GeorefResult:
+    """The fitted transform, the CRS and offset chosen, and residuals per correspondence."""
+
+    transform: Similarity  # model → CRS coordinates
+    crs: CRS
+    offset: np.ndarray
+    names: list[str]
+    residuals: np.ndarray  # (N, 3) CRS − transformed model, metres
+    inliers: np.ndarray
+    extra: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def rms(self) -> float:
+        """RMS of the inlier residual lengths (m)."""
+        r = np.linalg.norm(self.residuals[self.inliers], axis=1)
+        return float(np.sqrt((r ** 2).mean())) if len(r) else math.nan
+
+    def table(self) -> list[dict[str, object]]:
+        """One row per correspondence: name, dx, dy, dz, distance, inlier."""
+        return [{"name": n, "dx": float(r[0]), "dy": float(r[1]), "dz": float(r[2]),
+                 "distance": float(np.linalg.norm(r)), "inlier": bool(i)}
+                for n, r, i in zip(self.names, self.residuals, self.inliers)]
+
+
+def _fit(names: list[str], model_xyz: np.ndarray, crs_xyz: np.ndarray, crs: CRS,
+         threshold: float | None) -> GeorefResult:
+    T, inl = robust_similarity(model_xyz, crs_xyz, threshold)
+    res = crs_xyz - T.apply(model_xyz)
+    offset = np.floor(crs_xyz[inl].mean(0) / 100.0) * 100.0
+    offset[2] = 0.0
+    return GeorefResult(T, crs, offset, names, res, inl)
+
+
+def georef_from_gps(cameras: CameraSet, gps: dict[str, tuple[float, float, float]],
+                    crs: str | int | CRS | None = None, threshold: float | None = None
+                    ) -> GeorefResult:
+    """Fit model camera centres to the images' GPS positions (lat, lon, height) by image id."""
+    names = [im.id for im in cameras.images if im.id in gps]
+    if len(names) < 3:
+        raise InputError(f"only {len(names)} registered images have GPS positions",
+                         fix="georeference with control points (--gcp) instead")
+    lla = np.array([gps[n] for n in names], dtype=np.float64)
+    c = parse_crs(crs) if crs is not None else utm_crs(float(lla[:, 1].mean()),
+                                                       float(lla[:, 0].mean()))
+    centres = np.array([im.center + cameras.offset for im in cameras.images if im.id in gps])
+    return _fit(names, centres, gps_to_crs(lla, c), c, threshold)
+
+
+def read_gcps(path: str | os.PathLike[str]) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """Control points from a CSV with header ``name,X,Y,Z,x,y,z``.
+
+    ``X Y Z`` are CRS coordinates, ``x y z`` the same point in the model's coordinates.
+    """
+    p = Path(path)
+    try:
+        with open(p, newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+    except FileNotFoundError:
+        raise InputError("no such file", path=p, fix="give the control-point CSV") from None
+    need = ("name", "X", "Y", "Z", "x", "y", "z")
+    if not rows or any(k not in rows[0] for k in need):
+        raise FormatError("control-point CSV needs the columns name,X,Y,Z,x,y,z", path=p,
+                          fix="X Y Z in the CRS, x y z in the model")
+    try:
+        world = np.array([[float(r[k]) for k in "XYZ"] for r in rows])
+        local = np.array([[float(r[k]) for k in "xyz"] for r in rows])
+    except ValueError:
+        raise FormatError("non-numeric coordinate in the control-point CSV", path=p,
+                          fix="write plain numbers") from None
+    return [r["name"] for r in rows], local, world
+
+
+def georef_from_gcps(path: str | os.PathLike[str], crs: str | int | CRS,
+                     threshold: float | None = None) -> GeorefResult:
+    """Fit the model to control points read by :func:`read_gcps`."""
+    names, local, world = read_gcps(path)
+    return _fit(names, local, world, parse_crs(crs), threshold)
+
+
+def apply_to_cameras(cameras: CameraSet, result: GeorefResult) -> CameraSet:
+    """The cameras in the CRS, minus ``result.offset``; CRS and offset recorded."""
+    T = result.transform
+    shifted = Similarity(T.scale, T.R, T.t - result.offset)
+    # model coordinates are local + the cameras' own offset
+    pre = Similarity(1.0, np.eye(3), np.asarray(cameras.offset, dtype=np.float64))
+    full = Similarity(shifted.scale, shifted.R, shifted.apply(pre.apply(np.zeros((1, 3))))[0])
+    images = []
+    for im in cameras.images:
+        R, t = full.apply_pose(im.R, im.t)
+        images.append(ImageEntry(im.id, im.sensor, im.path, R, t, im.time, dict(im.extra)))
+    return CameraSet(sensors=dict(cameras.sensors), images=images, rig=dict(cameras.rig),
+                     crs=f"EPSG:{result.crs.to_epsg()}" if result.crs.to_epsg() else
+                     result.crs.to_wkt(), offset=result.offset.copy(), root=cameras.root)
+
+
+def apply_to_points(points: np.ndarray, result: GeorefResult) -> np.ndarray:
+    """Model points (N, 3) to full CRS coordinates (a :class:`thermogis.cloud.Cloud`'s xyz)."""
+    return result.transform.apply(points)

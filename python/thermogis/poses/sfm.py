@@ -1,0 +1,266 @@
+"""Structure from motion on the CPU with pycolmap: features, matching, incremental mapping.
+
+Why COLMAP's defaults fail on street-level or low-oblique sequences (found on OpenSfM's Lund set,
+29 images taken walking along a street, camera facing the direction of travel; a default run
+registers 2 of 29): the incremental mapper accepts an initial pair only when its relative motion
+is *not* mostly forward (``init_max_forward_motion = 0.95``) and its median triangulation angle
+is at least ``init_min_tri_angle = 16°``. A camera walking forward never produces such a pair,
+so every candidate is rejected, the constraints are relaxed only a little, and the last attempt
+starts from a degenerate pair (its focal length diverges to 3000–5600 px). Allowing forward
+motion (1.0) and a 4° initial angle registers all 29 (see tests/test_poses_sfm.py). Those two
+settings are this module's defaults; the other mapper settings stay COLMAP's.
+
+The run is resumable: features and matches live in ``OUT/database.db``; images already in it
+are not extracted again and matching is skipped when a marker says it finished for the same
+images and settings. Mapping is redone each time (it is the fast step).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sqlite3
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..cameras import write_cameras
+from ..errors import InputError
+from ..progress import ProgressCallback, report, scaled
+from . import colmap
+from .exif import list_images, read_exif
+from .model import PoseModel, relative_to_json
+
+MATCHERS = ("auto", "exhaustive", "sequential", "spatial")
+CAMERA_MODELS = ("SIMPLE_RADIAL", "RADIAL", "OPENCV", "PINHOLE", "SIMPLE_PINHOLE")
+
+
+@dataclass
+class SfmOptions:
+    """Settings of :func:`run_sfm` (defaults chosen as the module docstring explains)."""
+
+    matcher: str = "auto"
+    camera_model: str = "SIMPLE_RADIAL"
+    single_camera: bool | None = None  # None: one camera when all images share a size
+    max_image_size: int = 3200
+    max_features: int = 8192
+    init_max_forward_motion: float = 1.0
+    init_min_tri_angle: float = 4.0
+    spatial_neighbors: int = 12
+    sequential_overlap: int = 10
+    exhaustive_up_to: int = 40
+    seed: int = 0
+    num_threads: int = -1
+
+
+@dataclass
+class SfmResult:
+    """Outputs of a run."""
+
+    model: PoseModel
+    registered: int
+    total: int
+    out: Path
+    cameras_json: Path
+    sparse_las: Path | None
+    gps: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def _pycolmap():  # noqa: ANN202 - the module, imported lazily (an optional heavy dependency)
+    try:
+        import pycolmap
+    except ImportError:
+        raise InputError("pycolmap is not installed", fix="pip install pycolmap") from None
+    return pycolmap
+
+
+def _db_images_with_features(db: Path) -> set[str]:
+    if not db.exists():
+        return set()
+    with sqlite3.connect(db) as c:
+        try:
+            rows = c.execute("SELECT images.name FROM images JOIN keypoints "
+                             "ON images.image_id = keypoints.image_id WHERE keypoints.rows > 0")
+            return {r[0] for r in rows}
+        except sqlite3.DatabaseError:
+            return set()
+
+
+def _first_camera_id(db: Path) -> int | None:
+    with sqlite3.connect(db) as c:
+        try:
+            row = c.execute("SELECT MIN(camera_id) FROM cameras").fetchone()
+        except sqlite3.DatabaseError:
+            return None
+    return None if row is None or row[0] is None else int(row[0])
+
+
+def run_sfm(images: str | os.PathLike[str], out: str | os.PathLike[str],
+            options: SfmOptions | None = None, *, georeference: bool = True,
+            crs: str | None = None, progress: ProgressCallback | None = None) -> SfmResult:
+    """Run SfM on a folder of images; write ``cameras.json``, ``sparse/`` and ``sparse.las``.
+
+    With ``georeference`` and GPS in at least 3 registered images, the model is moved into a
+    projected CRS (``crs`` or the automatic UTM zone) by :mod:`.georef`.
+    """
+    pycolmap = _pycolmap()
+    o = options or SfmOptions()
+    if o.matcher not in MATCHERS:
+        raise InputError(f"unknown matcher {o.matcher!r}", fix=f"use one of {', '.join(MATCHERS)}")
+    if o.camera_model not in CAMERA_MODELS:
+        raise InputError(f"camera model {o.camera_model!r} is not offered",
+                         fix=f"use one of {', '.join(CAMERA_MODELS)}")
+    img_dir = Path(images).resolve()
+    names = list_images(img_dir)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    db = out / "database.db"
+    timings: dict[str, float] = {}
+
+    exif = {n: read_exif(img_dir / n) for n in names}
+    gps = {n: (e.lat, e.lon, e.alt if e.alt is not None else 0.0) for n, e in exif.items()
+           if e.lat is not None and e.lon is not None}
+    single = o.single_camera
+    if single is None:
+        single = len({(e.width, e.height) for e in exif.values()}) == 1
+
+    # 1. features (per chunk, skipping images already in the database)
+    t0 = time.perf_counter()
+    done = _db_images_with_features(db)
+    todo = [n for n in names if n not in done]
+    ext = pycolmap.FeatureExtractionOptions()
+    ext.max_image_size = o.max_image_size
+    ext.num_threads = o.num_threads
+    ext.sift.max_num_features = o.max_features
+    p_ext = scaled(progress, 0.0, 0.4)
+    chunk = 4
+    for k in range(0, len(todo), chunk):
+        report(p_ext, k / max(len(todo), 1), f"features {k}/{len(todo)}")
+        reader = pycolmap.ImageReaderOptions()
+        reader.camera_model = o.camera_model
+        cam_id = _first_camera_id(db) if db.exists() else None
+        if single and cam_id is not None:
+            reader.existing_camera_id = cam_id
+        pycolmap.extract_features(
+            db, img_dir, image_names=todo[k:k + chunk],
+            camera_mode=pycolmap.CameraMode.SINGLE if single else pycolmap.CameraMode.PER_IMAGE,
+            reader_options=reader, extraction_options=ext, device=pycolmap.Device.cpu)
+    report(p_ext, 1.0, "features done")
+    timings["features_s"] = time.perf_counter() - t0
+
+    # 2. matching
+    t0 = time.perf_counter()
+    matcher = o.matcher
+    if matcher == "auto":  # all pairs while cheap; GPS neighbours, else a sequence, beyond
+        matcher = ("exhaustive" if len(names) <= o.exhaustive_up_to else
+                   "spatial" if len(gps) == len(names) else "sequential")
+    marker = out / "matching.json"
+    settings = {"matcher": matcher, "images": names, "neighbors": o.spatial_neighbors,
+                "overlap": o.sequential_overlap}
+    if not (marker.exists() and json.loads(marker.read_text()) == settings):
+        report(progress, 0.4, f"matching ({matcher})")
+        with pycolmap.Database.open(db) as d:
+            d.clear_matches()
+            d.clear_two_view_geometries()
+        mo = pycolmap.FeatureMatchingOptions()
+        mo.num_threads = o.num_threads
+        if matcher == "exhaustive":
+            pycolmap.match_exhaustive(db, matching_options=mo, device=pycolmap.Device.cpu)
+        elif matcher == "sequential":
+            po = pycolmap.SequentialPairingOptions()
+            po.overlap = o.sequential_overlap
+            pycolmap.match_sequential(db, matching_options=mo, pairing_options=po,
+                                      device=pycolmap.Device.cpu)
+        else:
+            po = pycolmap.SpatialPairingOptions()
+            po.max_num_neighbors = o.spatial_neighbors
+            po.max_distance = 1e6
+            pycolmap.match_spatial(db, matching_options=mo, pairing_options=po,
+                                   device=pycolmap.Device.cpu)
+        marker.write_text(json.dumps(settings))
+    timings["matching_s"] = time.perf_counter() - t0
+    report(progress, 0.75, "mapping")
+
+    # 3. incremental mapping
+    t0 = time.perf_counter()
+    mp = pycolmap.IncrementalPipelineOptions()
+    mp.mapper.init_max_forward_motion = o.init_max_forward_motion
+    mp.mapper.init_min_tri_angle = o.init_min_tri_angle
+    mp.random_seed = o.seed
+    mp.mapper.random_seed = o.seed
+    mp.num_threads = o.num_threads
+    state = {"n": 0}
+
+    def next_image() -> None:
+        state["n"] += 1
+        report(progress, 0.75 + 0.2 * min(state["n"] / len(names), 1.0),
+               f"registered {state['n']}/{len(names)}")
+
+    maps = out / "models"
+    shutil.rmtree(maps, ignore_errors=True)
+    maps.mkdir()
+    recs = pycolmap.incremental_mapping(db, img_dir, maps, options=mp,
+                                        next_image_callback=next_image)
+    timings["mapping_s"] = time.perf_counter() - t0
+    if not recs:
+        raise InputError("structure from motion registered no images", path=img_dir,
+                         fix="check that the images overlap (60 % or more) and are sharp")
+    best = max(recs.values(), key=lambda r: (r.num_reg_images(), r.num_points3D()))
+    sparse = out / "sparse"
+    shutil.rmtree(sparse, ignore_errors=True)
+    sparse.mkdir()
+    best.write_text(str(sparse))
+    shutil.rmtree(maps, ignore_errors=True)
+
+    model = colmap.import_colmap(sparse, img_dir)
+    result = SfmResult(model=model, registered=len(model.cameras.images), total=len(names),
+                       out=out, cameras_json=out / "cameras.json", sparse_las=None, gps=gps,
+                       timings=timings)
+    points = model.points
+    if georeference and sum(im.id in gps for im in model.cameras.images) >= 3:
+        from .georef import apply_to_cameras, apply_to_points, georef_from_gps
+
+        g = georef_from_gps(model.cameras, gps, crs=crs)
+        model.cameras = apply_to_cameras(model.cameras, g)
+        points = apply_to_points(points, g)
+        model.points = points - g.offset
+        (out / "georef.json").write_text(json.dumps(
+            {"crs": model.cameras.crs, "scale": g.transform.scale, "rms_m": g.rms,
+             "residuals": g.table()}, indent=1))
+    relative_to_json(model.cameras, result.cameras_json)
+    write_cameras(result.cameras_json, model.cameras)
+    if len(points):
+        result.sparse_las = out / "sparse.las"
+        write_points_las(result.sparse_las, points, model.colors, model.cameras.crs)
+    report(progress, 1.0, f"registered {result.registered}/{result.total} images")
+    return result
+
+
+def write_points_las(path: Path, xyz: np.ndarray, rgb: np.ndarray | None,
+                     crs: str | None) -> None:
+    """A LAS 1.4 point format 7 file of a sparse cloud (8-bit colours scaled to 16 bits).
+
+    ``xyz`` are full CRS coordinates (or model coordinates when ``crs`` is None).
+    """
+    import laspy
+    from pyproj import CRS
+
+    from ..atomic import atomic_path
+
+    xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+    header = laspy.LasHeader(point_format=7, version="1.4")
+    header.scales = np.array([0.001, 0.001, 0.001])
+    header.offsets = np.floor(xyz.min(0)) if len(xyz) else np.zeros(3)
+    if crs:
+        header.add_crs(CRS.from_user_input(crs))
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    if rgb is not None and len(rgb) == len(xyz):
+        c = np.asarray(rgb, dtype=np.uint16) * 257
+        las.red, las.green, las.blue = c[:, 0], c[:, 1], c[:, 2]
+    with atomic_path(path) as tmp:
+        las.write(str(tmp))
