@@ -7,8 +7,12 @@ is *not* mostly forward (``init_max_forward_motion = 0.95``) and its median tria
 is at least ``init_min_tri_angle = 16°``. A camera walking forward never produces such a pair,
 so every candidate is rejected, the constraints are relaxed only a little, and the last attempt
 starts from a degenerate pair (its focal length diverges to 3000–5600 px). Allowing forward
-motion (1.0) and a 4° initial angle registers all 29 (see tests/test_poses_sfm.py). Those two
-settings are this module's defaults; the other mapper settings stay COLMAP's.
+motion (1.0) and a 4° initial angle registers 27 of 29; the last two (28, 29: taken standing
+still, turning) have fewer than the 30 PnP inliers COLMAP asks for, and 15 registers them too —
+29 of 29 for every random seed tried (tests/test_poses_sfm.py). Those three settings are this
+module's defaults; the other mapper settings stay COLMAP's. Exhaustive matching is used up to
+40 images (cheap, and it links the walk back to the walk out); beyond, GPS neighbours when every
+image has GPS, else a sequence.
 
 The run is resumable: features and matches live in ``OUT/database.db``; images already in it
 are not extracted again and matching is skipped when a marker says it finished for the same
@@ -49,6 +53,7 @@ class SfmOptions:
     max_features: int = 8192
     init_max_forward_motion: float = 1.0
     init_min_tri_angle: float = 4.0
+    abs_pose_min_num_inliers: int = 15
     spatial_neighbors: int = 12
     sequential_overlap: int = 10
     exhaustive_up_to: int = 40
@@ -190,6 +195,7 @@ def run_sfm(images: str | os.PathLike[str], out: str | os.PathLike[str],
     mp = pycolmap.IncrementalPipelineOptions()
     mp.mapper.init_max_forward_motion = o.init_max_forward_motion
     mp.mapper.init_min_tri_angle = o.init_min_tri_angle
+    mp.mapper.abs_pose_min_num_inliers = o.abs_pose_min_num_inliers
     mp.random_seed = o.seed
     mp.mapper.random_seed = o.seed
     mp.num_threads = o.num_threads
@@ -206,6 +212,8 @@ def run_sfm(images: str | os.PathLike[str], out: str | os.PathLike[str],
     recs = pycolmap.incremental_mapping(db, img_dir, maps, options=mp,
                                         next_image_callback=next_image)
     timings["mapping_s"] = time.perf_counter() - t0
+    # the mapper may leave its models unregistered-empty; keep the largest
+    recs = {k: r for k, r in recs.items() if r.num_reg_images() > 0}
     if not recs:
         raise InputError("structure from motion registered no images", path=img_dir,
                          fix="check that the images overlap (60 % or more) and are sharp")
