@@ -113,7 +113,7 @@ def write_bundler(path: str | os.PathLike[str], list_path: str | os.PathLike[str
     lines = ["# Bundle file v0.3", f"{len(cams.images)} {len(model.points)}"]
     for im in cams.images:
         f, k1, k2, R, t = cv.camera_to_bundler(cams.sensors[im.sensor], im.R, im.t)
-        lines.append(f"{f!r} {k1!r} {k2!r}")
+        lines.append(f"{float(f)!r} {float(k1)!r} {float(k2)!r}")
         lines += [" ".join(repr(float(v)) for v in row) for row in R]
         lines.append(" ".join(repr(float(v)) for v in t))
     for j, X in enumerate(model.points):
@@ -126,7 +126,8 @@ def write_bundler(path: str | os.PathLike[str], list_path: str | os.PathLike[str
             i = int(model.observations[r, 1])
             s = cams.sensors[cams.images[i].sensor]
             u, v = model.uv[r]
-            vs.append(f"{i} {r} {u - (s.width - 1) / 2.0!r} {(s.height - 1) / 2.0 - v!r}")
+            x, y = float(u - (s.width - 1) / 2.0), float((s.height - 1) / 2.0 - v)
+            vs.append(f"{i} {r} {x!r} {y!r}")
         lines.append(" ".join([str(len(vs))] + vs))
     with atomic_path(path) as tmp:
         tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")

@@ -342,7 +342,7 @@ def write_text(folder: str | os.PathLike[str], model: PoseModel) -> None:
         pts2d = []
         for j, r in enumerate(rows):
             pid = int(obs[r, 0]) + 1
-            pts2d.append(f"{uv[r, 0]!r} {uv[r, 1]!r} {pid}")
+            pts2d.append(f"{float(uv[r, 0])!r} {float(uv[r, 1])!r} {pid}")
             point_tracks.setdefault(pid, []).append((i + 1, j))
         lines.append(" ".join(pts2d))
     _write(folder / "images.txt", lines)
