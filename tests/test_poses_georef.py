@@ -86,7 +86,7 @@ def test_georef_from_gps_recovers_poses_and_keeps_projections():
     assert g.rms < 0.1
     out = georef.apply_to_cameras(cams, g)
     assert out.crs == "EPSG:32633" and np.allclose(out.offset, [373500.0, 6174800.0, 0.0])
-    for im, C, Rw in zip(out.images, truth, R_true):
+    for im, C, Rw in zip(out.images, truth, R_true, strict=True):
         assert np.linalg.norm(im.center + out.offset - C) < 0.1
         assert rotation_angle_deg(im.R, Rw) < 0.05
     # a model point projects to the same pixel before and after (poses and points move together)

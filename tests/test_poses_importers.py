@@ -48,7 +48,7 @@ def synthetic(sensor: Sensor | None = None, n_points=60, seed=3) -> PoseModel:
 
 def same_cameras(a: CameraSet, b: CameraSet, tol_px=1e-6):
     assert [im.id for im in a.images] == [im.id for im in b.images]
-    for ia, ib in zip(a.images, b.images):
+    for ia, ib in zip(a.images, b.images, strict=True):
         assert rotation_angle_deg(ia.R, ib.R) < 1e-6
         assert np.allclose(ia.center + a.offset, ib.center + b.offset, atol=1e-6)
         sa, sb = a.sensor_of(ia), b.sensor_of(ib)
@@ -328,7 +328,7 @@ def test_metashape_geocentric_chunk_goes_to_utm(tmp_path):
     m = metashape.import_metashape(p)
     assert m.cameras.crs == "EPSG:32633"
     to_utm = Transformer.from_crs("EPSG:4978", "EPSG:32633", always_xy=True)
-    for im, c in zip(m.cameras.images, centres):
+    for im, c in zip(m.cameras.images, centres, strict=True):
         ecef = enu_to_ecef @ np.array(c, float) + o
         expect = np.array(to_utm.transform(*ecef))
         assert np.allclose(im.center + m.cameras.offset, expect, atol=0.02)

@@ -27,7 +27,8 @@ def read_list(path: str | os.PathLike[str]) -> list[str]:
     try:
         lines = p.read_text(encoding="utf-8").splitlines()
     except FileNotFoundError:
-        raise InputError("no such file", path=p, fix="give the Bundler image list (--list)") from None
+        raise InputError("no such file", path=p,
+                         fix="give the Bundler image list (--list)") from None
     return [ln.split()[0] for ln in lines if ln.strip()]
 
 

@@ -81,7 +81,8 @@ def _lines(path: Path) -> list[str]:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise InputError("no such file", path=path, fix="give a COLMAP sparse model folder") from None
+        raise InputError("no such file", path=path,
+                         fix="give a COLMAP sparse model folder") from None
     return [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
 
 

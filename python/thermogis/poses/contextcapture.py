@@ -49,7 +49,8 @@ def import_contextcapture(path: str | os.PathLike[str],
     except FileNotFoundError:
         raise InputError("no such file", path=p, fix="give the BlocksExchange XML") from None
     except ET.ParseError as e:
-        raise FormatError(f"not valid XML ({e})", path=p, fix="give the BlocksExchange XML") from None
+        raise FormatError(f"not valid XML ({e})", path=p,
+                          fix="give the BlocksExchange XML") from None
     if root.tag != "BlocksExchange":
         raise FormatError(f"root element is <{root.tag}>, not <BlocksExchange>", path=p,
                           fix="export from ContextCapture: Block > Export > BlocksExchange XML")
@@ -184,7 +185,7 @@ def write_contextcapture(path: str | os.PathLike[str], cameras: CameraSet) -> No
                 for j in range(3):
                     _sub(rot, f"M_{i}{j}", float(im.R[i, j]))
             c = _sub(pose, "Center")
-            for k, v in zip("xyz", im.center + cameras.offset):
+            for k, v in zip("xyz", im.center + cameras.offset, strict=True):
                 _sub(c, k, float(v))
     ET.indent(root)
     with atomic_path(path) as tmp:

@@ -45,8 +45,10 @@ def read_exif(path: str | os.PathLike[str]) -> ExifInfo:
     gps = ex.get_ifd(0x8825)
     try:
         if 2 in gps and 4 in gps:
-            info.lat = _deg(gps[2]) * (-1.0 if str(gps.get(1, "N")).upper().startswith("S") else 1.0)
-            info.lon = _deg(gps[4]) * (-1.0 if str(gps.get(3, "E")).upper().startswith("W") else 1.0)
+            south = str(gps.get(1, "N")).upper().startswith("S")
+            west = str(gps.get(3, "E")).upper().startswith("W")
+            info.lat = _deg(gps[2]) * (-1.0 if south else 1.0)
+            info.lon = _deg(gps[4]) * (-1.0 if west else 1.0)
             if 6 in gps:
                 info.alt = float(gps[6]) * (-1.0 if gps.get(5) in (1, b"\x01") else 1.0)
     except (TypeError, ValueError, ZeroDivisionError):

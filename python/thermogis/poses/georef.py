@@ -122,7 +122,8 @@ def parse_crs(crs: str | int | CRS) -> CRS:
         c = crs if isinstance(crs, CRS) else CRS.from_user_input(
             int(crs) if str(crs).isdigit() else crs)
     except Exception:  # noqa: BLE001 - pyproj raises its own CRSError for any bad input
-        raise InputError(f"unknown CRS {crs!r}", fix="give an EPSG code such as EPSG:25832") from None
+        raise InputError(f"unknown CRS {crs!r}",
+                         fix="give an EPSG code such as EPSG:25832") from None
     if not c.is_projected:
         raise InputError(f"CRS {crs!r} is not projected (metres)",
                          fix="give a projected CRS such as a UTM zone")
@@ -160,7 +161,7 @@ class GeorefResult:
         """One row per correspondence: name, dx, dy, dz, distance, inlier."""
         return [{"name": n, "dx": float(r[0]), "dy": float(r[1]), "dz": float(r[2]),
                  "distance": float(np.linalg.norm(r)), "inlier": bool(i)}
-                for n, r, i in zip(self.names, self.residuals, self.inliers)]
+                for n, r, i in zip(self.names, self.residuals, self.inliers, strict=True)]
 
 
 def _fit(names: list[str], model_xyz: np.ndarray, crs_xyz: np.ndarray, crs: CRS,

@@ -38,7 +38,8 @@ def read_tracks(path: str | os.PathLike[str]) -> list[tuple[str, str, float, flo
     try:
         text = p.read_text(encoding="utf-8").splitlines()
     except FileNotFoundError:
-        raise InputError("no such file", path=p, fix="give the tracks.csv beside the model") from None
+        raise InputError("no such file", path=p,
+                         fix="give the tracks.csv beside the model") from None
     for n, ln in enumerate(text):
         if not ln.strip() or ln.startswith("OPENSFM_TRACKS_VERSION"):
             continue

@@ -142,7 +142,7 @@ def run_sfm(images: str | os.PathLike[str], out: str | os.PathLike[str],
     ext.num_threads = o.num_threads
     ext.sift.max_num_features = o.max_features
     p_ext = scaled(progress, 0.0, 0.4)
-    chunk = 4
+    chunk = 8
     for k in range(0, len(todo), chunk):
         report(p_ext, k / max(len(todo), 1), f"features {k}/{len(todo)}")
         reader = pycolmap.ImageReaderOptions()

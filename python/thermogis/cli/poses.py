@@ -1,0 +1,228 @@
+"""``thermogis poses import|export|check``, ``thermogis sfm`` and ``thermogis georef``."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import click
+import numpy as np
+
+from ..atomic import atomic_path, refuse_overwrite
+from ..cameras import read_cameras, write_cameras
+from ..errors import InputError
+from .progressbar import progress_bar
+
+FORMATS = ("colmap", "contextcapture", "metashape", "bundler", "opensfm")
+EXPORTS = ("colmap", "contextcapture", "bundler")
+
+
+def _import(path: Path, fmt: str, images: Path | None, list_file: Path | None,
+            tracks: Path | None, crs: str | None):  # noqa: ANN202 - a PoseModel
+    from ..poses import bundler, colmap, contextcapture, metashape, opensfm
+
+    if fmt == "colmap":
+        return colmap.import_colmap(path, images)
+    if fmt == "contextcapture":
+        return contextcapture.import_contextcapture(path, images)
+    if fmt == "metashape":
+        return metashape.import_metashape(path, images, crs=crs)
+    if fmt == "bundler":
+        return bundler.import_bundler(path, list_file, images)
+    return opensfm.import_opensfm(path, images, tracks=tracks)
+
+
+@click.group("poses")
+def poses() -> None:
+    """Import, export and check camera poses."""
+
+
+@poses.command("import")
+@click.argument("path", type=click.Path(path_type=Path))
+@click.option("--format", "fmt", type=click.Choice(FORMATS), required=True,
+              help="Suite that wrote PATH.")
+@click.option("--images", type=click.Path(path_type=Path), help="Folder holding the images.")
+@click.option("--list", "list_file", type=click.Path(path_type=Path),
+              help="Bundler image list (default list.txt beside bundle.out).")
+@click.option("--tracks", type=click.Path(path_type=Path),
+              help="OpenSfM tracks.csv (default: beside reconstruction.json).")
+@click.option("--crs", help="Projected CRS for georeferenced Metashape chunks (default UTM).")
+@click.option("--out", type=click.Path(path_type=Path), required=True, help="cameras.json")
+@click.option("--points", type=click.Path(path_type=Path),
+              help="Also write the suite's sparse points as LAS.")
+def import_cmd(path: Path, fmt: str, images: Path | None, list_file: Path | None,
+               tracks: Path | None, crs: str | None, out: Path, points: Path | None) -> None:
+    """Convert a suite's camera poses (PATH) into cameras.json."""
+    from ..poses.model import relative_to_json
+    from ..poses.sfm import write_points_las
+
+    refuse_overwrite(out, [path])
+    model = _import(path, fmt, images, list_file, tracks, crs)
+    relative_to_json(model.cameras, out)
+    write_cameras(out, model.cameras)
+    msg = f"{len(model.cameras.images)} posed images, {len(model.cameras.sensors)} sensors"
+    if model.skipped:
+        msg += f"; {len(model.skipped)} unregistered images not written"
+    click.echo(f"{out}: {msg}")
+    if points is not None and len(model.points):
+        write_points_las(points, model.points + model.cameras.offset, model.colors,
+                         model.cameras.crs)
+        click.echo(f"{points}: {len(model.points)} sparse points")
+
+
+@poses.command("export")
+@click.argument("cameras", type=click.Path(path_type=Path))
+@click.option("--format", "fmt", type=click.Choice(EXPORTS), default="colmap", show_default=True)
+@click.option("--out", type=click.Path(path_type=Path), required=True,
+              help="Folder (colmap), XML file (contextcapture) or bundle.out (bundler).")
+def export_cmd(cameras: Path, fmt: str, out: Path) -> None:
+    """Write cameras.json in another suite's format, to check it there."""
+    from ..poses import bundler, colmap, contextcapture
+    from ..poses.model import PoseModel
+
+    cams = read_cameras(cameras)
+    model = PoseModel(cams)
+    if fmt == "colmap":
+        colmap.write_text(out, model)
+    elif fmt == "contextcapture":
+        contextcapture.write_contextcapture(out, cams)
+    else:
+        bundler.write_bundler(out, out.with_name("list.txt"), model)
+    click.echo(f"{out}: {len(cams.images)} images")
+
+
+@poses.command("check")
+@click.argument("path", type=click.Path(path_type=Path))
+@click.option("--format", "fmt", type=click.Choice(("cameras",) + FORMATS), default="cameras",
+              show_default=True, help="What PATH is: cameras.json or a suite's model.")
+@click.option("--cloud", type=click.Path(path_type=Path),
+              help="A cloud to project instead of the sparse points (cameras.json only).")
+@click.option("--images", type=click.Path(path_type=Path))
+@click.option("--list", "list_file", type=click.Path(path_type=Path))
+@click.option("--tracks", type=click.Path(path_type=Path))
+@click.option("--csv", "csv_out", type=click.Path(path_type=Path), help="Write the table as CSV.")
+def check_cmd(path: Path, fmt: str, cloud: Path | None, images: Path | None,
+              list_file: Path | None, tracks: Path | None, csv_out: Path | None) -> None:
+    """Reprojection statistics per image, to see whether poses are right before fusing."""
+    from ..poses import check
+
+    if fmt == "cameras":
+        if cloud is None:
+            raise InputError("cameras.json holds no observations", path=path,
+                             fix="give --cloud, or check the suite's model with --format")
+        from ..cloud import read_cloud
+
+        cams = read_cameras(path)
+        c = read_cloud(cloud)
+        with progress_bar("checking") as cb:
+            rows = check.check_cloud(cams, c.xyz - cams.offset, progress=cb)
+        errors = None
+    else:
+        model = _import(path, fmt, images, list_file, tracks, None)
+        with progress_bar("checking") as cb:
+            rows = check.check_model(model, progress=cb)
+        errors = check.reprojection_errors(model)
+    fields = ["id", "observations", "median_px", "mean_px", "rms_px", "p90_px", "max_px",
+              "behind", "in_frame"]
+    click.echo("  ".join(f"{f:>12}" for f in fields))
+    for r in rows:
+        click.echo("  ".join(f"{getattr(r, f):>12.3f}" if isinstance(getattr(r, f), float)
+                             else f"{getattr(r, f)!s:>12}" for f in fields))
+    s = check.summary(rows, errors)
+    click.echo("overall: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) and k.endswith("px")
+                                       else f"{k} {int(v)}" for k, v in s.items()))
+    if csv_out is not None:
+        with atomic_path(csv_out) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
+            w = csv.writer(f)
+            w.writerow(fields)
+            for r in rows:
+                w.writerow([getattr(r, k) for k in fields])
+
+
+@click.command("sfm")
+@click.option("--images", type=click.Path(path_type=Path), required=True,
+              help="Folder of RGB images.")
+@click.option("--out", type=click.Path(path_type=Path), required=True,
+              help="Output folder (database.db, sparse/, cameras.json, sparse.las).")
+@click.option("--matcher", type=click.Choice(("auto", "exhaustive", "sequential", "spatial")),
+              default="auto", show_default=True)
+@click.option("--camera-model", default="SIMPLE_RADIAL", show_default=True,
+              type=click.Choice(("SIMPLE_RADIAL", "RADIAL", "OPENCV", "PINHOLE",
+                                 "SIMPLE_PINHOLE")))
+@click.option("--max-image-size", type=int, default=3200, show_default=True)
+@click.option("--max-features", type=int, default=8192, show_default=True)
+@click.option("--crs", help="Projected CRS for georeferencing (default: UTM zone).")
+@click.option("--no-georef", is_flag=True, help="Keep the SfM frame (no GPS georeferencing).")
+def sfm_cmd(images: Path, out: Path, matcher: str, camera_model: str, max_image_size: int,
+            max_features: int, crs: str | None, no_georef: bool) -> None:
+    """Compute camera poses and a sparse cloud from RGB images (pycolmap, CPU)."""
+    from ..poses.sfm import SfmOptions, run_sfm
+
+    opts = SfmOptions(matcher=matcher, camera_model=camera_model, max_image_size=max_image_size,
+                      max_features=max_features)
+    with progress_bar("sfm") as cb:
+        r = run_sfm(images, out, opts, georeference=not no_georef, crs=crs, progress=cb)
+    click.echo(f"{r.cameras_json}: {r.registered} of {r.total} images registered"
+               + (f", CRS {r.model.cameras.crs}" if r.model.cameras.crs else ""))
+
+
+@click.command("georef")
+@click.option("--cameras", type=click.Path(path_type=Path), required=True)
+@click.option("--gps-from", type=click.Path(path_type=Path),
+              help="Folder of the images whose EXIF GPS to use (default: the images' paths).")
+@click.option("--gcp", type=click.Path(path_type=Path),
+              help="Control points CSV (name,X,Y,Z,x,y,z) instead of GPS.")
+@click.option("--crs", help="Projected CRS, e.g. EPSG:25832 (GPS default: UTM zone).")
+@click.option("--threshold", type=float, help="Outlier threshold in metres (default: robust).")
+@click.option("--out", type=click.Path(path_type=Path), required=True, help="cameras.json")
+@click.option("--cloud", type=click.Path(path_type=Path), help="A cloud in the model frame.")
+@click.option("--cloud-out", type=click.Path(path_type=Path), help="Where to write it moved.")
+@click.option("--residuals", type=click.Path(path_type=Path), help="Residuals per image (CSV).")
+def georef_cmd(cameras: Path, gps_from: Path | None, gcp: Path | None, crs: str | None,
+               threshold: float | None, out: Path, cloud: Path | None, cloud_out: Path | None,
+               residuals: Path | None) -> None:
+    """Move poses (and a cloud) into a projected CRS by a robust similarity."""
+    from ..poses import georef
+    from ..poses.exif import read_exif
+
+    cams = read_cameras(cameras)
+    if gcp is not None:
+        if crs is None:
+            raise InputError("control points need --crs", fix="give e.g. --crs EPSG:25832")
+        g = georef.georef_from_gcps(gcp, crs, threshold)
+    else:
+        gps = {}
+        for im in cams.images:
+            p = (gps_from / Path(im.path).name) if gps_from is not None else cams.image_path(im)
+            if p.exists():
+                e = read_exif(p)
+                if e.lat is not None and e.lon is not None:
+                    gps[im.id] = (e.lat, e.lon, e.alt or 0.0)
+        g = georef.georef_from_gps(cams, gps, crs, threshold)
+    moved = georef.apply_to_cameras(cams, g)
+    write_cameras(out, moved)
+    outliers = [n for n, i in zip(g.names, g.inliers, strict=True) if not i]
+    click.echo(f"{out}: {moved.crs}, scale {g.transform.scale:.6g}, RMS {g.rms:.3f} m over "
+               f"{int(g.inliers.sum())} of {len(g.names)} (outliers: "
+               f"{', '.join(outliers) or 'none'})")
+    if residuals is not None:
+        with atomic_path(residuals) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
+            w = csv.DictWriter(f, fieldnames=["name", "dx", "dy", "dz", "distance", "inlier"])
+            w.writeheader()
+            w.writerows(g.table())
+    if cloud is not None:
+        if cloud_out is None:
+            raise InputError("--cloud needs --cloud-out", fix="say where to write the cloud")
+        from ..cloud import read_cloud, write_cloud
+
+        c = read_cloud(cloud)
+        c.xyz = georef.apply_to_points(c.xyz, g)
+        c.crs = g.crs
+        write_cloud(cloud_out, c, summary={"georef": json.loads(json.dumps(
+            {"crs": moved.crs, "scale": g.transform.scale, "R": g.transform.R.tolist(),
+             "t": np.asarray(g.transform.t).tolist()}))})
+        click.echo(f"{cloud_out}: {len(c.xyz)} points")
+
+
+commands = [poses, sfm_cmd, georef_cmd]
