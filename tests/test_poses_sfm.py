@@ -15,6 +15,26 @@ pycolmap = pytest.importorskip("pycolmap")
 from thermogis.cameras import read_cameras  # noqa: E402
 from thermogis.poses.sfm import SfmOptions, run_sfm  # noqa: E402
 
+def headings(cams):
+    """Compass heading (° from grid north) and tilt (° up) of each camera's viewing direction."""
+    out = []
+    for im in cams.images:
+        v = im.R.T @ [0.0, 0.0, 1.0]
+        out.append((np.degrees(np.arctan2(v[0], v[1])) % 360, np.degrees(np.arcsin(v[2]))))
+    return np.array(out)
+
+
+def track_heading(cams, first, last):
+    """Heading of the walk from the georeferenced centres of two images."""
+    c = {im.id: im.center for im in cams.images}
+    d = c[last] - c[first]
+    return np.degrees(np.arctan2(d[0], d[1])) % 360
+
+
+def angle_diff(a, b):
+    return (np.asarray(a) - b + 180) % 360 - 180
+
+
 SUBSET = ["09.jpg", "10.jpg", "11.jpg", "12.jpg", "13.jpg", "14.jpg"]
 
 
@@ -45,6 +65,11 @@ def test_sfm_subset_registers_all_where_defaults_register_two(lund_subset, tmp_p
     assert len(xyz) == len(r.model.points) > 100
     assert np.median(np.linalg.norm(xyz[:, :2] - centres[:, :2].mean(0), axis=1)) < 200
     assert las.header.parse_crs().to_epsg() == 32633
+    # the walker faces forward along the street: view heading = GPS track heading, level view
+    hd = headings(cams)
+    gps_track = 339.9  # 09.jpg → 14.jpg from the EXIF positions: 21.9 m north, 8.0 m west
+    assert np.all(np.abs(angle_diff(hd[:, 0], gps_track)) < 25)
+    assert np.all(np.abs(hd[:, 1]) < 15)
     # COLMAP's default mapper on the same database: the forward-motion initial pair is refused
     m = tmp_path / "default"
     m.mkdir()
@@ -68,4 +93,12 @@ def test_sfm_lund_registers_all_29(shared_data, tmp_path):
     assert r.registered >= 27, r.registered  # 29 in every seed tried here
     g = json.loads((tmp_path / "sfm" / "georef.json").read_text())
     assert g["rms_m"] < 8.0
+    cams = read_cameras(r.cameras_json)
+    hd = headings(cams)
+    # all 29 face north-north-west, the direction of the walk (the EXIF compass headings of
+    # 01–20 say south, but their magnetic and "true" values differ by 93°: they are wrong)
+    walk = track_heading(cams, "01.jpg", "20.jpg")
+    assert abs(angle_diff(walk, 340.1)) < 10  # 01 → 20 from EXIF GPS: 111.8 m N, 40.4 m W
+    assert np.median(np.abs(angle_diff(hd[:, 0], walk))) < 10
+    assert np.median(np.abs(hd[:, 1])) < 5
     print(f"lund: {r.registered}/29 registered, {r.timings}, total {elapsed:.0f} s")
