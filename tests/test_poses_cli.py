@@ -80,3 +80,27 @@ def test_georef_with_gcp_csv(tmp_path):
     assert np.allclose(out.images[0].center + out.offset, [500002.0, 5400004.0, 120.0])
     assert json.loads(json.dumps(out.to_dict()))["offset"] == [500000.0, 5400000.0, 0.0]
     assert len((tmp_path / "res.csv").read_text().splitlines()) == 6
+
+
+def test_thermal_poses_through_rig(tmp_path):
+    from thermogis.cameras import CameraSet, ImageEntry, RigEntry, Sensor, write_cameras
+
+    R = np.diag([1.0, -1.0, -1.0])
+    rig = RigEntry("thermal", "rgb", np.eye(3), np.array([0.05, 0.0, 0.0]))
+    cams = CameraSet(sensors={"rgb": Sensor(400, 300, 350, 350, 199.5, 149.5),
+                              "thermal": Sensor(64, 48, 60, 60, 31.5, 23.5)},
+                     images=[ImageEntry(f"R{k}.jpg", "rgb", f"rgb/R{k}.jpg", R,
+                                        -R @ [k, 0.0, 30.0]) for k in range(3)],
+                     rig={"thermal": rig})
+    write_cameras(tmp_path / "in.json", cams)
+    (tmp_path / "pairs.csv").write_text("thermal,rgb\nT0.jpg,R0.jpg\nT2.jpg,R2.jpg\nT9.jpg,R9.jpg\n")
+    r = CliRunner().invoke(poses, ["thermal", "--cameras", str(tmp_path / "in.json"), "--pairs",
+                                   str(tmp_path / "pairs.csv"), "--out",
+                                   str(tmp_path / "out.json")])
+    assert r.exit_code == 0, r.output
+    assert "2 thermal images" in r.output and "1 without" in r.output
+    out = read_cameras(tmp_path / "out.json")
+    t2 = next(im for im in out.images if im.id == "T2.jpg")
+    # x_th = x_rgb + (0.05, 0, 0): the thermal centre sits at x_rgb = −0.05 (world −x here)
+    assert np.allclose(t2.center, [2.0 - 0.05, 0.0, 30.0])
+    assert t2.extra["paired_rgb"] == "R2.jpg"

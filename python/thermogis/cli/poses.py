@@ -140,6 +140,57 @@ def check_cmd(path: Path, fmt: str, cloud: Path | None, images: Path | None,
                 w.writerow([getattr(r, k) for k in fields])
 
 
+@poses.command("thermal")
+@click.option("--cameras", type=click.Path(path_type=Path), required=True,
+              help="cameras.json with the RGB poses, the thermal sensor and its rig entry.")
+@click.option("--sensor", default="thermal", show_default=True, help="Thermal sensor name.")
+@click.option("--pairs", type=click.Path(path_type=Path),
+              help="CSV with columns thermal,rgb (image file names).")
+@click.option("--thermal-images", type=click.Path(path_type=Path),
+              help="Folder of thermal images; without --pairs, paired with the RGB images in "
+                   "sorted order (equal counts needed).")
+@click.option("--out", type=click.Path(path_type=Path), required=True, help="cameras.json")
+def thermal_cmd(cameras: Path, sensor: str, pairs: Path | None, thermal_images: Path | None,
+                out: Path) -> None:
+    """Pose each thermal image from its paired RGB image through the rig."""
+    import os
+
+    from ..poses.exif import list_images
+    from ..poses.thermal import thermal_from_rig
+
+    cams = read_cameras(cameras)
+    rgb = [im for im in cams.images if sensor not in cams.rig or
+           im.sensor == cams.rig[sensor].from_sensor]
+    if pairs is not None:
+        with open(pairs, newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+        if not rows or "thermal" not in rows[0] or "rgb" not in rows[0]:
+            raise InputError("pairs CSV needs the columns thermal,rgb", path=pairs,
+                             fix="one row per thermal image and its RGB partner")
+        mapping = {r["thermal"]: r["rgb"] for r in rows}
+    elif thermal_images is not None:
+        names = list_images(thermal_images)
+        ids = sorted(im.id for im in rgb)
+        if len(names) != len(ids):
+            raise InputError(f"{len(names)} thermal images but {len(ids)} posed RGB images",
+                             path=thermal_images, fix="give the pairs as a CSV (--pairs)")
+        mapping = dict(zip(names, ids, strict=True))
+    else:
+        raise InputError("give --pairs or --thermal-images", fix="say which images pair up")
+    root = out.resolve().parent
+    paths = {t: os.path.relpath((thermal_images / t).resolve(), root) if thermal_images else t
+             for t in mapping}
+    result = thermal_from_rig(cams, mapping, sensor, paths)
+    n = len(result.images) - len(cams.images)
+    for im in result.images:  # RGB paths stay valid beside the new file
+        if im.extra.get("pose_from") != "rig":
+            p = cams.image_path(im)
+            im.path = os.path.relpath(p, root)
+    write_cameras(out, result)
+    click.echo(f"{out}: {n} thermal images posed through the rig "
+               f"({len(mapping) - n} without a registered RGB partner)")
+
+
 @click.command("sfm")
 @click.option("--images", type=click.Path(path_type=Path), required=True,
               help="Folder of RGB images.")
