@@ -93,7 +93,8 @@ def test_thermal_poses_through_rig(tmp_path):
                                         -R @ [k, 0.0, 30.0]) for k in range(3)],
                      rig={"thermal": rig})
     write_cameras(tmp_path / "in.json", cams)
-    (tmp_path / "pairs.csv").write_text("thermal,rgb\nT0.jpg,R0.jpg\nT2.jpg,R2.jpg\nT9.jpg,R9.jpg\n")
+    (tmp_path / "pairs.csv").write_text(
+        "thermal,rgb\nT0.jpg,R0.jpg\nT2.jpg,R2.jpg\nT9.jpg,R9.jpg\n")
     r = CliRunner().invoke(poses, ["thermal", "--cameras", str(tmp_path / "in.json"), "--pairs",
                                    str(tmp_path / "pairs.csv"), "--out",
                                    str(tmp_path / "out.json")])

@@ -15,6 +15,7 @@ pycolmap = pytest.importorskip("pycolmap")
 from thermogis.cameras import read_cameras  # noqa: E402
 from thermogis.poses.sfm import SfmOptions, run_sfm  # noqa: E402
 
+
 def headings(cams):
     """Compass heading (° from grid north) and tilt (° up) of each camera's viewing direction."""
     out = []
