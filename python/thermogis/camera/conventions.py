@@ -243,8 +243,9 @@ def opensfm_sensor(camera: dict[str, object], name: str = "") -> Sensor:
     """Our sensor from an OpenSfM ``reconstruction.json`` camera.
 
     ``perspective``: focal, k1, k2 (radial on normalised coordinates, as ours); ``brown``:
-    focal_x, focal_y, c_x, c_y, k1, k2, p1, p2, k3 — OpenSfM's tangential terms follow OpenCV
-    (opensfm/src/geometry/camera_distortions.h, ``Disto24``/``DistoBrown``); ``radial`` and
+    focal_x, focal_y, c_x, c_y, k1, k2, p1, p2, k3 — OpenSfM's tangential terms are OpenCV's,
+    ``2·p1·x·y + p2·(r² + 2x²)`` (opensfm/src/geometry/camera_distortions_functions.h,
+    ``Disto62``); ``radial`` and
     ``simple_radial`` are brown without the missing terms. Focal lengths and principal point
     offsets are in units of ``max(width, height)``.
     """
