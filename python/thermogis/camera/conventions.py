@@ -22,6 +22,8 @@ import numpy as np
 from ..cameras import Sensor
 from ..errors import FormatError
 
+Vector = Sequence[float] | np.ndarray
+
 # Where a suite puts the centre of the top-left pixel, relative to ours (0, 0).
 # COLMAP: "the upper left image corner has the coordinate (0, 0) and the center of the upper left
 # most pixel has the coordinate (0.5, 0.5)" (colmap.github.io, Output format / Cameras).
@@ -36,7 +38,7 @@ CONTEXTCAPTURE_PIXEL_SHIFT = 0.5
 
 # --- rotations --------------------------------------------------------------------------------
 
-def quaternion_to_rotation(q: Sequence[float]) -> np.ndarray:
+def quaternion_to_rotation(q: Vector) -> np.ndarray:
     """Rotation matrix of a Hamilton unit quaternion ``(w, x, y, z)`` (normalised first)."""
     w, x, y, z = (float(v) for v in q)
     n = math.sqrt(w * w + x * x + y * y + z * z)
@@ -71,7 +73,7 @@ def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
     return -qa if qa[0] < 0 else qa
 
 
-def rotvec_to_rotation(v: Sequence[float]) -> np.ndarray:
+def rotvec_to_rotation(v: Vector) -> np.ndarray:
     """Rotation matrix of an axis-angle vector (Rodrigues; angle = norm, radians)."""
     r = np.asarray(v, dtype=np.float64).reshape(3)
     th = float(np.linalg.norm(r))
@@ -177,7 +179,7 @@ def sensor_to_colmap(sensor: Sensor) -> tuple[str, list[float]]:
     return "SIMPLE_PINHOLE", [sensor.fx, cx, cy]
 
 
-def colmap_pose(qvec: Sequence[float], tvec: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+def colmap_pose(qvec: Vector, tvec: Vector) -> tuple[np.ndarray, np.ndarray]:
     """COLMAP's image pose (world→camera quaternion ``qw qx qy qz`` and ``t``): ours as is."""
     return quaternion_to_rotation(qvec), np.asarray(tvec, dtype=np.float64).reshape(3)
 
@@ -277,7 +279,7 @@ def opensfm_sensor(camera: dict[str, object], name: str = "") -> Sensor:
                   cx=cxn * size + w / 2.0 - 0.5, cy=cyn * size + h / 2.0 - 0.5, **d)
 
 
-def opensfm_pose(rotation: Sequence[float], translation: Sequence[float]
+def opensfm_pose(rotation: Vector, translation: Vector
                  ) -> tuple[np.ndarray, np.ndarray]:
     """OpenSfM's shot pose (axis-angle, translation; world→camera): ours."""
     return rotvec_to_rotation(rotation), np.asarray(translation, dtype=np.float64).reshape(3)
@@ -329,7 +331,7 @@ def contextcapture_sensor(width: int, height: int, focal_px: float, ppx: float, 
                   k1=float(k1), k2=float(k2), p1=float(p2), p2=float(p1), k3=float(k3))
 
 
-def contextcapture_pose(M: np.ndarray, center: Sequence[float], orientation: str = "XRightYDown"
+def contextcapture_pose(M: np.ndarray, center: Vector, orientation: str = "XRightYDown"
                         ) -> tuple[np.ndarray, np.ndarray]:
     """Our pose from a BlocksExchange rotation matrix and camera centre."""
     if orientation not in CONTEXTCAPTURE_ORIENTATIONS:

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..atomic import atomic_path
 from ..camera import conventions as cv
-from ..cameras import CameraSet, ImageEntry
+from ..cameras import CameraSet, ImageEntry, Sensor
 from ..errors import FormatError, InputError
 from .exif import read_exif
 from .model import PoseModel, image_path_for
@@ -73,7 +73,10 @@ def import_bundler(path: str | os.PathLike[str], list_file: str | os.PathLike[st
     if len(names) != nc:
         raise FormatError(f"the list names {len(names)} images but the bundle has {nc} cameras",
                           path=lst, fix="give the list file that belongs to this bundle")
-    sensors, entries, index, skipped = {}, [], {}, []
+    sensors: dict[str, Sensor] = {}
+    entries: list[ImageEntry] = []
+    index: dict[int, int] = {}
+    skipped: list[str] = []
     for k, (f, k1, k2, R, t) in enumerate(raw_cams):
         name = Path(names[k]).name
         if f == 0:

@@ -270,8 +270,8 @@ def to_pose_model(model: ColmapModel, images: str | os.PathLike[str] | None = No
                                                                     c.params)
             except FormatError as e:
                 raise FormatError(f"camera {cid}: {e.what}", fix=e.fix) from None
-    entries = []
-    index = {}
+    entries: list[ImageEntry] = []
+    index: dict[int, int] = {}
     for iid, im in sorted(model.images.items(), key=lambda kv: kv[1].name):
         if im.camera_id not in model.cameras:
             raise FormatError(f"image {im.name!r} names unknown camera {im.camera_id}",

@@ -90,6 +90,7 @@ def import_contextcapture(path: str | os.PathLike[str],
                     skipped.append(name)
                     continue
                 rot = pose.find("Rotation")
+                assert rot is not None  # checked above
                 if rot.find("M_00") is not None:
                     M = np.array([[_f(rot, f"M_{i}{j}") for j in range(3)] for i in range(3)])
                     o = orient
@@ -109,7 +110,10 @@ def import_contextcapture(path: str | os.PathLike[str],
                 used = True
             if used:
                 sensors[gname] = sensor
-        pts, cols, obs, uv = [], [], [], []
+        pts: list[list[float]] = []
+        cols: list[list[int]] = []
+        obs: list[tuple[int, int]] = []
+        uv: list[tuple[float, float]] = []
         for tp in block.findall("TiePoints/TiePoint"):
             meas = [(m.findtext("PhotoId", ""), _f(m, "x"), _f(m, "y"))
                     for m in tp.findall("Measurement")]
@@ -148,10 +152,10 @@ def write_contextcapture(path: str | os.PathLike[str], cameras: CameraSet) -> No
     block = _sub(root, "Block")
     _sub(block, "Name", "thermogis")
     if cameras.crs:
-        s = _sub(srs, "SRS")
-        _sub(s, "Id", 0)
-        _sub(s, "Name", cameras.crs)
-        _sub(s, "Definition", cameras.crs)
+        srs_el = _sub(srs, "SRS")
+        _sub(srs_el, "Id", 0)
+        _sub(srs_el, "Name", cameras.crs)
+        _sub(srs_el, "Definition", cameras.crs)
         _sub(block, "SRSId", 0)
     groups = _sub(block, "Photogroups")
     pid = 0

@@ -152,7 +152,8 @@ def import_metashape(path: str | os.PathLike[str], images: str | os.PathLike[str
                 else CRS.from_user_input(ref)
         except Exception:  # noqa: BLE001 - pyproj's CRSError; an unknown CRS stays local
             ref_crs = None
-    if ref_crs is not None and not ref.strip().upper().startswith("LOCAL") and len(entries) >= 3:
+    if (ref_crs is not None and ref is not None and not ref.strip().upper().startswith("LOCAL")
+            and len(entries) >= 3):
         ecef = np.array([im.center for im in entries])
         geoc = CRS.from_epsg(4978)
         if crs is not None:

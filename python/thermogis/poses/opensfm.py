@@ -76,7 +76,8 @@ def import_opensfm(path: str | os.PathLike[str], images: str | os.PathLike[str] 
                 sensors[name] = cv.opensfm_sensor(cam, name)
             except FormatError as e:
                 raise FormatError(e.what, path=p, fix=e.fix) from None
-        entries, index = [], {}
+        entries: list[ImageEntry] = []
+        index: dict[str, int] = {}
         ref = rec.get("reference_lla")
         for shot_name in sorted(rec["shots"]):
             shot = rec["shots"][shot_name]
