@@ -115,3 +115,32 @@ def test_georef_from_gcp_csv(tmp_path):
     (tmp_path / "bad.csv").write_text("a,b\n1,2\n")
     with pytest.raises(InputError, match="name,X,Y,Z,x,y,z"):
         georef.georef_from_gcps(tmp_path / "bad.csv", "EPSG:32632")
+
+
+def test_georef_from_gcp_pixel_observations(tmp_path):
+    """Control points clicked in images: triangulated from the poses, then fitted."""
+    T = known_similarity()
+    s = Sensor(1000, 750, 900.0, 900.0, 499.5, 374.5, k1=-0.05)
+    images = []
+    for k, C in enumerate([(0.0, 0.0, 20.0), (8.0, 0.0, 20.0), (0.0, 8.0, 21.0)]):
+        R = np.diag([1.0, -1.0, -1.0]) @ cv.rotvec_to_rotation([0.02 * k, -0.01, 0.0])
+        images.append(ImageEntry(f"{k}.jpg", "s", f"{k}.jpg", R, -R @ np.array(C)))
+    cams = CameraSet(sensors={"s": s}, images=images)
+    gcps = RNG.uniform([-5, -5, 0], [12, 12, 3], (5, 3))  # model coordinates
+    rows = ["name,X,Y,Z,image,u,v"]
+    for k, x in enumerate(gcps):
+        X = T.apply(x[None])[0]
+        for im in images:
+            uv, _ = cv2.projectPoints(x[None], cv2.Rodrigues(im.R)[0], im.t, s.K, s.dist)
+            u, v = (float(a) for a in uv.ravel())
+            rows.append(f"g{k},{float(X[0])!r},{float(X[1])!r},{float(X[2])!r},{im.id},{u!r},{v!r}")
+    rows.append("lonely,1,2,3,0.jpg,10,10")  # seen once: cannot be triangulated
+    p = tmp_path / "gcp_obs.csv"
+    p.write_text("\n".join(rows) + "\n")
+    names, local, world = georef.read_gcps(p, cams)
+    assert names == [f"g{k}" for k in range(5)]
+    assert np.abs(local - gcps).max() < 1e-6
+    g = georef.georef_from_gcps(p, "EPSG:32632", cameras=cams)
+    assert g.transform.scale == pytest.approx(3.7, rel=1e-6) and g.rms < 1e-4
+    with pytest.raises(InputError, match="posed cameras"):
+        georef.read_gcps(p)

@@ -223,7 +223,8 @@ def sfm_cmd(images: Path, out: Path, matcher: str, camera_model: str, max_image_
 @click.option("--gps-from", type=click.Path(path_type=Path),
               help="Folder of the images whose EXIF GPS to use (default: the images' paths).")
 @click.option("--gcp", type=click.Path(path_type=Path),
-              help="Control points CSV (name,X,Y,Z,x,y,z) instead of GPS.")
+              help="Control points CSV (name,X,Y,Z,x,y,z or name,X,Y,Z,image,u,v) instead "
+                   "of GPS.")
 @click.option("--crs", help="Projected CRS, e.g. EPSG:25832 (GPS default: UTM zone).")
 @click.option("--threshold", type=float, help="Outlier threshold in metres (default: robust).")
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="cameras.json")
@@ -241,7 +242,7 @@ def georef_cmd(cameras: Path, gps_from: Path | None, gcp: Path | None, crs: str 
     if gcp is not None:
         if crs is None:
             raise InputError("control points need --crs", fix="give e.g. --crs EPSG:25832")
-        g = georef.georef_from_gcps(gcp, crs, threshold)
+        g = georef.georef_from_gcps(gcp, crs, threshold, cams)
     else:
         gps = {}
         for im in cams.images:

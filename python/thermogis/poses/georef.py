@@ -188,10 +188,49 @@ def georef_from_gps(cameras: CameraSet, gps: dict[str, tuple[float, float, float
     return _fit(names, centres, gps_to_crs(lla, c), c, threshold)
 
 
-def read_gcps(path: str | os.PathLike[str]) -> tuple[list[str], np.ndarray, np.ndarray]:
-    """Control points from a CSV with header ``name,X,Y,Z,x,y,z``.
+def triangulate_rays(origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """The point nearest (least squares) to rays ``origin + s·direction`` (unit directions)."""
+    A = np.zeros((3, 3))
+    b = np.zeros(3)
+    for o, d in zip(np.asarray(origins, float), np.asarray(directions, float), strict=True):
+        P = np.eye(3) - np.outer(d, d)
+        A += P
+        b += P @ o
+    return np.linalg.solve(A, b)
 
-    ``X Y Z`` are CRS coordinates, ``x y z`` the same point in the model's coordinates.
+
+def triangulate_gcps(cameras: CameraSet, observations: dict[str, list[tuple[str, float, float]]]
+                     ) -> dict[str, np.ndarray]:
+    """Model coordinates (local + offset) of control points seen in ≥ 2 posed images.
+
+    ``observations`` maps a point name to ``(image id, u, v)`` pixels (ours: centre of the
+    top-left pixel at 0, 0); rays come from :func:`thermogis.camera.unproject` (the Rust core).
+    """
+    from ..camera import unproject
+
+    by_id = {im.id: im for im in cameras.images}
+    out = {}
+    for name, obs in observations.items():
+        origins, dirs = [], []
+        for image, u, v in obs:
+            im = by_id.get(image)
+            if im is None:
+                continue
+            o, d = unproject(cameras.sensor_of(im), im.R, im.t, np.array([[u, v]]))
+            origins.append(o)
+            dirs.append(d[0])
+        if len(origins) >= 2:
+            out[name] = triangulate_rays(np.array(origins), np.array(dirs)) + cameras.offset
+    return out
+
+
+def read_gcps(path: str | os.PathLike[str], cameras: CameraSet | None = None
+              ) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """Control points from a CSV: ``name,X,Y,Z,x,y,z`` or ``name,X,Y,Z,image,u,v``.
+
+    ``X Y Z`` are CRS coordinates; ``x y z`` the same point in the model's coordinates, or one
+    row per observation of the point in an image (pixel ``u v``), triangulated from the posed
+    ``cameras`` (points seen in fewer than two posed images are dropped).
     """
     p = Path(path)
     try:
@@ -199,10 +238,27 @@ def read_gcps(path: str | os.PathLike[str]) -> tuple[list[str], np.ndarray, np.n
             rows = list(csv.DictReader(f))
     except FileNotFoundError:
         raise InputError("no such file", path=p, fix="give the control-point CSV") from None
+    if rows and all(k in rows[0] for k in ("name", "X", "Y", "Z", "image", "u", "v")):
+        if cameras is None:
+            raise InputError("image observations of control points need the posed cameras",
+                             path=p, fix="give --cameras")
+        try:
+            world_of = {r["name"]: [float(r[k]) for k in "XYZ"] for r in rows}
+            obs: dict[str, list[tuple[str, float, float]]] = {}
+            for r in rows:
+                obs.setdefault(r["name"], []).append((r["image"], float(r["u"]), float(r["v"])))
+        except ValueError:
+            raise FormatError("non-numeric value in the control-point CSV", path=p,
+                              fix="write plain numbers") from None
+        local_of = triangulate_gcps(cameras, obs)
+        names = [n for n in world_of if n in local_of]
+        return (names, np.array([local_of[n] for n in names]).reshape(-1, 3),
+                np.array([world_of[n] for n in names]).reshape(-1, 3))
     need = ("name", "X", "Y", "Z", "x", "y", "z")
     if not rows or any(k not in rows[0] for k in need):
-        raise FormatError("control-point CSV needs the columns name,X,Y,Z,x,y,z", path=p,
-                          fix="X Y Z in the CRS, x y z in the model")
+        raise FormatError("control-point CSV needs the columns name,X,Y,Z,x,y,z "
+                          "(or name,X,Y,Z,image,u,v)", path=p,
+                          fix="X Y Z in the CRS, x y z in the model (or pixels in images)")
     try:
         world = np.array([[float(r[k]) for k in "XYZ"] for r in rows])
         local = np.array([[float(r[k]) for k in "xyz"] for r in rows])
@@ -213,9 +269,10 @@ def read_gcps(path: str | os.PathLike[str]) -> tuple[list[str], np.ndarray, np.n
 
 
 def georef_from_gcps(path: str | os.PathLike[str], crs: str | int | CRS,
-                     threshold: float | None = None) -> GeorefResult:
+                     threshold: float | None = None, cameras: CameraSet | None = None
+                     ) -> GeorefResult:
     """Fit the model to control points read by :func:`read_gcps`."""
-    names, local, world = read_gcps(path)
+    names, local, world = read_gcps(path, cameras)
     return _fit(names, local, world, parse_crs(crs), threshold)
 
 
