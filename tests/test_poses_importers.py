@@ -335,3 +335,15 @@ def test_metashape_geocentric_chunk_goes_to_utm(tmp_path):
         # looking straight down in the projected frame, within the grid convergence
         view = im.R.T @ [0, 0, 1]
         assert np.degrees(np.arccos(-view[2])) < 0.05
+
+
+def test_check_cloud_share_in_frame():
+    from thermogis.poses.check import check_cloud
+
+    m = synthetic()
+    rng = np.random.default_rng(0)
+    behind = m.cameras.images[0].center + (m.cameras.images[0].center - [0, 0, 2]) * 3
+    pts = np.vstack([m.points, behind + rng.normal(size=(60, 3))])  # half of them far behind cam 0
+    rows = check_cloud(m.cameras, pts)
+    assert rows[0].in_frame == pytest.approx(0.5)
+    assert all(r.in_frame >= 0.5 for r in rows)

@@ -4,15 +4,26 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 import time
+import types
 
 import laspy
 import numpy as np
 import pytest
+from click.testing import CliRunner
 
 pycolmap = pytest.importorskip("pycolmap")
 
+try:
+    import thermogis.cli  # noqa: F401
+except ModuleNotFoundError as e:  # another step's command module not merged into this branch
+    for name in ("fusion", "info"):
+        if e.name == f"thermogis.cli.{name}" or f"thermogis.cli.{name}" not in sys.modules:
+            sys.modules.setdefault(f"thermogis.cli.{name}", types.SimpleNamespace(commands=[]))
+
 from thermogis.cameras import read_cameras  # noqa: E402
+from thermogis.cli.poses import sfm_cmd  # noqa: E402
 from thermogis.poses.sfm import SfmOptions, run_sfm  # noqa: E402
 
 
@@ -52,8 +63,17 @@ def lund_subset(shared_data, tmp_path):
 def test_sfm_subset_registers_all_where_defaults_register_two(lund_subset, tmp_path):
     out = tmp_path / "sfm"
     opts = SfmOptions(max_image_size=800, max_features=3000)
+    # first run through the CLI
+    res = CliRunner().invoke(sfm_cmd, ["--images", str(lund_subset), "--out", str(out),
+                                       "--max-image-size", "800", "--max-features", "3000"])
+    assert res.exit_code == 0, res.output
+    assert "6 of 6 images registered, CRS EPSG:32633" in res.output
+    # resumable: a second run (API) reuses features and matches
+    t = time.perf_counter()
     r = run_sfm(lund_subset, out, opts)
     assert r.registered == 6 and r.total == 6
+    assert r.timings["features_s"] < 1.0 and r.timings["matching_s"] < 1.0
+    assert time.perf_counter() - t < 30
     cams = read_cameras(r.cameras_json)
     assert sorted(im.id for im in cams.images) == SUBSET
     assert cams.crs == "EPSG:32633"  # UTM 33N from the EXIF GPS (13.19° E)
@@ -78,12 +98,6 @@ def test_sfm_subset_registers_all_where_defaults_register_two(lund_subset, tmp_p
     o.random_seed = o.mapper.random_seed = 0
     recs = pycolmap.incremental_mapping(out / "database.db", lund_subset, m, options=o)
     assert max((rec.num_reg_images() for rec in recs.values()), default=0) <= 2
-    # resumable: a second run reuses features and matches
-    t = time.perf_counter()
-    r2 = run_sfm(lund_subset, out, opts)
-    assert r2.registered == 6
-    assert r2.timings["features_s"] < 1.0 and r2.timings["matching_s"] < 1.0
-    assert time.perf_counter() - t < 30
 
 
 @pytest.mark.slow
