@@ -77,7 +77,11 @@ def import_cmd(path: Path, fmt: str, images: Path | None, list_file: Path | None
 @click.option("--out", type=click.Path(path_type=Path), required=True,
               help="Folder (colmap), XML file (contextcapture) or bundle.out (bundler).")
 def export_cmd(cameras: Path, fmt: str, out: Path) -> None:
-    """Write cameras.json in another suite's format, to check it there."""
+    """Write cameras.json in another suite's format, to check it there.
+
+    COLMAP and Bundler files get local coordinates (the CRS minus cameras.json's offset);
+    BlocksExchange XML gets full CRS coordinates and the CRS.
+    """
     from ..poses import bundler, colmap, contextcapture
     from ..poses.model import PoseModel
 
@@ -270,6 +274,8 @@ def georef_cmd(cameras: Path, gps_from: Path | None, gcp: Path | None, crs: str 
 
         c = read_cloud(cloud)
         c.xyz = georef.apply_to_points(c.xyz, g)
+        if c.las is not None:  # the source offsets would overflow LAS integers in the CRS
+            c.las.header.offsets = np.floor(c.xyz.min(axis=0))
         c.crs = g.crs
         write_cloud(cloud_out, c, summary={"georef": json.loads(json.dumps(
             {"crs": moved.crs, "scale": g.transform.scale, "R": g.transform.R.tolist(),
