@@ -20,6 +20,7 @@ _COMMAND_MODULES = (
     "calibration",
     "fusion",
     "info",
+    "poses",
     "thermal",
 )
 
