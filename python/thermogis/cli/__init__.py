@@ -17,8 +17,10 @@ import click
 from ..errors import ThermogisError
 
 _COMMAND_MODULES = (
+    "calibration",
     "fusion",
     "info",
+    "poses",
     "thermal",
     "ept",
 )
