@@ -5,7 +5,7 @@ from typing import final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["CancelledError", "Fuser", "__version__", "project", "undistort"]
+__all__ = ["CancelledError", "Fuser", "__version__", "ept_octree", "project", "undistort"]
 __version__: str
 
 class CancelledError(RuntimeError): ...
@@ -25,6 +25,20 @@ def undistort(
     sensor: npt.NDArray[np.float64], uv: npt.NDArray[np.float64]
 ) -> npt.NDArray[np.float64]:
     """Pixels (N, 2) to undistorted normalised coordinates (N, 2); NaN where Newton fails."""
+
+def ept_octree(
+    xyz: npt.NDArray[np.float64],
+    cube_min: tuple[float, float, float],
+    cube_size: float,
+    span: int = 128,
+    max_points: int = 100000,
+    max_depth: int = 24,
+) -> tuple[npt.NDArray[np.uint32], npt.NDArray[np.uint64], npt.NDArray[np.uint32]]:
+    """Assign points (N, 3) to the nodes of an additive EPT octree over a cube.
+
+    Returns ``(keys, counts, order)``: node keys flat (M*4: depth, x, y, z; sorted), points per
+    node (M,), and input indices node by node (N,).
+    """
 
 @final
 class Fuser:

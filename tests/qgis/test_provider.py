@@ -128,6 +128,11 @@ def test_export_ept_adds_a_styled_layer(tmp_path, project):
     assert east.red() > 120 and east.blue() < 80, east.name()
     north = QColor(image.pixel(150, 5))  # the unobserved strip: grey
     assert north.name() == "#9e9e9e"
+    # Values outside the colour range take the end colours, never the no-data grey.
+    renderer.setMinimum(0.0)
+    shader = renderer.colorRampShader()
+    ok, r, g, b, _ = shader.shade(-4.0)
+    assert ok and (r, g, b) != (158, 158, 158) and b > r
 
 
 def test_export_ept_keeps_the_crs_of_a_real_file(shared_data, tmp_path, project):

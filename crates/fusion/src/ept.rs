@@ -163,11 +163,11 @@ fn assign(
             let p = xyz[i as usize];
             let mut cell = 0u64;
             let mut d2 = 0.0;
-            for a in 0..3 {
-                let c = bin(p[a], cube.min[a], cube.size, span);
+            for (&v, &lo) in p.iter().zip(&cube.min) {
+                let c = bin(v, lo, cube.size, span);
                 cell = cell * span as u64 + c as u64;
-                let centre = cube.min[a] + (c as f64 + 0.5) * cell_size;
-                d2 += (p[a] - centre) * (p[a] - centre);
+                let centre = lo + (c as f64 + 0.5) * cell_size;
+                d2 += (v - centre) * (v - centre);
             }
             (cell, d2, i)
         })
@@ -240,9 +240,9 @@ mod tests {
             let s = size / f64::from(1u32 << key[0]);
             for &i in &tree.order[start..start + n] {
                 let p = xyz[i as usize];
-                for a in 0..3 {
+                for (a, &v) in p.iter().enumerate() {
                     let lo = min[a] + s * key[a + 1] as f64;
-                    assert!(p[a] >= lo - 1e-9 && p[a] <= lo + s + 1e-9, "point {i} outside node {key:?}");
+                    assert!(v >= lo - 1e-9 && v <= lo + s + 1e-9, "point {i} outside node {key:?}");
                 }
             }
             start += n;

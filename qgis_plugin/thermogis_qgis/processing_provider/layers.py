@@ -83,12 +83,14 @@ def thermal_renderer(minimum: float, maximum: float,
                                 QgsColorRampShader.Interpolated)
     shader.classifyColorRamp(len(_RAMP), -1)
     # Unobserved points carry the no-data value −9999: grey. (3.22 draws points the shader
-    # rejects in an undefined colour, so clipping is no way to hide them.)
-    below = minimum - 1e-6 * max(1.0, abs(minimum))
+    # rejects in an undefined colour, so clipping is no way to hide them.) Real values below
+    # `minimum` lie ~10^4 units from the grey band and so take the coldest colour.
     grey = QColor(NO_DATA_COLOUR)
-    shader.setColorRampItemList(
-        [QgsColorRampShader.ColorRampItem(NO_DATA, grey, "not observed"),
-         QgsColorRampShader.ColorRampItem(below, grey, "")] + shader.colorRampItemList())
+    if minimum > NO_DATA + 1.0:
+        shader.setColorRampItemList(
+            [QgsColorRampShader.ColorRampItem(NO_DATA, grey, "not observed"),
+             QgsColorRampShader.ColorRampItem(NO_DATA + 1.0, grey, "")]
+            + shader.colorRampItemList())
     renderer.setColorRampShader(shader)
     renderer.setPointSize(2)
     return renderer
