@@ -7,7 +7,7 @@ PIP     := $(VENV)/bin/pip
 PYTHON3 ?= python3
 export PYO3_PYTHON := $(abspath $(PY))
 
-.PHONY: install demo test test-rust lint test-python bench clean
+.PHONY: install demo test test-deps test-rust lint test-python bench fuzz clean
 
 $(PY):
 	$(PYTHON3) -m venv $(VENV)
@@ -22,7 +22,12 @@ install: $(PY)
 demo: install
 	$(VENV)/bin/thermogis demo --out demo_out
 
-test: install test-rust lint test-python
+# The optional DJI decoder (AGPL, never required by the package) is installed for the tests of
+# the DJI reader; it declares Python ≥ 3.12 but runs on 3.11.
+test-deps: install
+	$(PIP) install --quiet --ignore-requires-python dji-thermal-cli
+
+test: install test-deps test-rust lint test-python
 
 test-rust:
 	cargo test --workspace --exclude fusion-py
@@ -38,6 +43,9 @@ test-python:
 bench: install
 	$(PY) benchmarks/bench_fusion.py
 	$(PY) benchmarks/bench_thermal.py
+
+fuzz: install
+	$(PY) benchmarks/bench_thermal.py --fuzz 10000
 
 clean:
 	rm -rf target $(VENV) demo_out bench_out dist
