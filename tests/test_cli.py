@@ -66,7 +66,7 @@ def test_ray_with_no_threshold(scene_dir, tmp_path):
 ])
 def test_user_errors_are_one_line_with_exit_2(scene_dir, tmp_path, args, message):
     base = {"--cloud": "{d}/cloud.laz", "--cameras": "{d}/cameras.json", "--out": str(tmp_path / "o.laz")}
-    base.update(dict(zip(args[::2], args[1::2])))
+    base.update(dict(zip(args[::2], args[1::2], strict=True)))
     argv = ["fuse", "--quiet"] + [x.format(d=scene_dir) for kv in base.items() for x in kv]
     r = CliRunner().invoke(main, argv)
     assert r.exit_code == 2
@@ -96,3 +96,17 @@ def test_wrong_image_size_is_reported(scene_dir, tmp_path):
     assert r.exit_code == 2
     assert "0002.tiff: image is 8×8 but sensor 'thermal' is 640×512" in r.output
     assert not (tmp_path / "o.laz").exists()
+
+
+def test_incidence_and_range_filters(scene_dir, tmp_path):
+    base = ["fuse", "--cloud", scene_dir / "cloud.laz", "--cameras", scene_dir / "cameras.json",
+            "--quiet"]
+    assert run(*base, "--out", tmp_path / "all.las").exit_code == 0
+    r = run(*base, "--out", tmp_path / "f.las", "--max-incidence", "45", "--max-range", "33")
+    assert r.exit_code == 0, r.output
+    every, kept = laspy.read(tmp_path / "all.las"), laspy.read(tmp_path / "f.las")
+    seen = np.asarray(kept["thermal_count"]) > 0
+    assert np.all(np.asarray(kept["thermal_angle"])[seen] <= 45.0)
+    assert np.all(np.asarray(kept["thermal_range"])[seen] <= 33.0)
+    assert seen.sum() < (np.asarray(every["thermal_count"]) > 0).sum()
+    assert np.all(np.asarray(kept["thermal_count"]) <= np.asarray(every["thermal_count"]))

@@ -66,7 +66,7 @@ def info_command(path: Path, as_json: bool) -> None:
     click.echo(f"crs         {info['crs'] or 'none'}" + (f" ({info['crs_name']})"
                                                           if info["crs_name"] else ""))
     lo, hi = info["bounds"]["min"], info["bounds"]["max"]
-    click.echo("bounds      " + "  ".join(f"{a:.3f}…{b:.3f}" for a, b in zip(lo, hi)))
+    click.echo("bounds      " + "  ".join(f"{a:.3f}…{b:.3f}" for a, b in zip(lo, hi, strict=True)))
     if "las" in info:
         la = info["las"]
         click.echo(f"las         {la['version']}, point format {la['point_format']}")
