@@ -125,6 +125,13 @@ class ThermogisAlgorithm(QgsProcessingAlgorithm):
         except guard.MissingPackage as e:
             raise QgsProcessingException(str(e)) from e
 
+    def optional_double(self, parameters: dict[str, Any], name: str,
+                        context: QgsProcessingContext) -> float | None:
+        """An optional number without default: None when not given (the API's default)."""
+        if parameters.get(name) in (None, ""):
+            return None
+        return self.parameterAsDouble(parameters, name, context)
+
     @staticmethod
     def progress(feedback: QgsProcessingFeedback | None) -> Callable[[float, str], bool]:
         """The API's progress callback, feeding ``feedback`` and polling its cancel flag."""

@@ -17,6 +17,7 @@ from .base import ICON
 
 ALGORITHMS = (
     "alg_demo_survey",
+    "alg_convert_thermal",
     "alg_fuse",
     "alg_export_ept",
     "alg_cloud_info",

@@ -1,0 +1,50 @@
+"""Convert thermal images through the provider: a FLIR R-JPEG with a known temperature image."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("qgis.core", reason="needs QGIS' Python bindings (Debian: python3-qgis)")
+import tifffile  # noqa: E402
+from qgis.core import QgsProcessingException, QgsRasterLayer  # noqa: E402
+
+from conftest import run_alg  # noqa: E402
+from thermogis.thermal.convert import convert  # noqa: E402
+
+
+def test_convert_matches_the_reference_image(shared_data, tmp_path):
+    folder = shared_data / "thermal" / "flir-sc660"
+    expected = np.fromfile(folder / "IR_2412.expected_degC_f32le_480x640.raw",
+                           "<f4").reshape(480, 640)
+    results, _ = run_alg("thermogis:convertthermal", {
+        "INPUTS": [str(folder / "IR_2412.jpg")], "MODEL": 1, "OUTPUT": str(tmp_path / "c")})
+    assert results["COUNT"] == 1
+    image = tifffile.imread(tmp_path / "c" / "IR_2412.tiff")
+    assert np.abs(image - expected).max() < 1e-3
+    assert (tmp_path / "c" / "IR_2412.json").is_file()
+    layer = QgsRasterLayer(str(tmp_path / "c" / "IR_2412.tiff"), "ir")
+    assert layer.isValid() and (layer.width(), layer.height()) == (640, 480)
+
+
+def test_overrides_reach_the_api(shared_data, tmp_path):
+    src = shared_data / "thermal" / "flir-sc660" / "IR_2412.jpg"
+    run_alg("thermogis:convertthermal", {"INPUTS": [str(src)], "EMISSIVITY": 0.8,
+                                         "HUMIDITY": 80.0, "OUTPUT": str(tmp_path / "q")})
+    convert([src], tmp_path / "api", emissivity=0.8, humidity=80.0)
+    via_qgis = tifffile.imread(tmp_path / "q" / "IR_2412.tiff")
+    direct = tifffile.imread(tmp_path / "api" / "IR_2412.tiff")
+    np.testing.assert_array_equal(via_qgis, direct)
+    default = tifffile.imread(convert([src], tmp_path / "d")[0])
+    assert np.abs(via_qgis - default).mean() > 0.1  # the overrides changed the temperatures
+
+
+def test_bad_inputs(shared_data, tmp_path):
+    with pytest.raises(QgsProcessingException, match="'.*nope.jpg' does not exist"):
+        run_alg("thermogis:convertthermal", {"INPUTS": [str(tmp_path / "nope.jpg")],
+                                             "OUTPUT": str(tmp_path / "o")})
+    src = shared_data / "thermal" / "flir-sc660" / "IR_2412.jpg"
+    with pytest.raises(QgsProcessingException, match="EMISSIVITY"):
+        run_alg("thermogis:convertthermal", {"INPUTS": [str(src)], "EMISSIVITY": 1.5,
+                                             "OUTPUT": str(tmp_path / "o")})
+    assert not (tmp_path / "o").exists()
