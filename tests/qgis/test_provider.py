@@ -28,7 +28,8 @@ from thermogis_qgis.processing_provider import base  # noqa: E402
 import conftest  # noqa: E402
 from conftest import run_alg  # noqa: E402
 
-ALGORITHMS = {"thermogis:demosurvey", "thermogis:convertthermal", "thermogis:fuse",
+ALGORITHMS = {"thermogis:demosurvey", "thermogis:convertthermal", "thermogis:importposes",
+              "thermogis:fuse",
               "thermogis:exportept",
               "thermogis:cloudinfo"}
 

@@ -18,6 +18,7 @@ from .base import ICON
 ALGORITHMS = (
     "alg_demo_survey",
     "alg_convert_thermal",
+    "alg_import_poses",
     "alg_fuse",
     "alg_export_ept",
     "alg_cloud_info",

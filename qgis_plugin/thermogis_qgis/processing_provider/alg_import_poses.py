@@ -1,0 +1,103 @@
+"""Import poses: a suite's camera poses (COLMAP, ContextCapture, Metashape, …) as cameras.json."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from qgis.core import (
+    QgsProcessingContext,
+    QgsProcessingFeedback,
+    QgsProcessingOutputNumber,
+    QgsProcessingParameterCrs,
+    QgsProcessingParameterEnum,
+    QgsProcessingParameterFile,
+    QgsProcessingParameterFileDestination,
+)
+
+from . import compat, guard
+from .base import ThermogisAlgorithm
+
+# format -> (module of thermogis.poses, its importer)
+FORMATS = {
+    "colmap": ("colmap", "import_colmap"),
+    "contextcapture": ("contextcapture", "import_contextcapture"),
+    "metashape": ("metashape", "import_metashape"),
+    "bundler": ("bundler", "import_bundler"),
+    "opensfm": ("opensfm", "import_opensfm"),
+}
+NAMES = tuple(FORMATS)
+
+
+class Algorithm(ThermogisAlgorithm):
+    """thermogis.poses.<suite>.import_<suite> + thermogis.cameras.write_cameras."""
+
+    NAME = "importposes"
+    DISPLAY_NAME = "Import camera poses"
+    GROUP_ID = "poses"
+    HELP = (
+        "Converts the camera poses of a photogrammetry suite into thermogis' cameras.json "
+        "(OpenCV conventions: world→camera poses, Brown–Conrady distortion), once, so every later "
+        "step reads one format.<br><br>"
+        "<b>Poses</b>: COLMAP sparse model folder (or cameras.txt/images.txt), ContextCapture "
+        "BlocksExchange XML, Metashape cameras XML, Bundler bundle.out, or OpenSfM "
+        "reconstruction.json.<br><b>Format</b>: the suite that wrote it.<br>"
+        "<b>Images folder</b>: where the images are (optional; paths are kept relative).<br>"
+        "<b>CRS</b>: projected CRS for georeferenced Metashape chunks (default: UTM)."
+    )
+
+    INPUT = "INPUT"
+    FORMAT = "FORMAT"
+    IMAGES = "IMAGES"
+    CRS = "CRS"
+    OUTPUT = "OUTPUT"
+    IMAGES_POSED = "IMAGES_POSED"
+    SKIPPED = "SKIPPED"
+
+    def initAlgorithm(self, config: dict[str, Any] | None = None) -> None:  # noqa: N802
+        """Declare the parameters and outputs."""
+        self.addParameter(QgsProcessingParameterFile(
+            self.INPUT, "Poses (file or COLMAP folder)", behavior=compat.FILE_FILE))
+        self.addParameter(QgsProcessingParameterEnum(
+            self.FORMAT, "Format", options=list(NAMES), defaultValue=0))
+        self.addParameter(QgsProcessingParameterFile(
+            self.IMAGES, "Images folder", behavior=compat.FILE_FOLDER, optional=True))
+        self.addParameter(QgsProcessingParameterCrs(self.CRS, "CRS (Metashape)", optional=True))
+        self.addParameter(QgsProcessingParameterFileDestination(
+            self.OUTPUT, "cameras.json", fileFilter="thermogis cameras (*.json)"))
+        self.addOutput(QgsProcessingOutputNumber(self.IMAGES_POSED, "Posed images"))
+        self.addOutput(QgsProcessingOutputNumber(self.SKIPPED, "Unregistered images"))
+
+    def check_values(self, parameters: dict[str, Any], context: QgsProcessingContext) -> str | None:
+        """The poses must exist and the output must not overwrite them."""
+        path = self.parameterAsFile(parameters, self.INPUT, context)
+        if not path or not os.path.exists(path):
+            return f"Import poses: '{path}' does not exist — choose the suite's pose file"
+        out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
+        if out and os.path.abspath(out) == os.path.abspath(path):
+            return "Import poses: cameras.json would overwrite the input — choose another name"
+        return None
+
+    def run_step(self, parameters: dict[str, Any], context: QgsProcessingContext,
+                 feedback: QgsProcessingFeedback) -> dict[str, Any]:
+        """Import with the suite's reader, then write cameras.json."""
+        fmt = NAMES[self.parameterAsEnum(parameters, self.FORMAT, context)]
+        module, function = FORMATS[fmt]
+        importer = getattr(guard.thermogis(f"poses.{module}"), function)
+        path = self.parameterAsFile(parameters, self.INPUT, context)
+        images = self.parameterAsFile(parameters, self.IMAGES, context) or None
+        out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
+        if fmt == "metashape":
+            crs = self.parameterAsCrs(parameters, self.CRS, context)
+            crs_text = (crs.authid() or crs.toWkt()) if crs.isValid() else None
+            model = importer(path, images, crs=crs_text)
+        elif fmt == "bundler":
+            model = importer(path, None, images)
+        else:
+            model = importer(path, images)
+        guard.thermogis("poses.model").relative_to_json(model.cameras, out)
+        guard.thermogis("cameras").write_cameras(out, model.cameras)
+        feedback.pushInfo(f"{out}: {len(model.cameras.images)} posed images, "
+                          f"{len(model.cameras.sensors)} sensors")
+        return {self.OUTPUT: out, self.IMAGES_POSED: len(model.cameras.images),
+                self.SKIPPED: len(model.skipped)}
