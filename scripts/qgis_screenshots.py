@@ -89,7 +89,7 @@ def main() -> None:
 
     toolbox = ProcessingToolbox()
     toolbox.searchBox.setText("thermogis")
-    toolbox.resize(460, 300)
+    toolbox.resize(460, 340)
     toolbox.show()
     APP.processEvents()
     toolbox.algorithmTree.expandAll()
