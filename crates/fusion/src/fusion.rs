@@ -124,7 +124,7 @@ impl Fuser {
             }
         }
         if let Some(m) = opts.max_distance {
-            if !(m >= 0.0) {
+            if m.is_nan() || m < 0.0 {
                 return Err(FusionError::InvalidInput("max_distance must be ≥ 0".into()));
             }
         }
