@@ -48,3 +48,21 @@ def test_bad_inputs(shared_data, tmp_path):
         run_alg("thermogis:convertthermal", {"INPUTS": [str(src)], "EMISSIVITY": 1.5,
                                              "OUTPUT": str(tmp_path / "o")})
     assert not (tmp_path / "o").exists()
+
+
+def test_cancelled_conversion_leaves_no_folder(shared_data, tmp_path):
+    import shutil
+
+    from qgis.core import QgsProcessingFeedback
+
+    src = shared_data / "thermal" / "flir-sc660" / "IR_2412.jpg"
+    inputs = []
+    for k in range(3):
+        inputs.append(tmp_path / f"img{k}.jpg")
+        shutil.copy(src, inputs[-1])
+    feedback = QgsProcessingFeedback()
+    feedback.progressChanged.connect(lambda v: feedback.cancel() if v > 20 else None)
+    with pytest.raises(QgsProcessingException, match="cancelled"):
+        run_alg("thermogis:convertthermal", {"INPUTS": [str(p) for p in inputs],
+                                             "OUTPUT": str(tmp_path / "out")}, feedback)
+    assert not (tmp_path / "out").exists()
