@@ -27,7 +27,7 @@ demo: install
 test-deps: install
 	$(PIP) install --quiet --ignore-requires-python dji-thermal-cli
 
-test: install test-deps test-rust lint test-python
+test: install test-deps test-rust lint test-python test-qgis
 
 test-rust:
 	cargo test --workspace --exclude fusion-py
@@ -46,6 +46,9 @@ bench: install
 
 fuzz: install
 	$(PY) benchmarks/bench_thermal.py --fuzz 10000
+
+# The QGIS plugin: `make plugin` (installable zip), `make test-qgis` (tests inside Debian's QGIS).
+include qgis.mk
 
 clean:
 	rm -rf target $(VENV) demo_out bench_out dist

@@ -41,12 +41,14 @@ def test_fuse_then_info(scene_dir, tmp_path):
     info = run("info", out)
     assert info.exit_code == 0
     assert "EPSG:25832" in info.output and "thermal_mean" in info.output
-    assert "observed" in info.output
+    assert "observed" in info.output and "SAV" in info.output
     js = run("info", out, "--json")
     import json
 
     d = json.loads(js.output)
-    assert d["points"] == len(las.points) and d["thermal"]["observed"] > 0
+    assert d["points"] == len(las.points) and d["observed"] == int(seen.sum())
+    assert d["crs"] == "EPSG:25832" and d["sav"] == pytest.approx(ref.sav, rel=1e-5)
+    assert d["thermal"]["thermal_mean"]["mean"] == pytest.approx(float(ref.mean[seen].mean()), rel=1e-5)
 
 
 def test_ray_with_no_threshold(scene_dir, tmp_path):

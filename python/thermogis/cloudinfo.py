@@ -31,6 +31,16 @@ class CloudInfo:
     dimensions: list[str]
     thermal: dict[str, dict[str, float]] = field(default_factory=dict)
     observed: int | None = None
+    #: The seed's SAV: mean thermal_sd over points observed at least twice.
+    sav: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (``thermogis info --json``)."""
+        return {"file": str(self.path), "kind": self.kind, "points": self.points,
+                "crs": self.crs_authid or None,
+                "crs_name": None if self.crs is None else self.crs.name,
+                "bounds": self.bounds, "dimensions": self.dimensions,
+                "observed": self.observed, "sav": self.sav, "thermal": self.thermal}
 
     @property
     def crs_authid(self) -> str:
@@ -48,6 +58,8 @@ class CloudInfo:
                "dimensions: " + ", ".join(self.dimensions)]
         if self.observed is not None:
             out.append(f"observed (thermal_count > 0): {self.observed} of {self.points}")
+        if self.sav is not None:
+            out.append(f"SAV (mean thermal_sd, ≥ 2 observations): {self.sav:.4f} K")
         for name, s in self.thermal.items():
             out.append(f"{name}: min {s['minimum']:.3f}, max {s['maximum']:.3f}, "
                        f"mean {s['mean']:.3f} ({int(s['count'])} valid)")
@@ -89,10 +101,16 @@ def _las_info(path: Path) -> CloudInfo:
             if s is not None:
                 thermal[name] = s
     observed = int((columns["thermal_count"] > 0).sum()) if "thermal_count" in columns else None
+    sav = None
+    if "thermal_count" in columns and "thermal_sd" in columns:
+        from .metrics import sav as seed_sav
+
+        value = seed_sav(columns["thermal_sd"], columns["thermal_count"])
+        sav = value if np.isfinite(value) else None
     kind = f"{'LAZ' if path.suffix.lower() == '.laz' else 'LAS'} {h.version} " \
            f"point format {h.point_format.id}"
     bounds = [float(v) for v in (*h.mins, *h.maxs)]
-    return CloudInfo(path, kind, int(h.point_count), crs, bounds, names, thermal, observed)
+    return CloudInfo(path, kind, int(h.point_count), crs, bounds, names, thermal, observed, sav)
 
 
 def _ept_info(path: Path) -> CloudInfo:
@@ -127,4 +145,16 @@ def cloud_info(path: str | os.PathLike[str]) -> CloudInfo:
                          fix="give a .las, .laz or ept.json file")
     if path.name == "ept.json" or path.suffix.lower() == ".json":
         return _ept_info(path)
+    if path.suffix.lower() == ".ply":
+        return _ply_info(path)
     return _las_info(path)
+
+
+def _ply_info(path: Path) -> CloudInfo:
+    from .cloud import read_cloud
+
+    cloud = read_cloud(path)
+    lo, hi = cloud.bounds
+    dims = ["x", "y", "z"] + (["red", "green", "blue"] if cloud.rgb is not None else [])
+    dims += (["nx", "ny", "nz"] if cloud.normals is not None else []) + list(cloud.dims)
+    return CloudInfo(path, "PLY", len(cloud), None, [*map(float, lo), *map(float, hi)], dims)
