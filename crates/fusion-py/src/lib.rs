@@ -8,11 +8,13 @@ use pyo3::prelude::*;
 
 mod camera;
 mod errors;
+mod render;
 
 #[pymodule]
 fn _fusion(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("CancelledError", m.py().get_type::<errors::CancelledError>())?;
     camera::register(m)?;
+    render::register(m)?;
     Ok(())
 }

@@ -6,6 +6,7 @@
 pub mod camera;
 pub mod error;
 pub mod mesh;
+pub mod render;
 
 pub use camera::{Camera, Intrinsics, Projection};
 pub use error::{FusionError, Result};
