@@ -25,6 +25,8 @@ GROUND, VEGETATION, ROOF, FACADE, ROOF_EQUIPMENT, GLAZING, GROUND_EQUIPMENT, VEH
 COMPONENT_NAMES = {GROUND: "ground", VEGETATION: "vegetation", ROOF: "roof", FACADE: "facade",
                    ROOF_EQUIPMENT: "roof equipment", GLAZING: "glazing",
                    GROUND_EQUIPMENT: "ground equipment", VEHICLE: "vehicle"}
+GROUND_MARGIN = 60.0
+"""How far the ground extends beyond the survey area, m."""
 BUILDING_COMPONENTS = (ROOF, FACADE, GLAZING)
 """The building envelope: the components the accuracy target is stated for."""
 
@@ -89,7 +91,7 @@ class District:
     building: np.ndarray  # (F,) int16
     bridges_of: np.ndarray  # (F, 2) int32
     bridges: Bridges
-    extent: tuple[float, float, float, float]  # xmin, ymin, xmax, ymax of the ground
+    extent: tuple[float, float, float, float]  # xmin, ymin, xmax, ymax of the survey area
     n_buildings: int
     offsets: dict[str, float] = field(default_factory=dict)
 
@@ -306,8 +308,11 @@ def _facade_bridges(b: _Builder, fp: _Rect, z0: float, z1: float, floor_h: float
 
 
 def _ground(b: _Builder, extent: tuple[float, float, float, float], holes: list[_Rect],
-            roads: list[_Rect], paving: list[_Rect], cell_size: float = 4.0) -> None:
+            roads: list[_Rect], paving: list[_Rect], cell_size: float = 8.0,
+            margin: float = GROUND_MARGIN) -> None:
+    """The ground: the survey area plus a margin (so oblique views see ground, not sky)."""
     x0, y0, x1, y1 = extent
+    x0, y0, x1, y1 = x0 - margin, y0 - margin, x1 + margin, y1 + margin
     ub = list(np.arange(x0, x1 + 1e-9, cell_size))
     vb = list(np.arange(y0, y1 + 1e-9, cell_size))
     for r in holes + roads + paving:
@@ -437,7 +442,7 @@ def _campus(seed: int) -> District:
     rng = np.random.default_rng(seed)
     b = _Builder()
     extent = (-60.0, -50.0, 60.0, 50.0)
-    roads = [_Rect(-60, -4, 60, 4), _Rect(-4, -50, 4, 50)]
+    roads = [_Rect(-200, -4, 200, 4), _Rect(-4, -200, 4, 200)]
     paving: list[_Rect] = []
     holes: list[_Rect] = []
     centres = [(-30, 26), (30, 26), (-30, -26), (30, -26)]
@@ -700,9 +705,9 @@ def _city(seed: int) -> District:
     b = _Builder()
     extent = (-50.0, -45.0, 50.0, 45.0)
     # Streets along x at y = ±34 (north and south); two terraces back to back with a courtyard.
-    roads = [_Rect(-50, 29, 50, 39), _Rect(-50, -39, 50, -29)]
-    paving = [_Rect(-50, 26, 50, 29), _Rect(-50, -29, 50, -26), _Rect(-50, 39, 50, 41),
-              _Rect(-50, -41, 50, -39)]
+    roads = [_Rect(-200, 29, 200, 39), _Rect(-200, -39, 200, -29)]
+    paving = [_Rect(-200, 26, 200, 29), _Rect(-200, -29, 200, -26), _Rect(-200, 39, 200, 41),
+              _Rect(-200, -41, 200, -39)]
     holes: list[_Rect] = []
     depth = 11.0
     pitch = float(rng.uniform(40, 48))

@@ -77,7 +77,21 @@ class TemperatureField:
         self._k *= (2 * np.pi / rng.uniform(8.0, 30.0, size=3))[:, None]
         self._phase = rng.uniform(0, 2 * np.pi, size=3)
         self._amp = np.array([0.3, 0.2, 0.15])
-        self._nz = d.normals[:, 2]
+        # Everything that is constant per face, folded into per-face arrays.
+        mat = d.material.astype(np.int64)
+        comp = d.component
+        bld = d.building.astype(np.int64)
+        is_b = bld >= 0
+        off = self._bld_offset[np.where(is_b, bld, 0) % nb]
+        roofish = comp == ROOF
+        wallish = np.isin(comp, (FACADE, GLAZING))
+        const = self.base[mat].copy()
+        const += np.where(is_b & roofish, off[:, 0], 0.0) + np.where(is_b & wallish, off[:, 1], 0.0)
+        cap = (mat == MATERIAL_INDEX["chimney"]) & (d.normals[:, 2] > 0.9)
+        const += np.where(cap, 12.0, 0.0)  # the flue gas heats the chimney cap most
+        self._face_const = const
+        self._face_zgrad = np.where(wallish, 0.06, 0.0)
+        self._is_fan = mat == MATERIAL_INDEX["hvac_fan"]
 
     def at(self, points: np.ndarray, faces: np.ndarray,
            time_s: float | np.ndarray = 0.0) -> np.ndarray:
@@ -89,25 +103,12 @@ class TemperatureField:
         d = self.district
         points = np.asarray(points, float).reshape(-1, 3)
         faces = np.asarray(faces).reshape(-1).astype(np.int64)
-        mat = d.material[faces].astype(np.int64)
-        comp = d.component[faces]
-        t = self.base[mat].copy()
+        t = self._face_const[faces]
         t += (np.sin(points @ self._k.T + self._phase) * self._amp).sum(axis=1)
-        bld = d.building[faces].astype(np.int64)
-        is_b = bld >= 0
-        roofish = np.isin(comp, (ROOF,))
-        wallish = np.isin(comp, (FACADE, GLAZING))
-        if is_b.any():
-            off = self._bld_offset[np.where(is_b, bld, 0) % len(self._bld_offset)]
-            t += np.where(is_b & roofish, off[:, 0], 0.0) + np.where(is_b & wallish, off[:, 1], 0.0)
-        t += np.where(wallish, 0.06 * points[:, 2], 0.0)  # warm air rises inside
-        # Hot tops: fan grilles warmest at the centre, chimney heads warmer than their base.
-        fan = mat == MATERIAL_INDEX["hvac_fan"]
-        if fan.any():
+        t += self._face_zgrad[faces] * points[:, 2]  # warm air rises inside
+        fan = self._is_fan[faces]
+        if fan.any():  # fan grilles: warm rings
             t[fan] += 4.0 * np.cos(points[fan, 0] * 2.1) * np.cos(points[fan, 1] * 2.3)
-        chim = mat == MATERIAL_INDEX["chimney"]
-        if chim.any():  # the flue gas heats the cap most
-            t[chim] += np.where(self._nz[faces[chim]] > 0.9, 12.0, 0.0)
         # Thermal bridges of each face (up to two).
         br = d.bridges
         for slot in range(d.bridges_of.shape[1]):
@@ -119,7 +120,7 @@ class TemperatureField:
             dist = segment_distance(points[sel], br.p0[b], br.p1[b])
             t[sel] += br.excess[b] * np.exp(-0.5 * (dist / br.width[b]) ** 2)
         if self.drift:
-            t += self.drift * self.rate[mat] * np.asarray(time_s, float)
+            t += self.drift * self.rate[d.material[faces]] * np.asarray(time_s, float)
         return t
 
     def at_faces(self, faces: np.ndarray) -> np.ndarray:

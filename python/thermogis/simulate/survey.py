@@ -1,0 +1,269 @@
+"""Write a complete simulated survey folder, readable by the package like any real survey.
+
+Layout::
+
+    survey/
+      rgb/0001.jpg …            RGB images (scaled-down Duo Pro R visible camera)
+      thermal/0001.tiff …       float32 TIFF, °C
+      cameras.json              the poses as the survey reports them (pose noise, rig error),
+                                both sensors and the rig, CRS + offset
+      cloud.laz                 RGB point cloud in EPSG:25832 with the true classification
+      mesh.ply                  the district mesh (CRS coordinates, double)
+      survey.json               the configuration and a summary
+      truth/points.npz          per cloud point: temperature (°C, at mid-flight), component,
+                                face, material, building, true position (local)
+      truth/cameras.json        the true poses and rig the images were rendered from
+      truth/frames.csv          per frame: time, heading, sensor drift offset (K)
+      truth/faces.npz           per mesh face: material, component, building
+      truth/bridges.json        the thermal bridges (segments, width, excess)
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass, field
+from datetime import datetime, timedelta, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..cameras import CameraSet, ImageEntry, RigEntry, write_cameras
+from ..camera import apply_rig, sensor_array
+from ..progress import ProgressCallback, report, scaled
+from .cloud import SampledCloud, sample_cloud
+from .district import MATERIALS, District, district
+from .flight import Flight, flight
+from .sensor import SensorModel, duo_pro_rig, rgb_sensor, thermal_sensor
+from .temperature import TemperatureField
+
+CRS = "EPSG:25832"
+OFFSET = (456000.0, 5428000.0, 115.0)  # near Karlsruhe (49.0 N, 8.4 E), ground ~115 m
+START = "2026-01-20T07:30:00+00:00"
+SUN = np.array([0.55, -0.75, 0.36])  # low winter-morning sun from the south-east
+
+
+@dataclass
+class SurveyConfig:
+    """Everything that defines a simulated survey (defaults: the demo's survey)."""
+
+    style: str = "campus"
+    seed: int = 0
+    pattern: str = "grid"
+    altitude: float = 60.0
+    camera_angle: float = 30.0
+    front_overlap: float = 0.8
+    side_overlap: float = 0.7
+    speed: float = 6.0
+    rgb_scale: float = 0.1
+    spacing: float = 0.3
+    cloud_noise: float = 0.02
+    drift: float = 1.0
+    noise: SensorModel = field(default_factory=SensorModel)
+    write_rgb: bool = True
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as JSON-able values."""
+        return asdict(self)
+
+
+@dataclass
+class Survey:
+    """What :func:`simulate_survey` made (paths and the in-memory truth)."""
+
+    root: Path
+    district: District
+    field: TemperatureField
+    flight: Flight
+    cloud: SampledCloud
+    truth_temperature: np.ndarray
+    n_images: int
+    config: SurveyConfig
+
+    @property
+    def cameras_path(self) -> Path:
+        """Path of the reported cameras.json."""
+        return self.root / "cameras.json"
+
+    @property
+    def cloud_path(self) -> Path:
+        """Path of cloud.laz."""
+        return self.root / "cloud.laz"
+
+    @property
+    def mesh_path(self) -> Path:
+        """Path of mesh.ply."""
+        return self.root / "mesh.ply"
+
+
+def _iso(t0: datetime, s: float) -> str:
+    return (t0 + timedelta(seconds=float(s))).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
+
+
+def _rgb_image(d: District, face: np.ndarray, cos: np.ndarray, rng: np.random.Generator
+               ) -> np.ndarray:
+    """A shaded RGB rendering (uint8, RGB order) from per-pixel faces."""
+    hit = face >= 0
+    f = np.where(hit, face, 0)
+    base = np.array([m.rgb for m in MATERIALS], float)[d.material[f]]
+    n = d.normals[f]
+    sun = SUN / np.linalg.norm(SUN)
+    lambert = np.clip(n @ sun, 0.0, 1.0)
+    shade = 0.45 + 0.45 * lambert + 0.1 * np.nan_to_num(cos)
+    img = base * shade[..., None] + rng.normal(0.0, 3.0, base.shape)
+    img[~hit] = (190, 205, 225)  # hazy winter sky
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = None,
+                    progress: ProgressCallback | None = None) -> Survey:
+    """Simulate a survey and write its folder ``out`` (created or replaced atomically).
+
+    Parameters
+    ----------
+    out : the survey folder
+    config : the survey's parameters (default :class:`SurveyConfig`)
+    progress : progress callback (fraction, message)
+    """
+    from .. import _fusion
+    from ..atomic import atomic_dir
+
+    cfg = config or SurveyConfig()
+    out = Path(out)
+    report(progress, 0.0, "building the district")
+    dist = district(cfg.style, cfg.seed)
+    fld = TemperatureField(dist, drift=cfg.drift, seed=cfg.seed)
+    th, rgb = thermal_sensor(), rgb_sensor(cfg.rgb_scale)
+    plan = flight(dist.extent, cfg.pattern, cfg.altitude, cfg.camera_angle, cfg.front_overlap,
+                  cfg.side_overlap, sensor=th, speed=cfg.speed)
+    rig_true = duo_pro_rig()
+    rng = np.random.default_rng(cfg.seed + 15485863)
+    model = cfg.noise
+    rig_rep = model.perturb_rig(rig_true, rng)
+    drift = model.drift(len(plan), rng)
+    t0 = datetime.fromisoformat(START).astimezone(timezone.utc)
+    t_mid = 0.5 * float(plan.times[-1])
+    offset = np.array(OFFSET)
+    scene = _fusion.RenderScene(dist.vertices, dist.triangles)
+    emis = np.array([m.emissivity for m in MATERIALS])[dist.material]
+
+    with atomic_dir(out) as tmp:
+        for sub in ("rgb", "thermal", "truth"):
+            (tmp / sub).mkdir()
+        report(progress, 0.02, "sampling the point cloud")
+        pc = sample_cloud(dist, cfg.spacing, cfg.cloud_noise, cfg.seed)
+        truth_t = fld.at(pc.true_xyz, pc.face, t_mid)
+        _write_cloud(tmp / "cloud.laz", pc, dist, offset)
+        _write_mesh(tmp / "mesh.ply", dist, offset)
+        np.savez_compressed(
+            tmp / "truth" / "points.npz", temperature=truth_t.astype(np.float32),
+            component=pc.component, face=pc.face.astype(np.int32),
+            material=dist.material[pc.face], building=dist.building[pc.face],
+            true_xyz=pc.true_xyz, time_s=np.float64(t_mid))
+        np.savez_compressed(tmp / "truth" / "faces.npz", material=dist.material,
+                            component=dist.component, building=dist.building,
+                            material_names=np.array([m.name for m in MATERIALS]))
+        (tmp / "truth" / "bridges.json").write_text(json.dumps({
+            "p0": dist.bridges.p0.tolist(), "p1": dist.bridges.p1.tolist(),
+            "width": dist.bridges.width.tolist(), "excess": dist.bridges.excess.tolist(),
+            "kind": dist.bridges.kind}, indent=0))
+
+        true_imgs: list[ImageEntry] = []
+        rep_imgs: list[ImageEntry] = []
+        frame_rng = [np.random.default_rng([cfg.seed, 1, i]) for i in range(len(plan))]
+        rep_poses = [model.perturb_pose(plan.R[i], plan.t[i], frame_rng[i])
+                     for i in range(len(plan))]
+
+        def frame(i: int) -> None:
+            r = np.random.default_rng([cfg.seed, 2, i])
+            Rt, tt = apply_rig(plan.R[i], plan.t[i], rig_true)
+            p, f, c, _ = scene.render(sensor_array(th), np.ascontiguousarray(Rt), tt)
+            hit = f >= 0
+            tr = np.full(f.shape, np.nan)
+            tr[hit] = fld.at(p[hit], f[hit], float(plan.times[i]))
+            e = np.where(hit, emis[np.where(hit, f, 0)], 1.0)
+            img = model.thermal_image(tr, c, e, hit, float(drift[i]), r)
+            _write_tiff(tmp / "thermal" / f"{i + 1:04d}.tiff", img)
+            if cfg.write_rgb:
+                import cv2
+
+                _, fr, cr, _ = scene.render(sensor_array(rgb), plan.R[i], plan.t[i])
+                im = _rgb_image(dist, fr, cr, r)
+                cv2.imwrite(str(tmp / "rgb" / f"{i + 1:04d}.jpg"), im[..., ::-1],
+                            [cv2.IMWRITE_JPEG_QUALITY, 90])
+
+        step = scaled(progress, 0.1, 0.98)
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            for k, _ in enumerate(pool.map(frame, range(len(plan)))):
+                report(step, (k + 1) / len(plan), f"rendered {k + 1}/{len(plan)} frames")
+        for i in range(len(plan)):
+            name = f"{i + 1:04d}"
+            when = _iso(t0, plan.times[i])
+            for poses, imgs in (((plan.R[i], plan.t[i]), true_imgs), (rep_poses[i], rep_imgs)):
+                rig = rig_true if imgs is true_imgs else rig_rep
+                Rt, tt = apply_rig(poses[0], poses[1], rig)
+                if cfg.write_rgb:
+                    imgs.append(ImageEntry(f"rgb_{name}", "rgb", f"rgb/{name}.jpg",
+                                           poses[0], poses[1], when))
+                imgs.append(ImageEntry(name, "thermal", f"thermal/{name}.tiff", Rt, tt, when))
+        sensors = {"rgb": rgb, "thermal": th}
+        for imgs, rig, path in ((rep_imgs, rig_rep, tmp / "cameras.json"),
+                                (true_imgs, rig_true, tmp / "truth" / "cameras.json")):
+            root = tmp if path.parent == tmp else tmp / "truth"
+            if imgs is true_imgs:  # paths relative to truth/
+                imgs = [ImageEntry(im.id, im.sensor, "../" + im.path, im.R, im.t, im.time)
+                        for im in imgs]
+            write_cameras(path, CameraSet(sensors=sensors, images=imgs,
+                                          rig={"thermal": RigEntry("thermal", "rgb", rig.R,
+                                                                   rig.t)},
+                                          crs=CRS, offset=offset, root=root))
+        with open(tmp / "truth" / "frames.csv", "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["id", "time_s", "heading_deg", "line", "drift_offset_k"])
+            for i in range(len(plan)):
+                w.writerow([f"{i + 1:04d}", f"{plan.times[i]:.3f}", f"{plan.heading[i]:g}",
+                            int(plan.line[i]), f"{drift[i]:.5f}"])
+        (tmp / "survey.json").write_text(json.dumps({
+            "format": "thermogis.survey", "version": 1, "config": cfg.to_dict(),
+            "crs": CRS, "offset": list(OFFSET), "start": START,
+            "images": len(plan), "points": len(pc), "faces": int(len(dist.triangles)),
+            "duration_s": float(plan.times[-1]), "truth_time_s": t_mid}, indent=1))
+    report(progress, 1.0, "survey written")
+    return Survey(root=out, district=dist, field=fld, flight=plan, cloud=pc,
+                  truth_temperature=truth_t, n_images=len(plan), config=cfg)
+
+
+def _write_tiff(path: Path, img: np.ndarray) -> None:
+    import tifffile
+
+    tifffile.imwrite(path, img.astype(np.float32), photometric="minisblack")
+
+
+def _write_cloud(path: Path, pc: SampledCloud, dist: District, offset: np.ndarray) -> None:
+    import pyproj
+
+    from ..cloud import Cloud, write_cloud
+
+    normals = dist.normals[pc.face].astype(np.float64)
+    cloud = Cloud(xyz=pc.xyz + offset, crs=pyproj.CRS.from_user_input(CRS),
+                  rgb=pc.rgb.astype(np.uint16) * 257, classification=pc.component.copy(),
+                  normals=normals)
+    write_cloud(path, cloud, summary={"software": "thermogis.simulate", "style": dist.style,
+                                      "seed": dist.seed})
+
+
+def _write_mesh(path: Path, dist: District, offset: np.ndarray) -> None:
+    from ..ply import write_ply
+
+    v = dist.vertices + offset
+    write_ply(path, {"x": v[:, 0], "y": v[:, 1], "z": v[:, 2]},
+              dist.triangles.astype(np.int32))
+
+
+def load_truth(root: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """The per-point truth of a survey folder (arrays of ``truth/points.npz``)."""
+    with np.load(Path(root) / "truth" / "points.npz") as z:
+        return {k: z[k] for k in z.files}
