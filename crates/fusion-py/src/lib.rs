@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 
 mod camera;
 mod errors;
+mod fusion;
 mod render;
 
 #[pymodule]
@@ -15,6 +16,7 @@ fn _fusion(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("CancelledError", m.py().get_type::<errors::CancelledError>())?;
     camera::register(m)?;
+    fusion::register(m)?;
     render::register(m)?;
     Ok(())
 }
