@@ -17,6 +17,7 @@ import click
 from ..errors import ThermogisError
 
 _COMMAND_MODULES = (
+    "demo",
     "fusion",
     "info",
 )

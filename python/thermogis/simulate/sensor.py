@@ -75,7 +75,8 @@ class SensorModel:
     netd : temporal noise, K (Duo Pro R: < 50 mK)
     blur_px : Gaussian optics blur, pixels (sigma)
     refractive_index : for the Fresnel emissivity falloff (None = no angular effect)
-    t_reflected : reflected apparent temperature used by both scene and camera, °C
+    t_reflected : reflected apparent temperature used by both scene and camera, °C (an overcast
+        morning, the condition thermography guides such as EN 13187 ask for)
     sky_c : apparent temperature of sky pixels, °C
     drift_step : sigma of the per-frame offset random walk, K
     ffc_every : frames between flat-field corrections (offset reset)
@@ -87,7 +88,7 @@ class SensorModel:
     netd: float = 0.05
     blur_px: float = 0.6
     refractive_index: float | None = 1.5
-    t_reflected: float = -10.0
+    t_reflected: float = -7.0
     sky_c: float = -35.0
     drift_step: float = 0.08
     ffc_every: int = 30

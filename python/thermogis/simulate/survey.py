@@ -55,10 +55,10 @@ class SurveyConfig:
     pattern: str = "grid"
     altitude: float = 60.0
     camera_angle: float = 30.0
-    front_overlap: float = 0.8
-    side_overlap: float = 0.7
+    front_overlap: float = 0.7
+    side_overlap: float = 0.6
     speed: float = 6.0
-    rgb_scale: float = 0.1
+    rgb_scale: float = 0.05
     spacing: float = 0.3
     cloud_noise: float = 0.02
     drift: float = 1.0

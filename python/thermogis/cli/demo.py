@@ -1,0 +1,36 @@
+"""``thermogis demo``: simulate the default survey, fuse it and report against the truth."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from .progressbar import progress_bar
+
+
+@click.command("demo")
+@click.option("--out", "out_dir", type=click.Path(path_type=Path), default=Path("demo_out"),
+              show_default=True, help="Folder for the survey, fused.laz, report and plots.")
+@click.option("--style", type=click.Choice(["campus", "city"]), default="campus",
+              show_default=True, help="campus: detached flat-roofed buildings; city: terraces "
+              "with pitched roofs.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Layout and noise seed.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def demo_command(out_dir: Path, style: str, seed: int, quiet: bool) -> None:
+    """Simulate a drone survey of a virtual district, fuse it and measure it against the truth."""
+    from ..simulate.demo import run_demo
+
+    with progress_bar("demo", quiet=quiet) as cb:
+        doc = run_demo(out_dir, style=style, seed=seed, progress=cb)
+    acc = doc["accuracy"]
+    b = acc["building"]
+    click.echo(f"{doc['points']} points, {doc['images']} thermal images, coverage "
+               f"{doc['coverage']:.3f}, SAV {doc['sav']:.3f} °C, EMD {doc['emd']:.3f}")
+    if b["rmse"] is not None:
+        click.echo(f"building envelope vs truth: bias {b['bias']:+.3f} °C, MAE {b['mae']:.3f} °C, "
+                   f"RMSE {b['rmse']:.3f} °C")
+    click.echo(f"report: {out_dir / 'report.md'}")
+
+
+commands = [demo_command]
