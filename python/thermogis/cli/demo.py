@@ -16,13 +16,17 @@ from .progressbar import progress_bar
               show_default=True, help="campus: detached flat-roofed buildings; city: terraces "
               "with pitched roofs.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Layout and noise seed.")
+@click.option("--quick", is_flag=True,
+              help="A smaller survey (less overlap, sparser cloud, no RGB) for a quick look.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def demo_command(out_dir: Path, style: str, seed: int, quiet: bool) -> None:
+def demo_command(out_dir: Path, style: str, seed: int, quick: bool, quiet: bool) -> None:
     """Simulate a drone survey of a virtual district, fuse it and measure it against the truth."""
     from ..simulate.demo import run_demo
+    from ..simulate.survey import SurveyConfig, quick_config
 
+    config = quick_config(style, seed) if quick else SurveyConfig(style=style, seed=seed)
     with progress_bar("demo", quiet=quiet) as cb:
-        doc = run_demo(out_dir, style=style, seed=seed, progress=cb)
+        doc = run_demo(out_dir, config=config, progress=cb)
     acc = doc["accuracy"]
     b = acc["building"]
     click.echo(f"{doc['points']} points, {doc['images']} thermal images, coverage "

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -49,8 +50,10 @@ def run_demo(out: str | os.PathLike[str], style: str = "campus", seed: int = 0,
         from ..cloud import read_mesh
 
         mesh = read_mesh(survey.mesh_path)
-    result = thermogis.fuse(cloud, cameras, method=method, max_distance=max_distance,
-                            progress=scaled(progress, 0.8, 0.92), mesh=mesh)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = thermogis.fuse(cloud, cameras, method=method, max_distance=max_distance,
+                                progress=scaled(progress, 0.8, 0.92), mesh=mesh)
     timings["fuse_s"] = time.perf_counter() - t1
     truth = load_truth(survey.root)
     acc = evaluate_truth(result.mean, result.count, result.sd, truth["temperature"],
@@ -73,6 +76,7 @@ def run_demo(out: str | os.PathLike[str], style: str = "campus", seed: int = 0,
         "sav": summary["sav"],
         "emd": summary["emd"],
         "accuracy": acc,
+        "warnings": [str(w.message) for w in caught],
         "target": {"building_rmse_max": 0.5, "roof_coverage_min": 0.95,
                    "building_rmse": acc["building"]["rmse"],
                    "roof_coverage": acc["components"].get("roof", {}).get("coverage")},

@@ -566,7 +566,7 @@ def _gable_house(b: _Builder, x0: float, x1: float, y_street: float, depth: floa
     # free or above the neighbour.
     floors = max(1, int(round(eave / fh)))
     fhh = eave / floors
-    for wall_y, u, a in ((ys, E_X, np.array([x0, ys, 0.0])), (yb, -E_X, np.array([x1, yb, 0.0]))):
+    for u, a in ((E_X, np.array([x0, ys, 0.0])), (-E_X, np.array([x1, yb, 0.0]))):
         length = x1 - x0
         nbay = max(1, int(length // 3.0))
         bw = length / nbay
@@ -653,7 +653,7 @@ def _gable_house(b: _Builder, x0: float, x1: float, y_street: float, depth: floa
             back1 = o + u * a1 + vv * s1
             ww = a1 - a0
 
-            def dcell(s: float, h: float, ww: float = ww) -> str:
+            def dcell(s: float, h: float, ww: float = ww, hd: float = hd) -> str:
                 return "glass" if (0.3 < s < ww - 0.3 and 0.3 < h < hd - 0.3) else material
 
             b.grid(fo, u, E_Z, [0.0, 0.3, ww - 0.3, ww], [0.0, 0.3, hd - 0.3, hd], dcell, k)

@@ -88,7 +88,7 @@ def spacings(sensor: Sensor, altitude: float, camera_angle: float, front_overlap
     half_v = math.atan(sensor.height / 2 / sensor.fy)
     if a + half_v >= math.radians(89.0):
         raise InputError(f"camera angle {camera_angle}° sees the horizon",
-                         fix="use a camera angle below {:.0f}°".format(89 - math.degrees(half_v)))
+                         fix=f"use a camera angle below {89 - math.degrees(half_v):.0f}°")
     along = altitude * (math.tan(a + half_v) - math.tan(a - half_v))
     across = 2 * altitude / math.cos(a) * (sensor.width / 2 / sensor.fx)
     return (1 - front_overlap) * along, (1 - side_overlap) * across, along, across
@@ -140,7 +140,7 @@ def flight(area: tuple[float, float, float, float], pattern: str = "grid", altit
         c = corners @ right
         n_lines = max(1, math.ceil((c.max() - c.min()) / side) + 1)
         c_pos = 0.5 * (c.min() + c.max()) + (np.arange(n_lines) - (n_lines - 1) / 2) * side
-        n_along = max(1, math.ceil((a.max() - a.min() + along * 0.5) / front) + 1)
+        n_along = max(1, math.ceil((a.max() - a.min()) / front) + 1)
         a_pos = 0.5 * (a.min() + a.max()) + (np.arange(n_along) - (n_along - 1) / 2) * front
         for i, cp in enumerate(c_pos):
             heading = group[i % len(group)]

@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from ..cameras import CameraSet, ImageEntry, RigEntry, write_cameras
 from ..camera import apply_rig, sensor_array
+from ..cameras import CameraSet, ImageEntry, RigEntry, write_cameras
 from ..progress import ProgressCallback, report, scaled
 from .cloud import SampledCloud, sample_cloud
 from .district import MATERIALS, District, district
@@ -68,6 +68,12 @@ class SurveyConfig:
     def to_dict(self) -> dict[str, Any]:
         """The configuration as JSON-able values."""
         return asdict(self)
+
+
+def quick_config(style: str = "campus", seed: int = 0) -> SurveyConfig:
+    """A smaller survey for tests and a quick look: 50 % / 40 % overlap, 0.5 m spacing, no RGB."""
+    return SurveyConfig(style=style, seed=seed, front_overlap=0.5, side_overlap=0.4,
+                        spacing=0.5, write_rgb=False)
 
 
 @dataclass

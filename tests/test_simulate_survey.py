@@ -1,0 +1,116 @@
+"""End to end: `thermogis demo --quick` simulates a survey, fuses it and reports against the truth.
+
+One run (module fixture) is checked from every side: the survey folder reads like a real one,
+the reported poses carry the configured noise, the fused accuracy meets its figures, and the
+demo's outputs exist and parse.
+"""
+
+from __future__ import annotations
+
+import json
+
+import laspy
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from thermogis.cameras import read_cameras
+from thermogis.cli.demo import demo_command
+from thermogis.cloud import read_cloud, read_mesh
+from thermogis.images import read_temperature
+from thermogis.simulate.district import district
+from thermogis.simulate.survey import load_truth
+
+pytest.importorskip("thermogis._fusion")
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    r = CliRunner().invoke(demo_command, ["--out", str(out), "--quick", "--quiet"])
+    assert r.exit_code == 0, r.output
+    assert "report:" in r.output
+    return out
+
+
+def test_survey_folder_reads_like_a_real_survey(demo):
+    s = demo / "survey"
+    cams = read_cameras(s / "cameras.json")
+    assert cams.crs == "EPSG:25832" and set(cams.sensors) == {"rgb", "thermal"}
+    assert cams.rig["thermal"].from_sensor == "rgb"
+    thermal = [im for im in cams.images if im.sensor == "thermal"]
+    assert len(thermal) == json.loads((s / "survey.json").read_text())["images"]
+    img = read_temperature(cams.image_path(thermal[0]))
+    assert img.dtype == np.float32 and img.shape == (512, 640)
+    assert -40 < float(np.nanmin(img)) and float(np.nanmax(img)) < 40
+    cloud = read_cloud(s / "cloud.laz")
+    assert cloud.crs is not None and cloud.crs.to_epsg() == 25832
+    truth = load_truth(s)
+    assert len(cloud) == len(truth["temperature"])
+    assert np.array_equal(cloud.classification, truth["component"])
+    # The cloud lies near Karlsruhe and on the true surface to within its noise.
+    local = cloud.xyz - cams.offset
+    assert 455_000 < cloud.xyz[:, 0].mean() < 457_000
+    assert 5_427_000 < cloud.xyz[:, 1].mean() < 5_429_000
+    assert float(np.std(local - truth["true_xyz"])) == pytest.approx(0.02, rel=0.1)
+    v, t = read_mesh(s / "mesh.ply")
+    d = district("campus", 0)
+    assert len(t) == len(d.triangles)
+    assert np.allclose(v - cams.offset, d.vertices, atol=1e-6)
+
+
+def test_reported_poses_carry_the_configured_noise(demo):
+    s = demo / "survey"
+    rep = read_cameras(s / "cameras.json")
+    true = read_cameras(s / "truth" / "cameras.json")
+    a = {im.id: im for im in rep.images if im.sensor == "rgb"}
+    b = {im.id: im for im in true.images if im.sensor == "rgb"}
+    d = np.array([a[k].center - b[k].center for k in a]) if a else np.zeros((0, 3))
+    # The quick survey writes no RGB images: compare the thermal entries instead.
+    if not len(d):
+        a = {im.id: im for im in rep.images}
+        b = {im.id: im for im in true.images}
+        d = np.array([a[k].center - b[k].center for k in a])
+    assert float(d.std()) == pytest.approx(0.02, rel=0.35)
+    # The truth images open from the truth folder too.
+    assert true.image_path(true.images[0]).is_file()
+
+
+def test_fused_accuracy_against_the_truth(demo):
+    rep = json.loads((demo / "report.json").read_text())
+    comp = rep["accuracy"]["components"]
+    assert comp["roof"]["coverage"] >= 0.95
+    assert comp["roof"]["rmse"] <= 0.6
+    assert abs(comp["roof"]["bias"]) <= 0.15
+    # Ground: slightly cold from mixing with trees and the emissivity falloff at 40–50°.
+    assert comp["ground"]["rmse"] <= 0.3 and abs(comp["ground"]["bias"]) <= 0.25
+    # Facades are seen only at 40–80° incidence from a 30° camera: colder (emissivity) and
+    # smeared at window edges, so worse than roofs but still within a degree on average.
+    assert comp["facade"]["bias"] < 0 and comp["facade"]["mae"] < 1.5
+    # The report's numbers are those of the written cloud.
+    las = laspy.read(demo / "fused.laz")
+    truth = load_truth(demo / "survey")
+    count = np.asarray(las["thermal_count"])
+    mean = np.asarray(las["thermal_mean"])
+    roof = (truth["component"] == 64) & (count >= 2)
+    err = mean[roof] - truth["temperature"][roof]
+    assert float(np.sqrt((err ** 2).mean())) == pytest.approx(comp["roof"]["rmse"], rel=1e-4)
+
+
+def test_demo_outputs_exist_and_parse(demo):
+    las = laspy.read(demo / "fused.laz")
+    assert las.header.version.minor == 4 and las.header.point_format.id == 7
+    assert las.header.parse_crs().to_epsg() == 25832
+    names = set(las.point_format.extra_dimension_names)
+    assert {"thermal_mean", "thermal_sd", "thermal_count", "thermal_min", "thermal_max"} <= names
+    rep = json.loads((demo / "report.json").read_text())
+    for key in ("points", "images", "coverage", "sav", "emd", "accuracy", "target", "timings"):
+        assert key in rep
+    assert rep["points"] == len(las.points)
+    assert 0.9 <= rep["coverage"] <= 1.0 and rep["sav"] > 0 and rep["emd"] > 0
+    for g in rep["accuracy"]["components"].values():
+        assert {"bias", "mae", "rmse", "coverage", "points"} <= set(g)
+    md = (demo / "report.md").read_text()
+    assert "| roof |" in md and "RMSE" in md
+    for png in ("sd_histogram.png", "overview.png"):
+        assert (demo / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
