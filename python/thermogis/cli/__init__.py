@@ -20,6 +20,7 @@ _COMMAND_MODULES = (
     "demo",
     "fusion",
     "info",
+    "thermal",
 )
 
 
