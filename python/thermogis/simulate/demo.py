@@ -21,8 +21,9 @@ from ..progress import ProgressCallback, report, scaled
 from .evaluation import evaluate_truth
 from .survey import SurveyConfig, load_truth, simulate_survey
 
-MAX_INCIDENCE = None
-"""Incidence filter of the demo's fusion (None: every observation, as in the seed)."""
+VARIANTS: tuple[dict[str, float], ...] = ({"splat_scale": 1.5}, {"splat_scale": 2.0},
+                                         {"max_incidence": 60.0})
+"""Further fusions of the same survey the report compares (the fusion's own defaults first)."""
 
 
 def run_demo(out: str | os.PathLike[str], style: str = "campus", seed: int = 0,
@@ -81,7 +82,9 @@ def run_demo(out: str | os.PathLike[str], style: str = "campus", seed: int = 0,
                    "building_rmse": acc["building"]["rmse"],
                    "roof_coverage": acc["components"].get("roof", {}).get("coverage")},
     }
-    report(progress, 0.93, "writing fused.laz")
+    doc["variants"] = _variants(cloud, cameras, method, max_distance, mesh, truth,
+                                scaled(progress, 0.92, 0.95))
+    report(progress, 0.95, "writing fused.laz")
     thermogis.write_cloud(out / "fused.laz", cloud, result,
                           summary={"software": "thermogis demo", **summary})
     report(progress, 0.96, "plotting")
@@ -95,6 +98,29 @@ def run_demo(out: str | os.PathLike[str], style: str = "campus", seed: int = 0,
         tmp.write_text(_markdown(doc), encoding="utf-8")
     report(progress, 1.0, "done")
     return doc
+
+
+def _variants(cloud: Any, cameras: Any, method: str, max_distance: float | None,
+              mesh: Any, truth: dict[str, np.ndarray],
+              progress: ProgressCallback | None) -> list[dict[str, Any]]:
+    """Accuracy of the same survey fused with the parameters in :data:`VARIANTS`."""
+    import thermogis
+
+    out = []
+    for i, kw in enumerate(VARIANTS):
+        report(progress, i / len(VARIANTS), f"fusion variant {kw}")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            r = thermogis.fuse(cloud, cameras, method=method, max_distance=max_distance,
+                               mesh=mesh, **kw)
+        a = evaluate_truth(r.mean, r.count, r.sd, truth["temperature"], truth["component"])
+        comp = a["components"]
+        out.append({"parameters": kw, "sav": r.summary()["sav"],
+                    "building_rmse": a["building"]["rmse"],
+                    "building_coverage": a["building"]["coverage"],
+                    **{f"{k}_{m}": comp.get(k, {}).get(m) for k in ("roof", "facade", "glazing")
+                       for m in ("rmse", "coverage")}})
+    return out
 
 
 def _fmt(v: Any, digits: int = 3) -> str:
@@ -139,7 +165,21 @@ def _markdown(doc: dict[str, Any]) -> str:
     lines += ["", f"Target (building RMSE ≤ {t['building_rmse_max']} °C, roof coverage ≥ "
               f"{t['roof_coverage_min']:.0%}): **{'met' if ok else 'not met'}** "
               f"(RMSE {_fmt(t['building_rmse'])} °C, roof coverage {_fmt(t['roof_coverage'])}).",
-              "", "![SD histogram](sd_histogram.png)", "", "![overview](overview.png)", ""]
+              ""]
+    if doc.get("variants"):
+        lines += ["## The same survey with other fusion parameters", "",
+                  "| parameters | SAV | envelope RMSE | envelope coverage | roof RMSE "
+                  "| roof coverage | facade RMSE | facade coverage | glazing RMSE |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for v in doc["variants"]:
+            p = ", ".join(f"{k}={val:g}" for k, val in v["parameters"].items())
+            lines.append(
+                f"| {p} | {_fmt(v['sav'])} | {_fmt(v['building_rmse'])} | "
+                f"{_fmt(v['building_coverage'])} | {_fmt(v['roof_rmse'])} | "
+                f"{_fmt(v['roof_coverage'])} | {_fmt(v['facade_rmse'])} | "
+                f"{_fmt(v['facade_coverage'])} | {_fmt(v['glazing_rmse'])} |")
+        lines.append("")
+    lines += ["![SD histogram](sd_histogram.png)", "", "![overview](overview.png)", ""]
     tm = doc.get("timings", {})
     if tm:
         lines.insert(-4, "")
@@ -192,13 +232,13 @@ def _plot_overview(path: Path, xyz: np.ndarray, mean: np.ndarray, count: np.ndar
     f = width * 0.95
     u = f * cam[:, 0] / cam[:, 2] + width / 2
     w = f * cam[:, 1] / cam[:, 2] + height / 2
-    ok = (cam[:, 2] > 0) & (u >= 0) & (u < width - 1) & (w >= 0) & (w < height - 1)
+    ok = (cam[:, 2] > 0) & (u >= 1) & (u < width - 2) & (w >= 1) & (w < height - 2)
     u, w, z, v = u[ok].astype(int), w[ok].astype(int), cam[ok, 2], v[ok]
     img = np.full((height, width), np.nan)
     depth = np.full((height, width), np.inf)
     order = np.argsort(-z)  # far to near: nearer points overwrite
-    for du in (0, 1):
-        for dv in (0, 1):
+    for du in (-1, 0, 1):
+        for dv in (-1, 0, 1):
             uu, vv = u[order] + du, w[order] + dv
             closer = z[order] < depth[vv, uu] + 0.5
             img[vv[closer], uu[closer]] = v[order][closer]

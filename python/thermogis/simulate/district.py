@@ -78,7 +78,7 @@ class Bridges:
 class District:
     """The district mesh and everything known about each face.
 
-    ``bridges_of`` (F, 2) holds up to two bridge indices per face (−1 = none); ``building`` (F,)
+    ``bridges_of`` (F, 3) holds up to three bridge indices per face (−1 = none); ``building`` (F,)
     is the building index of each face (−1 = not a building).
     """
 
@@ -89,7 +89,7 @@ class District:
     material: np.ndarray  # (F,) uint8, index into MATERIALS
     component: np.ndarray  # (F,) uint8
     building: np.ndarray  # (F,) int16
-    bridges_of: np.ndarray  # (F, 2) int32
+    bridges_of: np.ndarray  # (F, 3) int32
     bridges: Bridges
     extent: tuple[float, float, float, float]  # xmin, ymin, xmax, ymax of the survey area
     n_buildings: int
@@ -116,7 +116,7 @@ class _Builder:
         self.verts: list[np.ndarray] = []
         self.nv = 0
         self.tris: list[np.ndarray] = []
-        self.attr: list[tuple[int, int, int, int, int]] = []  # material, component, bldg, b0, b1
+        self.attr: list[tuple[int, ...]] = []  # material, component, building, 3 bridges
         self.b_p0: list[np.ndarray] = []
         self.b_p1: list[np.ndarray] = []
         self.b_w: list[float] = []
@@ -139,7 +139,7 @@ class _Builder:
             d = _segment_distance(points, self.b_p0[b], self.b_p1[b]).min()
             if d < 3.0 * self.b_w[b] + 1e-9:
                 out.append(b)
-        return out[:2]
+        return out[:3]
 
     def polygon(self, pts: np.ndarray, material: str, building: int = -1,
                 bridges: tuple[int, ...] = ()) -> None:
@@ -150,10 +150,10 @@ class _Builder:
         base = self.nv
         self.nv += n
         m = MATERIAL_INDEX[material]
-        b = (list(bridges) + [-1, -1])[:2]
+        b = (list(bridges) + [-1, -1, -1])[:3]
         for i in range(1, n - 1):
             self.tris.append(np.array([base, base + i, base + i + 1]))
-            self.attr.append((m, MATERIALS[m].component, building, b[0], b[1]))
+            self.attr.append((m, MATERIALS[m].component, building, b[0], b[1], b[2]))
 
     def grid(self, origin: np.ndarray, u: np.ndarray, v: np.ndarray, ubreaks: list[float],
              vbreaks: list[float], cell: Callable[[float, float], str | None], building: int = -1,
@@ -195,7 +195,7 @@ class _Builder:
             vertices=np.concatenate(self.verts).astype(np.float64),
             triangles=np.array(self.tris, dtype=np.uint32),
             material=attr[:, 0].astype(np.uint8), component=attr[:, 1].astype(np.uint8),
-            building=attr[:, 2].astype(np.int16), bridges_of=attr[:, 3:5].astype(np.int32),
+            building=attr[:, 2].astype(np.int16), bridges_of=attr[:, 3:6].astype(np.int32),
             bridges=Bridges(
                 p0=np.array(self.b_p0, float).reshape(nb, 3),
                 p1=np.array(self.b_p1, float).reshape(nb, 3),
@@ -284,7 +284,11 @@ def _walls(b: _Builder, fp: _Rect, z0: float, z1: float, material: str, building
 
 def _facade_bridges(b: _Builder, fp: _Rect, z0: float, z1: float, floor_h: float,
                     rng: np.random.Generator) -> list[int]:
-    """Slab lines at each floor, vertical corner lines and a few point bridges on the walls."""
+    """Slab lines at each floor, vertical corner lines and a few point bridges on the walls.
+
+    Widths (Gaussian sigma 0.25–0.3 m) reflect the lateral spread of the heat in the wall: a slab
+    edge shows as a warm band some 0.5 m wide on a thermogram.
+    """
     out = []
     floors = max(1, int(round((z1 - z0) / floor_h)))
     fh = (z1 - z0) / floors
@@ -293,9 +297,9 @@ def _facade_bridges(b: _Builder, fp: _Rect, z0: float, z1: float, floor_h: float
         (xa, ya), (xb, yb) = corners[k], corners[(k + 1) % 4]
         for f in range(1, floors):
             z = z0 + f * fh
-            out.append(b.bridge([xa, ya, z], [xb, yb, z], 0.12, float(rng.uniform(2.0, 3.0)),
+            out.append(b.bridge([xa, ya, z], [xb, yb, z], 0.25, float(rng.uniform(2.0, 3.0)),
                                 "slab"))
-        out.append(b.bridge([xa, ya, z0], [xa, ya, z1], 0.15, float(rng.uniform(1.5, 2.5)),
+        out.append(b.bridge([xa, ya, z0], [xa, ya, z1], 0.25, float(rng.uniform(1.5, 2.5)),
                             "corner"))
         for _ in range(int(rng.integers(1, 3))):  # e.g. balcony anchors, pipe penetrations
             s = float(rng.uniform(1.0, 0.0 + np.hypot(xb - xa, yb - ya) - 1.0))
@@ -303,7 +307,7 @@ def _facade_bridges(b: _Builder, fp: _Rect, z0: float, z1: float, floor_h: float
             f = int(rng.integers(1, floors + 1)) if floors > 1 else 1
             z = z0 + f * fh - 0.3
             p = [xa + d[0] * s, ya + d[1] * s, z]
-            out.append(b.bridge(p, p, 0.18, float(rng.uniform(4.0, 6.0)), "point"))
+            out.append(b.bridge(p, p, 0.3, float(rng.uniform(4.0, 6.0)), "point"))
     return out
 
 
@@ -468,7 +472,7 @@ def _campus(seed: int) -> District:
                (fp.x0 + e, fp.y1 - e)]
         for i in range(4):
             (xa, ya), (xb, yb) = pts[i], pts[(i + 1) % 4]
-            rb.append(b.bridge([xa, ya, h], [xb, yb, h], 0.2, float(rng.uniform(2.5, 3.5)),
+            rb.append(b.bridge([xa, ya, h], [xb, yb, h], 0.3, float(rng.uniform(2.5, 3.5)),
                                "roof_edge"))
         boxes = []
         for _ in range(int(rng.integers(2, 5))):
@@ -485,7 +489,7 @@ def _campus(seed: int) -> District:
             p = [float(rng.uniform(fp.x0 + 1.5, fp.x1 - 1.5)),
                  float(rng.uniform(fp.y0 + 1.5, fp.y1 - 1.5)), h]
             if not any(o.x0 - 1 < p[0] < o.x1 + 1 and o.y0 - 1 < p[1] < o.y1 + 1 for o in boxes):
-                rb.append(b.bridge(p, p, 0.3, float(rng.uniform(4.0, 6.0)), "point"))
+                rb.append(b.bridge(p, p, 0.4, float(rng.uniform(4.0, 6.0)), "point"))
         ub = [fp.x0, fp.x1, fp.x0 + 1.0, fp.x1 - 1.0]
         vb = [fp.y0, fp.y1, fp.y0 + 1.0, fp.y1 - 1.0]
         for o in boxes:
@@ -494,8 +498,8 @@ def _campus(seed: int) -> District:
         for bi in rb:
             p = b.b_p0[bi]
             if b.b_kind[bi] == "point":
-                ub += [p[0] - 1.0, p[0] + 1.0]
-                vb += [p[1] - 1.0, p[1] + 1.0]
+                ub += [p[0] - 1.2, p[0] + 1.2]
+                vb += [p[1] - 1.2, p[1] + 1.2]
 
         def roof_cell(x: float, y: float, boxes: list[_Rect] = boxes) -> str | None:
             return None if any(o.contains(x, y) for o in boxes) else "membrane"
@@ -614,7 +618,7 @@ def _gable_house(b: _Builder, x0: float, x1: float, y_street: float, depth: floa
     for _name, (o, u, v) in dirs.items():
         vv = v / np.linalg.norm(v)
         p0 = o + 0.3 * vv
-        rb.append(b.bridge(p0, p0 + u * length, 0.2, float(rng.uniform(2.0, 3.5)), "roof_edge"))
+        rb.append(b.bridge(p0, p0 + u * length, 0.3, float(rng.uniform(2.0, 3.5)), "roof_edge"))
     for name, (o, u, v) in dirs.items():
         vv = v / np.linalg.norm(v)
         holes: list[tuple[float, float, float, float]] = []  # (a0, a1, s0, s1) on the slope

@@ -1,8 +1,9 @@
 """The ground-truth surface temperature of a district on a winter morning.
 
-Outdoor air about −5 °C, indoor about 17 °C. Each material has a base temperature (roofs below
-the air temperature from night-sky cooling, facades above it from the heat flowing out, windows
-warmest of the envelope, running equipment and recently parked cars hot); on top come a smooth
+Outdoor air about −5 °C, indoor about 17 °C, overcast. Each material has a base temperature
+(the envelope from its U-value, ``Te + U·(Ti − Te)·R_se``, so windows are warmest, old brick
+warmer than insulated render; roofs and lawns slightly below the air; running equipment and
+recently parked cars hot); on top come a smooth
 spatial variation (a few long-wavelength waves, a per-building offset for different insulation,
 a slight warming with height on facades), the thermal bridges the district declares (Gaussian
 profile across a line or around a point, +2 … +6 K), hot fan tops and chimney heads, and
@@ -31,11 +32,26 @@ from .district import (
 OUTDOOR_C = -5.0
 INDOOR_C = 17.0
 
-# Base surface temperature per material, °C (winter morning, before sunrise).
+R_SE = 0.04
+"""External surface resistance, m²K/W (EN ISO 6946: h_e = 25 W/m²K)."""
+
+# Thermal transmittance of the envelope materials, W/m²K (modern insulated render on the
+# campus, solid 1900s brick in the city, double glazing of the 1990s).
+U_VALUE: dict[str, float] = {"plaster": 0.35, "brick": 1.5, "glass": 2.0}
+
+
+def envelope_surface_c(u_value: float) -> float:
+    """Outer surface temperature of a wall in steady state: ``Te + U·(Ti − Te)·R_se``."""
+    return OUTDOOR_C + u_value * (INDOOR_C - OUTDOOR_C) * R_SE
+
+
+# Base surface temperature per material, °C (an overcast winter morning, before sunrise): the
+# envelope from its U-value; roofs and lawns slightly below the air from the residual radiation
+# to the sky, paved ground slightly above it (heat stored in the ground).
 BASE_C: dict[str, float] = {
-    "asphalt": -3.5, "grass": -6.5, "paving": -4.0,
-    "plaster": -2.5, "brick": -1.5, "glass": 3.0,
-    "membrane": -7.0, "tile": -6.0,
+    "asphalt": -4.0, "grass": -5.8, "paving": -4.4,
+    **{m: envelope_surface_c(u) for m, u in U_VALUE.items()},
+    "membrane": -5.8, "tile": -5.5,
     "hvac_casing": 6.0, "hvac_fan": 18.0, "chimney": 10.0,
     "equipment_casing": 4.0,
     "car_paint": -1.0, "car_hood": 9.0, "car_glass": -3.0,
@@ -70,7 +86,7 @@ class TemperatureField:
         self.rate = np.array([DRIFT_K_PER_H.get(m.name, 0.0) for m in MATERIALS]) / 3600.0
         # Per-building offsets (insulation differs from building to building), per component.
         nb = max(d.n_buildings, 1)
-        self._bld_offset = rng.normal(0.0, 0.6, size=(nb, 2))  # [roof, facade]
+        self._bld_offset = rng.normal(0.0, 0.3, size=(nb, 2))  # [roof, facade]
         # Smooth variation: three plane waves, wavelengths 8…30 m, total amplitude ≈ 0.5 K.
         self._k = rng.normal(size=(3, 3))
         self._k /= np.linalg.norm(self._k, axis=1, keepdims=True)
