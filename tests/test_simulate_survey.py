@@ -59,6 +59,24 @@ def test_survey_folder_reads_like_a_real_survey(demo):
     assert np.allclose(v - cams.offset, d.vertices, atol=1e-6)
 
 
+def test_per_pixel_truth_matches_the_thermal_image(demo):
+    s = demo / "survey"
+    cams = read_cameras(s / "truth" / "cameras.json")
+    first = next(im for im in cams.images if im.sensor == "thermal")
+    img = read_temperature(cams.image_path(first))
+    with np.load(s / "truth" / "pixels" / f"{first.id}.npz") as z:
+        face, truth, cos = z["face"], z["temperature"], z["cos_incidence"]
+    d = district("campus", 0)
+    hit = face >= 0
+    assert hit.mean() > 0.9 and (face < len(d.triangles)).all()
+    assert np.isnan(truth[~hit]).all() and np.isfinite(truth[hit]).all()
+    # Near-normal views of large surfaces: the image is the truth plus small noise and drift.
+    flat = hit & (cos > 0.9)
+    diff = (img - truth)[flat]
+    assert float(np.median(np.abs(diff - np.median(diff)))) < 0.1
+    assert abs(float(np.median(diff))) < 1.5  # the drift offset of this frame
+
+
 def test_reported_poses_carry_the_configured_noise(demo):
     s = demo / "survey"
     rep = read_cameras(s / "cameras.json")

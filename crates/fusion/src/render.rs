@@ -29,12 +29,15 @@ pub struct Rendering {
     pub depth: Vec<f32>,
 }
 
+/// One pixel's truth: hit point, face, incidence cosine, depth.
+type Sample = (Option<Point3<f64>>, u32, f32, f32);
+
 /// Render the scene through `cam`; rays end after `max_range` metres (use `f64::INFINITY` for no
 /// limit).
 pub fn render(scene: &MeshScene, cam: &Camera, max_range: f64) -> Rendering {
     let (w, h) = (cam.intr.width as usize, cam.intr.height as usize);
     let axis = cam.axis();
-    let rows: Vec<Vec<(Option<Point3<f64>>, u32, f32, f32)>> = (0..h)
+    let rows: Vec<Vec<Sample>> = (0..h)
         .into_par_iter()
         .map(|row| {
             (0..w)

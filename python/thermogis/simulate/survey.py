@@ -16,6 +16,8 @@ Layout::
       truth/frames.csv          per frame: time, heading, sensor drift offset (K)
       truth/faces.npz           per mesh face: material, component, building
       truth/bridges.json        the thermal bridges (segments, width, excess)
+      truth/pixels/0001.npz …   optional per-pixel truth of thermal images: face (−1 = sky),
+                                true temperature (°C, NaN = sky), incidence cosine, depth
 """
 
 from __future__ import annotations
@@ -64,6 +66,7 @@ class SurveyConfig:
     drift: float = 1.0
     noise: SensorModel = field(default_factory=SensorModel)
     write_rgb: bool = True
+    pixel_truth_every: int = 0  # write truth/pixels for every k-th frame (0 = none)
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as JSON-able values."""
@@ -71,9 +74,10 @@ class SurveyConfig:
 
 
 def quick_config(style: str = "campus", seed: int = 0) -> SurveyConfig:
-    """A smaller survey for tests and a quick look: 50 % / 40 % overlap, 0.5 m spacing, no RGB."""
+    """A smaller survey for tests and a quick look: 50 % / 40 % overlap, 0.5 m spacing, no RGB,
+    with the per-pixel truth of every tenth thermal image."""
     return SurveyConfig(style=style, seed=seed, front_overlap=0.5, side_overlap=0.4,
-                        spacing=0.5, write_rgb=False)
+                        spacing=0.5, write_rgb=False, pixel_truth_every=10)
 
 
 @dataclass
@@ -157,7 +161,8 @@ def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = N
     emis = np.array([m.emissivity for m in MATERIALS])[dist.material]
 
     with atomic_dir(out) as tmp:
-        for sub in ("rgb", "thermal", "truth"):
+        for sub in ("rgb", "thermal", "truth") + (("truth/pixels",) if cfg.pixel_truth_every
+                                                  else ()):
             (tmp / sub).mkdir()
         report(progress, 0.02, "sampling the point cloud")
         pc = sample_cloud(dist, cfg.spacing, cfg.cloud_noise, cfg.seed)
@@ -186,12 +191,15 @@ def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = N
         def frame(i: int) -> None:
             r = np.random.default_rng([cfg.seed, 2, i])
             Rt, tt = apply_rig(plan.R[i], plan.t[i], rig_true)
-            p, f, c, _ = scene.render(sensor_array(th), np.ascontiguousarray(Rt), tt)
+            p, f, c, z = scene.render(sensor_array(th), np.ascontiguousarray(Rt), tt)
             hit = f >= 0
             tr = np.full(f.shape, np.nan)
             tr[hit] = fld.at(p[hit], f[hit], float(plan.times[i]))
             e = np.where(hit, emis[np.where(hit, f, 0)], 1.0)
             img = model.thermal_image(tr, c, e, hit, float(drift[i]), r)
+            if cfg.pixel_truth_every and i % cfg.pixel_truth_every == 0:
+                np.savez(tmp / "truth" / "pixels" / f"{i + 1:04d}.npz", face=f.astype(np.int32),
+                         temperature=tr.astype(np.float32), cos_incidence=c, depth=z)
             _write_tiff(tmp / "thermal" / f"{i + 1:04d}.tiff", img)
             if cfg.write_rgb:
                 import cv2
