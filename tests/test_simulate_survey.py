@@ -106,6 +106,11 @@ def test_fused_accuracy_against_the_truth(demo):
     # Facades are seen only at 40–80° incidence from a 30° camera: colder (emissivity) and
     # smeared at window edges, so worse than roofs but still within a degree on average.
     assert comp["facade"]["bias"] < 0 and comp["facade"]["mae"] < 1.5
+    # The oracle (true poses, exact visibility) bounds what any fusion of these images can do on
+    # roofs, and the default fusion is not far from it there.
+    oracle = rep["oracle"]
+    assert oracle["roof_coverage"] >= 0.95 and oracle["roof_rmse"] <= comp["roof"]["rmse"] + 0.05
+    assert oracle["roof_rmse"] <= 0.5
     # The report's numbers are those of the written cloud.
     las = laspy.read(demo / "fused.laz")
     truth = load_truth(demo / "survey")
@@ -123,7 +128,8 @@ def test_demo_outputs_exist_and_parse(demo):
     names = set(las.point_format.extra_dimension_names)
     assert {"thermal_mean", "thermal_sd", "thermal_count", "thermal_min", "thermal_max"} <= names
     rep = json.loads((demo / "report.json").read_text())
-    for key in ("points", "images", "coverage", "sav", "emd", "accuracy", "target", "timings"):
+    for key in ("points", "images", "coverage", "sav", "emd", "accuracy", "target", "timings",
+                "variants", "oracle"):
         assert key in rep
     assert rep["points"] == len(las.points)
     assert 0.9 <= rep["coverage"] <= 1.0 and rep["sav"] > 0 and rep["emd"] > 0

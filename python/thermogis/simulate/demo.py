@@ -84,6 +84,7 @@ def run_demo(out: str | os.PathLike[str], style: str = "campus", seed: int = 0,
     }
     doc["variants"] = _variants(cloud, cameras, method, max_distance, mesh, truth,
                                 scaled(progress, 0.92, 0.95))
+    doc["oracle"] = _oracle(survey.root, truth)
     report(progress, 0.95, "writing fused.laz")
     thermogis.write_cloud(out / "fused.laz", cloud, result,
                           summary={"software": "thermogis demo", **summary})
@@ -121,6 +122,21 @@ def _variants(cloud: Any, cameras: Any, method: str, max_distance: float | None,
                     **{f"{k}_{m}": comp.get(k, {}).get(m) for k in ("roof", "facade", "glazing")
                        for m in ("rmse", "coverage")}})
     return out
+
+
+def _oracle(root: Path, truth: dict[str, np.ndarray]) -> dict[str, Any] | None:
+    """Accuracy of the survey's oracle fusion (true poses, mesh visibility), if it was written."""
+    path = root / "truth" / "oracle.npz"
+    if not path.is_file():
+        return None
+    with np.load(path) as z:
+        mean, count = z["mean"], z["count"]
+    a = evaluate_truth(mean, count, np.zeros(len(mean)), truth["temperature"],
+                       truth["component"])
+    comp = a["components"]
+    return {"building_rmse": a["building"]["rmse"], "building_coverage": a["building"]["coverage"],
+            **{f"{k}_{m}": comp.get(k, {}).get(m) for k in ("roof", "facade", "glazing")
+               for m in ("rmse", "coverage", "bias")}}
 
 
 def _fmt(v: Any, digits: int = 3) -> str:
@@ -178,6 +194,16 @@ def _markdown(doc: dict[str, Any]) -> str:
                 f"{_fmt(v['building_coverage'])} | {_fmt(v['roof_rmse'])} | "
                 f"{_fmt(v['roof_coverage'])} | {_fmt(v['facade_rmse'])} | "
                 f"{_fmt(v['facade_coverage'])} | {_fmt(v['glazing_rmse'])} |")
+        o = doc.get("oracle")
+        if o:
+            lines.append(
+                f"| oracle: true poses, mesh visibility | — | {_fmt(o['building_rmse'])} | "
+                f"{_fmt(o['building_coverage'])} | {_fmt(o['roof_rmse'])} | "
+                f"{_fmt(o['roof_coverage'])} | {_fmt(o['facade_rmse'])} | "
+                f"{_fmt(o['facade_coverage'])} | {_fmt(o['glazing_rmse'])} |")
+            lines += ["", "The oracle samples the same images at each point's true projection "
+                      "where the mesh shows the point: what is left is the images' own error "
+                      "(emissivity falloff at grazing views, blur, noise, drift, resolution)."]
         lines.append("")
     lines += ["![SD histogram](sd_histogram.png)", "", "![overview](overview.png)", ""]
     tm = doc.get("timings", {})

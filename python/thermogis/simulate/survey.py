@@ -16,6 +16,9 @@ Layout::
       truth/frames.csv          per frame: time, heading, sensor drift offset (K)
       truth/faces.npz           per mesh face: material, component, building
       truth/bridges.json        the thermal bridges (segments, width, excess)
+      truth/oracle.npz          per cloud point: mean and count of the thermal images sampled at
+                                its true projection where the mesh shows it (true poses, exact
+                                visibility): the best a fusion of these images can do
       truth/pixels/0001.npz …   optional per-pixel truth of thermal images: face (−1 = sky),
                                 true temperature (°C, NaN = sky), incidence cosine, depth
 """
@@ -25,6 +28,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from datetime import datetime, timedelta, timezone
@@ -34,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from ..camera import apply_rig, sensor_array
-from ..cameras import CameraSet, ImageEntry, RigEntry, write_cameras
+from ..cameras import CameraSet, ImageEntry, RigEntry, Sensor, write_cameras
 from ..progress import ProgressCallback, report, scaled
 from .cloud import SampledCloud, sample_cloud
 from .district import MATERIALS, District, district
@@ -201,6 +205,7 @@ def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = N
                 np.savez(tmp / "truth" / "pixels" / f"{i + 1:04d}.npz", face=f.astype(np.int32),
                          temperature=tr.astype(np.float32), cos_incidence=c, depth=z)
             _write_tiff(tmp / "thermal" / f"{i + 1:04d}.tiff", img)
+            oracle.add(img, z, Rt, tt)
             if cfg.write_rgb:
                 import cv2
 
@@ -209,6 +214,7 @@ def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = N
                 cv2.imwrite(str(tmp / "rgb" / f"{i + 1:04d}.jpg"), im[..., ::-1],
                             [cv2.IMWRITE_JPEG_QUALITY, 90])
 
+        oracle = _Oracle(th, pc.true_xyz)
         step = scaled(progress, 0.1, 0.98)
         with ThreadPoolExecutor(max_workers=2) as pool:
             for k, _ in enumerate(pool.map(frame, range(len(plan)))):
@@ -234,6 +240,7 @@ def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = N
                                           rig={"thermal": RigEntry("thermal", "rgb", rig.R,
                                                                    rig.t)},
                                           crs=CRS, offset=offset, root=root))
+        np.savez_compressed(tmp / "truth" / "oracle.npz", **oracle.result())
         with open(tmp / "truth" / "frames.csv", "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["id", "time_s", "heading_deg", "line", "drift_offset_k"])
@@ -248,6 +255,45 @@ def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = N
     report(progress, 1.0, "survey written")
     return Survey(root=out, district=dist, field=fld, flight=plan, cloud=pc,
                   truth_temperature=truth_t, n_images=len(plan), config=cfg)
+
+
+class _Oracle:
+    """Fusion with everything known: true poses, visibility from the mesh's depth map, bilinear
+    sampling at each cloud point's true projection. What remains is the images' own error
+    (sensor model, resolution, blur): a floor for any fusion of the survey."""
+
+    def __init__(self, sensor: Sensor, points: np.ndarray, tolerance: float = 0.3) -> None:
+        self.sensor, self.points, self.tolerance = sensor, points, tolerance
+        self.sum = np.zeros(len(points))
+        self.count = np.zeros(len(points), np.int64)
+        self.lock = threading.Lock()
+
+    def add(self, img: np.ndarray, depth: np.ndarray, R: np.ndarray, t: np.ndarray) -> None:
+        from ..camera import project
+
+        s = self.sensor
+        uv, dep = project(s, R, t, self.points)
+        u, v = uv[:, 0], uv[:, 1]
+        ok = np.isfinite(u) & (u >= 0) & (u < s.width - 1) & (v >= 0) & (v < s.height - 1)
+        idx = np.flatnonzero(ok)
+        u, v = u[idx], v[idx]
+        zz = depth[np.rint(v).astype(int), np.rint(u).astype(int)]
+        vis = np.abs(zz - dep[idx]) < self.tolerance
+        idx, u, v = idx[vis], u[vis], v[vis]
+        x0, y0 = np.floor(u).astype(int), np.floor(v).astype(int)
+        fx, fy = u - x0, v - y0
+        val = (img[y0, x0] * (1 - fx) * (1 - fy) + img[y0, x0 + 1] * fx * (1 - fy)
+               + img[y0 + 1, x0] * (1 - fx) * fy + img[y0 + 1, x0 + 1] * fx * fy)
+        n = len(self.points)
+        add_s = np.bincount(idx, weights=val, minlength=n)
+        add_c = np.bincount(idx, minlength=n)
+        with self.lock:
+            self.sum += add_s
+            self.count += add_c
+
+    def result(self) -> dict[str, np.ndarray]:
+        mean = np.where(self.count > 0, self.sum / np.maximum(self.count, 1), np.nan)
+        return {"mean": mean.astype(np.float32), "count": self.count.astype(np.uint16)}
 
 
 def _write_tiff(path: Path, img: np.ndarray) -> None:
