@@ -17,9 +17,11 @@ import click
 from ..errors import ThermogisError
 
 _COMMAND_MODULES = (
+    "calibration",
     "demo",
     "fusion",
     "info",
+    "poses",
     "thermal",
 )
 
