@@ -7,6 +7,7 @@
 use pyo3::prelude::*;
 
 mod camera;
+mod ept;
 mod errors;
 mod fusion;
 mod render;
@@ -17,6 +18,7 @@ fn _fusion(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CancelledError", m.py().get_type::<errors::CancelledError>())?;
     camera::register(m)?;
     fusion::register(m)?;
+    ept::register(m)?;
     render::register(m)?;
     Ok(())
 }

@@ -6,6 +6,7 @@
 pub mod accumulate;
 pub mod camera;
 pub mod depthmap;
+pub mod ept;
 pub mod error;
 pub mod fusion;
 pub mod image;

@@ -23,6 +23,7 @@ _COMMAND_MODULES = (
     "info",
     "poses",
     "thermal",
+    "ept",
 )
 
 
