@@ -10,6 +10,7 @@ mod camera;
 mod ept;
 mod errors;
 mod fusion;
+mod render;
 
 #[pymodule]
 fn _fusion(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -18,5 +19,6 @@ fn _fusion(m: &Bound<'_, PyModule>) -> PyResult<()> {
     camera::register(m)?;
     fusion::register(m)?;
     ept::register(m)?;
+    render::register(m)?;
     Ok(())
 }

@@ -13,6 +13,7 @@ pub mod image;
 pub mod kdtree;
 pub mod mesh;
 pub mod neighbours;
+pub mod render;
 pub mod tiles;
 
 pub use accumulate::{FusedArrays, Stats};

@@ -18,6 +18,7 @@ from ..errors import ThermogisError
 
 _COMMAND_MODULES = (
     "calibration",
+    "demo",
     "fusion",
     "info",
     "poses",
