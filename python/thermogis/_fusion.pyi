@@ -5,7 +5,15 @@ from typing import final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["CancelledError", "Fuser", "__version__", "ept_octree", "project", "undistort"]
+__all__ = [
+    "CancelledError",
+    "Fuser",
+    "RenderScene",
+    "__version__",
+    "ept_octree",
+    "project",
+    "undistort",
+]
 __version__: str
 
 class CancelledError(RuntimeError): ...
@@ -72,3 +80,28 @@ class Fuser:
         """Local point spacing (m) per point."""
     def normals(self) -> npt.NDArray[np.float64]:
         """Unit normals (N, 3), given or estimated by PCA."""
+
+@final
+class RenderScene:
+    """A triangle mesh prepared for rendering by ray casting (the survey simulator's camera)."""
+
+    def __new__(
+        cls, vertices: npt.NDArray[np.float64], triangles: npt.NDArray[np.uint32]
+    ) -> RenderScene: ...
+    @property
+    def n_faces(self) -> int:
+        """Number of triangles."""
+    def render(
+        self,
+        sensor: npt.NDArray[np.float64],
+        r: npt.NDArray[np.float64],
+        t: npt.NDArray[np.float64],
+        max_range: float = ...,
+    ) -> tuple[
+        npt.NDArray[np.float64],
+        npt.NDArray[np.int64],
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float32],
+    ]:
+        """Per pixel: hit point (H, W, 3), face id (H, W; −1 = none), cosine of incidence and
+        camera depth (H, W; NaN where no surface is seen)."""
