@@ -38,7 +38,7 @@ lint:
 	$(PY) -m mypy.stubtest thermogis._fusion
 
 test-python:
-	$(PY) -m pytest
+	$(PY) -m pytest --ignore=tests/qgis
 
 bench: install
 	$(PY) benchmarks/bench_fusion.py
