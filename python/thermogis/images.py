@@ -1,8 +1,8 @@
 """Temperature images for fusion: f32 °C, NaN where there is no valid value.
 
 Readers are pluggable: :func:`register_reader` adds one for a set of file suffixes, tried in
-registration order (the radiometric JPEG reader of :mod:`thermogis.thermal` registers itself
-here). The built-in reader takes single-band float TIFFs already in °C.
+registration order. :mod:`thermogis.thermal` registers the radiometric readers (FLIR/DJI
+R-JPEG, SEQ, radiometric and float TIFF) when this module first reads an image.
 """
 
 from __future__ import annotations
@@ -28,34 +28,12 @@ def register_reader(suffixes: tuple[str, ...], reader: Reader, *, first: bool = 
         _READERS.append(entry)
 
 
-def read_float_tiff(path: Path) -> np.ndarray:
-    """A single-band TIFF of temperatures in °C (float; NaN = no data)."""
-    import tifffile
-
-    try:
-        a = tifffile.imread(path)
-    except (ValueError, OSError, KeyError, IndexError) as e:
-        raise FormatError(f"not a readable TIFF ({e})", path=path,
-                          fix="write single-band float32 °C TIFFs") from None
-    a = np.squeeze(a)
-    if a.ndim != 2:
-        raise FormatError(f"expected one band, got shape {a.shape}", path=path,
-                          fix="write single-band float32 °C TIFFs")
-    if not np.issubdtype(a.dtype, np.floating):
-        raise FormatError(f"pixels are {a.dtype}, not temperatures in °C", path=path,
-                          fix="convert counts with `thermogis thermal convert` first")
-    return np.ascontiguousarray(a, dtype=np.float32)
-
-
-register_reader((".tif", ".tiff"), read_float_tiff)
-
-
-_OPTIONAL_READER_MODULES = ("thermogis.thermal",)
+_READER_MODULES = ("thermogis.thermal",)
 _loaded = False
 
 
-def _load_optional_readers() -> None:
-    """Import the modules that register further readers (once)."""
+def _load_readers() -> None:
+    """Import the modules that register readers (once)."""
     global _loaded
     if _loaded:
         return
@@ -63,14 +41,14 @@ def _load_optional_readers() -> None:
     import importlib
     import importlib.util
 
-    for name in _OPTIONAL_READER_MODULES:
+    for name in _READER_MODULES:
         if importlib.util.find_spec(name) is not None:
             importlib.import_module(name)
 
 
 def read_temperature(path: str | os.PathLike[str]) -> np.ndarray:
     """Read a temperature image (H×W float32 °C, NaN = no data) with the first fitting reader."""
-    _load_optional_readers()
+    _load_readers()
     path = Path(path)
     if not path.is_file():
         raise InputError("image file not found", path=path,
