@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 mod camera;
 mod errors;
 mod fusion;
+mod render;
 
 #[pymodule]
 fn _fusion(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -16,5 +17,6 @@ fn _fusion(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CancelledError", m.py().get_type::<errors::CancelledError>())?;
     camera::register(m)?;
     fusion::register(m)?;
+    render::register(m)?;
     Ok(())
 }
