@@ -90,3 +90,25 @@ def emd(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN) -> float:
     if h.sum() == 0:
         return float("nan")
     return emd_1d(h.astype(np.float64), ideal_histogram(len(h), float(h.sum())), bin_width)
+
+
+def emd_readings(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN) -> dict[str, float]:
+    """The EMD of the SD histogram against the ideal under several readings of the seed's Eqs. 7–12.
+
+    * ``rubner`` — the equations as written (the default :func:`emd`): optimal cost / total flow,
+      the total flow being the smaller mass;
+    * ``larger_mass`` — cost / the larger mass (what ``cv2.EMD`` returns for unequal masses);
+    * ``both_masses`` — cost / the sum of both masses (the histogram's plus the ideal's);
+      for N points ≫ bins this is ≈ SAV / 2, the ratio found in every row of the seed's tables;
+    * ``density`` — both histograms normalised to unit mass first (a plain Wasserstein-1).
+    """
+    h = sd_histogram(sd, count, bin_width).astype(np.float64)
+    nan = float("nan")
+    if h.sum() == 0:
+        return {"rubner": nan, "larger_mass": nan, "both_masses": nan, "density": nan}
+    q = ideal_histogram(len(h), float(h.sum()))
+    e = emd_1d(h, q, bin_width)
+    cost = e * min(h.sum(), q.sum())
+    return {"rubner": e, "larger_mass": cost / max(h.sum(), q.sum()),
+            "both_masses": cost / (h.sum() + q.sum()),
+            "density": emd_1d(h / h.sum(), q / q.sum(), bin_width)}

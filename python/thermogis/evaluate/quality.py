@@ -1,0 +1,109 @@
+"""Fusion quality per subgroup: the seed's SD metrics and, with a truth, the errors.
+
+Subgroups (DESIGN.md "Evaluation"): each building, all buildings, all buildings with their
+surroundings (every observed point), and each component when the cloud has classes.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .. import metrics
+
+COMPONENT_NAMES = {1: "unclassified", 2: "ground", 3: "vegetation", 4: "vegetation",
+                   5: "vegetation", 6: "building", 9: "water", 64: "roof", 65: "facade",
+                   66: "roof equipment", 67: "glazing", 68: "ground equipment", 69: "vehicle",
+                   70: "other structure"}
+BUILDING_CODES = (6, 64, 65, 66, 67)
+"""Classes counted as building points when no building field is given."""
+
+ALL = "all buildings with surroundings"
+BUILDINGS = "all buildings"
+
+
+def subgroups(n: int, building: np.ndarray | None = None,
+              classification: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Masks of the seed's subgroups.
+
+    Parameters
+    ----------
+    building : building id per point (< 0 = not a building); each id becomes "building <id>"
+    classification : class code per point; each present class becomes a component subgroup
+    """
+    groups: dict[str, np.ndarray] = {ALL: np.ones(n, bool)}
+    if building is not None:
+        b = np.asarray(building)
+        groups[BUILDINGS] = b >= 0
+        for i in np.unique(b[b >= 0]):
+            groups[f"building {int(i)}"] = b == i
+    elif classification is not None:
+        groups[BUILDINGS] = np.isin(classification, BUILDING_CODES)
+    if classification is not None:
+        c = np.asarray(classification)
+        for code in np.unique(c):
+            groups[COMPONENT_NAMES.get(int(code), f"class {int(code)}")] = c == code
+    return groups
+
+
+def sd_quality(sd: np.ndarray, count: np.ndarray, readings: bool = True) -> dict[str, Any]:
+    """Points, single-observation points, SAV, EMD (Rubner) and the other EMD readings."""
+    count = np.asarray(count)
+    out: dict[str, Any] = {
+        "points": int(len(count)),
+        "observed": int((count > 0).sum()),
+        "multi": int((count >= 2).sum()),
+        "single": int((count == 1).sum()),
+        "coverage": float((count > 0).mean()) if len(count) else None,
+        "sav": _num(metrics.sav(sd, count)),
+    }
+    if readings:
+        r = metrics.emd_readings(sd, count)
+        out["emd"] = _num(r["rubner"])
+        out["emd_readings"] = {k: _num(v) for k, v in r.items()}
+    else:
+        out["emd"] = _num(metrics.emd(sd, count))
+    return out
+
+
+def truth_errors(mean: np.ndarray, count: np.ndarray, truth: np.ndarray,
+                 min_count: int = 1) -> dict[str, Any]:
+    """Error of the fused mean against the true temperature over the points seen ≥ min_count.
+
+    Returns bias, MAE, RMSE, percentiles of the error (5, 25, 50, 75, 95) and of |error| (95),
+    and coverage (share of points seen at least once).
+    """
+    count = np.asarray(count)
+    use = (count >= min_count) & np.isfinite(mean) & np.isfinite(truth)
+    err = np.asarray(mean, np.float64)[use] - np.asarray(truth, np.float64)[use]
+    out: dict[str, Any] = {"points": int(len(count)), "compared": int(use.sum()),
+                           "coverage": float((count > 0).mean()) if len(count) else None}
+    if err.size == 0:
+        out.update({"bias": None, "mae": None, "rmse": None, "percentiles": None,
+                    "p95_abs": None})
+        return out
+    pct = np.percentile(err, [5, 25, 50, 75, 95])
+    out.update({"bias": float(err.mean()), "mae": float(np.abs(err).mean()),
+                "rmse": float(np.sqrt((err ** 2).mean())),
+                "percentiles": {f"p{q}": float(x) for q, x in zip((5, 25, 50, 75, 95), pct,
+                                                                   strict=True)},
+                "p95_abs": float(np.percentile(np.abs(err), 95))})
+    return out
+
+
+def evaluate_groups(sd: np.ndarray, count: np.ndarray, groups: dict[str, np.ndarray],
+                    mean: np.ndarray | None = None, truth: np.ndarray | None = None,
+                    readings: bool = True) -> dict[str, Any]:
+    """:func:`sd_quality` (and :func:`truth_errors` when ``truth`` is given) per subgroup."""
+    out: dict[str, Any] = {}
+    for name, m in groups.items():
+        g = sd_quality(sd[m], count[m], readings)
+        if truth is not None and mean is not None:
+            g["truth"] = truth_errors(mean[m], count[m], truth[m])
+        out[name] = g
+    return out
+
+
+def _num(v: float | None) -> float | None:
+    return None if v is None or not np.isfinite(v) else float(v)

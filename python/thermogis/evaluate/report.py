@@ -1,0 +1,173 @@
+"""``evaluate``: a fused cloud's quality per subgroup, against a truth when one exists; the report.
+
+Writes into ``out``: ``report.json`` (all numbers), ``report.md`` (the tables), and the seed's
+figures (``sd_histogram.png``, ``sd_density.png``, ``cloud_sd.png``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..atomic import atomic_path
+from ..errors import InputError
+from ..progress import ProgressCallback, report
+from . import figures
+from .quality import ALL, BUILDINGS, evaluate_groups, subgroups
+
+NO_DATA = -9999.0
+
+
+def _field(las: Any, name: str, path: Path) -> np.ndarray:
+    names = set(las.point_format.dimension_names)
+    if name not in names:
+        raise InputError(f"the cloud has no field {name!r}", path=path,
+                         fix=f"choose one of {', '.join(sorted(names))}")
+    return np.asarray(las[name])
+
+
+def load_fused(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The thermal fields of a fused LAS/LAZ (NaN where no data), xyz and classification."""
+    from ..cloud import read_cloud
+
+    path = Path(path)
+    cloud = read_cloud(path)
+    if cloud.las is None:
+        raise InputError("evaluate reads LAS/LAZ written by thermogis fuse", path=path,
+                         fix="give the fused .las/.laz")
+    las = cloud.las
+    if "thermal_sd" not in set(las.point_format.dimension_names):
+        raise InputError("the cloud has no thermal_sd field (not a fused cloud)", path=path,
+                         fix="run thermogis fuse first and evaluate its output")
+
+    def f32(name: str) -> np.ndarray:
+        a = _field(las, name, path).astype(np.float64)
+        return np.where(a <= NO_DATA + 0.5, np.nan, a)
+
+    return {"cloud": cloud, "xyz": cloud.xyz, "classification": cloud.classification,
+            "sd": f32("thermal_sd"), "mean": f32("thermal_mean"),
+            "count": _field(las, "thermal_count", path).astype(np.int64)}
+
+
+def read_truth(spec: str | os.PathLike[str], fused: dict[str, Any]) -> dict[str, np.ndarray]:
+    """A truth: a simulated survey folder or its ``truth/points.npz`` (arrays per point, same order
+    as the cloud), or the name of a true-temperature field of the fused cloud."""
+    p = Path(spec)
+    if p.is_dir():
+        p = p / "truth" / "points.npz"
+    if p.suffix == ".npz":
+        if not p.exists():
+            raise InputError("no such truth file", path=p,
+                             fix="give a survey folder, its truth/points.npz or a field name")
+        with np.load(p) as z:
+            truth = {k: z[k] for k in z.files}
+        if "temperature" not in truth or len(truth["temperature"]) != len(fused["count"]):
+            raise InputError("the truth does not match the cloud (temperature per point)",
+                             path=p, fix="give the truth of the survey this cloud was fused from")
+        return truth
+    las = fused["cloud"].las
+    return {"temperature": _field(las, str(spec), fused["cloud"].path).astype(np.float64)}
+
+
+def evaluate_fused(sd: np.ndarray, count: np.ndarray, *, mean: np.ndarray | None = None,
+                   building: np.ndarray | None = None, classification: np.ndarray | None = None,
+                   truth: np.ndarray | None = None) -> dict[str, Any]:
+    """The numbers for one fusion: per subgroup SAV, EMD (all readings), truth errors."""
+    groups = subgroups(len(count), building, classification)
+    return {"groups": evaluate_groups(np.asarray(sd, float), np.asarray(count), groups,
+                                      mean=None if mean is None else np.asarray(mean, float),
+                                      truth=truth)}
+
+
+def component_groups(classification: np.ndarray | None, n: int) -> dict[str, np.ndarray]:
+    """Disjoint component subgroups for stacking (everything when there are no classes)."""
+    if classification is None:
+        return {ALL: np.ones(n, bool)}
+    g = subgroups(n, None, classification)
+    return {k: v for k, v in g.items() if k not in (ALL, BUILDINGS)}
+
+
+def evaluate(fused_path: str | os.PathLike[str], out: str | os.PathLike[str],
+             groups_field: str | None = None, truth: str | os.PathLike[str] | None = None,
+             progress: ProgressCallback | None = None) -> dict[str, Any]:
+    """Evaluate a fused cloud; write report.json, report.md and the figures into ``out``."""
+    out = Path(out)
+    report(progress, 0.0, "reading the fused cloud")
+    fused = load_fused(fused_path)
+    building = None
+    t = read_truth(truth, fused) if truth is not None else None
+    if groups_field is not None:
+        building = _field(fused["cloud"].las, groups_field, Path(fused_path)).astype(np.int64)
+    elif t is not None and "building" in t:
+        building = np.asarray(t["building"], np.int64)
+    report(progress, 0.2, "metrics per subgroup")
+    doc: dict[str, Any] = {"format": "thermogis.evaluation", "version": 1,
+                           "input": str(fused_path), "truth": None if truth is None else str(truth),
+                           "bin_k": 0.01}
+    doc.update(evaluate_fused(fused["sd"], fused["count"], mean=fused["mean"], building=building,
+                              classification=fused["classification"],
+                              truth=None if t is None else t["temperature"]))
+    out.mkdir(parents=True, exist_ok=True)
+    report(progress, 0.6, "figures")
+    comps = component_groups(fused["classification"], len(fused["count"]))
+    figures.stacked_histogram(out / "sd_histogram.png", fused["sd"], fused["count"], comps,
+                              "SD per point, stacked by component")
+    figures.density_with_sav(out / "sd_density.png", fused["sd"], fused["count"], comps,
+                             "SD density per component (dashed: SAV)")
+    figures.cloud_by_sd(out / "cloud_sd.png", fused["xyz"], fused["sd"], fused["count"],
+                        "fused cloud coloured by SD")
+    doc["figures"] = ["sd_histogram.png", "sd_density.png", "cloud_sd.png"]
+    write_report(out, doc, markdown(doc))
+    report(progress, 1.0, "done")
+    return doc
+
+
+def write_report(out: Path, doc: dict[str, Any], md: str) -> None:
+    """report.json + report.md, atomically."""
+    with atomic_path(out / "report.json") as tmp:
+        tmp.write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    with atomic_path(out / "report.md") as tmp:
+        tmp.write_text(md, encoding="utf-8")
+
+
+def fmt(v: Any, digits: int = 3) -> str:
+    """A number for a table (— for missing)."""
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        return f"{v:.{digits}f}"
+    return str(v)
+
+
+def group_table(groups: dict[str, Any]) -> list[str]:
+    """Markdown rows: subgroup, points, seen ≥ 2, single, SAV, EMD, EMD readings, truth errors."""
+    rows = ["| subgroup | points | seen ≥2 | single | SAV (K) | EMD (K) | EMD/SAV | "
+            "EMD both masses | bias | MAE | RMSE | coverage |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, g in groups.items():
+        tr = g.get("truth") or {}
+        ratio = (g["emd"] / g["sav"]) if g.get("emd") and g.get("sav") else None
+        rows.append(
+            f"| {name} | {g['points']} | {g['multi']} | {g['single']} | {fmt(g['sav'])} | "
+            f"{fmt(g['emd'])} | {fmt(ratio, 2)} | "
+            f"{fmt((g.get('emd_readings') or {}).get('both_masses'))} | {fmt(tr.get('bias'))} | "
+            f"{fmt(tr.get('mae'))} | {fmt(tr.get('rmse'))} | {fmt(g['coverage'])} |")
+    return rows
+
+
+def markdown(doc: dict[str, Any]) -> str:
+    """report.md of :func:`evaluate`."""
+    lines = [f"# Fusion quality: {doc['input']}", "",
+             "SD histogram bin 0.01 K; SAV = mean SD over the points seen at least twice; "
+             "EMD = Rubner's EMD to the ideal (all mass at 0, add-one on the other bins), "
+             "as written in the seed's Eqs. 7–12; 'EMD both masses' = cost / (sum of both "
+             "masses), the reading that reproduces the seed's EMD ≈ SAV/2.", ""]
+    if doc.get("truth"):
+        lines += [f"Truth: {doc['truth']} (errors = fused mean − true temperature, K).", ""]
+    lines += group_table(doc["groups"])
+    lines += ["", *[f"![{f}]({f})" for f in doc.get("figures", [])], ""]
+    return "\n".join(lines)
