@@ -1,0 +1,175 @@
+"""``study``: the seed's flight-configuration experiments on simulated districts, with the truth.
+
+For each experiment: simulate the survey (same seed and noise for all), project the cloud once
+(:func:`thermogis.evaluate.observe`), sweep the thresholds, evaluate every subgroup (SAV, EMD and
+its readings, errors against the true temperatures), try the corrections beyond the seed (per-image
+drift offset / gain, incidence and range weights, a robust mean) and draw the seed's figures.
+Then the seed-style tables and a recommendation: the configuration with the lowest error per
+flight minute (RMSE of the building envelope × flight minutes).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..progress import ProgressCallback, report, scaled
+from ..evaluate import figures
+from ..evaluate.observations import Observations, observe
+from ..evaluate.pointstats import THRESHOLDS, corrected_values, drift_offsets, fuse_observations
+from ..evaluate.quality import ALL, BUILDINGS, evaluate_groups, subgroups, truth_errors
+from ..evaluate.report import component_groups, write_report
+from .experiments import SEED_EXPERIMENTS, Experiment
+from .tables import markdown
+
+DEFAULT_THRESHOLD = 0.3
+MAX_INCIDENCE_DEG = 70.0
+
+
+def tkey(t: float | None) -> str:
+    """A threshold as a JSON key ('none' for no threshold)."""
+    return "none" if t is None else f"{t:g}"
+
+
+def corrections(obs: Observations, truth: np.ndarray, groups: dict[str, np.ndarray],
+                max_distance: float | None = DEFAULT_THRESHOLD) -> dict[str, Any]:
+    """Truth errors of the building envelope and of everything, per correction (item 4)."""
+    off, gain = drift_offsets(obs, max_distance, gain=False)
+    off_g, gain_g = drift_offsets(obs, max_distance, gain=True)
+    fixed = corrected_values(obs, off, gain)
+    cos = obs.cos_incidence.astype(np.float64)
+    steep = np.cos(np.radians(MAX_INCIDENCE_DEG))
+    r = obs.range.astype(np.float64)
+    variants = {
+        "plain mean (seed)": fuse_observations(obs, max_distance),
+        "drift offset": fuse_observations(obs, max_distance, values=fixed),
+        "drift offset + gain": fuse_observations(obs, max_distance,
+                                                 values=corrected_values(obs, off_g, gain_g)),
+        "incidence weight cos θ": fuse_observations(obs, max_distance, weights=cos),
+        f"incidence ≤ {MAX_INCIDENCE_DEG:g}°": fuse_observations(
+            obs, max_distance, weights=(cos >= steep).astype(float)),
+        "range weight 1/r²": fuse_observations(obs, max_distance, weights=1.0 / r ** 2),
+        "robust (median)": fuse_observations(obs, max_distance, robust=True),
+        "drift offset + cos θ + median": fuse_observations(obs, max_distance, values=fixed,
+                                                           weights=cos, robust=True),
+    }
+    out: dict[str, Any] = {"max_distance_m": max_distance, "drift_offset_k": off.tolist(),
+                           "variants": {}}
+    for name, res in variants.items():
+        out["variants"][name] = {
+            g: truth_errors(res.mean[groups[g]], res.count[groups[g]], truth[groups[g]])
+            for g in (BUILDINGS, ALL)}
+        out["variants"][name]["sav"] = float(res.sav)
+    return out
+
+
+def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = False,
+                   thresholds: Sequence[float | None] = THRESHOLDS, drift: bool = True,
+                   keep_survey: bool = True,
+                   progress: ProgressCallback | None = None) -> dict[str, Any]:
+    """Simulate, observe, sweep and evaluate one experiment; figures into ``out``."""
+    import shutil
+
+    from ..cameras import read_cameras
+    from ..cloud import read_cloud
+    from ..simulate.survey import load_truth, simulate_survey
+
+    t0 = time.perf_counter()
+    slug = exp.name.split(" ")[0] if exp.name[:1] == "E" else "exp"
+    survey_dir = out / "surveys" / slug
+    cfg = exp.survey_config(seed, quick, drift)
+    survey = simulate_survey(survey_dir, cfg, scaled(progress, 0.0, 0.6))
+    t_sim = time.perf_counter() - t0
+    cloud = read_cloud(survey.cloud_path)
+    cameras = read_cameras(survey.cameras_path)
+    truth_pts = load_truth(survey_dir)
+    obs = observe(cloud, cameras, scaled(progress, 0.6, 0.85))
+    t_obs = time.perf_counter() - t0 - t_sim
+    truth = truth_pts["temperature"].astype(np.float64)
+    comp = truth_pts["component"]
+    groups = subgroups(len(truth), truth_pts["building"].astype(np.int64), comp)
+    doc: dict[str, Any] = {"experiment": exp.to_dict(), "survey": survey_dir.name,
+                           "images": survey.n_images, "points": int(len(truth)),
+                           "observations": int(len(obs)),
+                           "flight_min": float(survey.flight.times[-1]) / 60.0,
+                           "sweep": {}}
+    default = None
+    for k, t in enumerate(thresholds):
+        res = fuse_observations(obs, t)
+        doc["sweep"][tkey(t)] = evaluate_groups(res.sd, res.count, groups, mean=res.mean,
+                                                truth=truth)
+        if t == DEFAULT_THRESHOLD or (default is None and k == len(thresholds) - 1):
+            default = res
+        report(progress, 0.85 + 0.1 * (k + 1) / len(thresholds), f"threshold {tkey(t)}")
+    doc["corrections"] = corrections(obs, truth, groups)
+    assert default is not None
+    comps = component_groups(comp, len(truth))
+    figures.stacked_histogram(out / f"{slug}_sd_histogram.png", default.sd, default.count, comps,
+                              f"{exp.name}: SD per point ({tkey(default.max_distance)} m)")
+    figures.density_with_sav(out / f"{slug}_sd_density.png", default.sd, default.count, comps,
+                             f"{exp.name}: SD density per component (dashed: SAV)")
+    figures.cloud_by_sd(out / f"{slug}_cloud_sd.png", cloud.xyz, default.sd, default.count,
+                        f"{exp.name}: SD per point")
+    doc["figures"] = [f"{slug}_sd_histogram.png", f"{slug}_sd_density.png",
+                      f"{slug}_cloud_sd.png"]
+    if not keep_survey:
+        shutil.rmtree(survey_dir, ignore_errors=True)
+    doc["timings_s"] = {"simulate": t_sim, "observe": t_obs,
+                        "total": time.perf_counter() - t0}
+    report(progress, 1.0, f"{exp.name} done")
+    return doc
+
+
+def recommend(experiments: list[dict[str, Any]]) -> dict[str, Any]:
+    """Lowest building-envelope RMSE, and lowest RMSE × flight minutes (error per flight minute)."""
+    rows = []
+    for e in experiments:
+        tr = e["sweep"][tkey(DEFAULT_THRESHOLD)][BUILDINGS]["truth"] \
+            if tkey(DEFAULT_THRESHOLD) in e["sweep"] else None
+        if tr is None or tr["rmse"] is None:
+            continue
+        rows.append((e["experiment"]["name"], tr["rmse"], e["flight_min"]))
+    if not rows:
+        return {"lowest_error": None, "lowest_error_per_minute": None, "rows": []}
+    best = min(rows, key=lambda r: r[1])
+    per_min = min(rows, key=lambda r: r[1] * r[2])
+    return {"criterion": "building-envelope RMSE (K) at the default threshold; "
+                         "per minute: RMSE × flight minutes",
+            "lowest_error": best[0], "lowest_error_per_minute": per_min[0],
+            "rows": [{"experiment": n, "rmse_k": r, "flight_min": m, "rmse_x_min": r * m}
+                     for n, r, m in rows]}
+
+
+def run_study(out: str | os.PathLike[str], experiments: Sequence[Experiment] = SEED_EXPERIMENTS,
+              seed: int = 0, quick: bool = False,
+              thresholds: Sequence[float | None] = THRESHOLDS, drift: bool = True,
+              keep_surveys: bool = True,
+              progress: ProgressCallback | None = None) -> dict[str, Any]:
+    """Run every experiment into ``out``; write report.json, report.md and the figures."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    docs = []
+    for i, exp in enumerate(experiments):
+        step = scaled(progress, i / len(experiments), (i + 1) / len(experiments))
+        docs.append(run_experiment(exp, out, seed, quick, thresholds, drift, keep_surveys, step))
+    curves = {d["experiment"]["name"]: {
+        t: (d["sweep"][tkey(t)][ALL]["sav"] or np.nan, d["sweep"][tkey(t)][ALL]["emd"] or np.nan)
+        for t in thresholds} for d in docs}
+    figures.threshold_curves(out / "sav_emd_threshold.png", curves,
+                             "SAV and EMD against the threshold (all points)")
+    doc: dict[str, Any] = {"format": "thermogis.study", "version": 1, "seed": seed,
+                           "quick": quick, "drift": drift,
+                           "thresholds": [tkey(t) for t in thresholds],
+                           "default_threshold_m": DEFAULT_THRESHOLD,
+                           "experiments": docs, "recommendation": recommend(docs),
+                           "figures": ["sav_emd_threshold.png"],
+                           "total_s": time.perf_counter() - t0}
+    write_report(out, doc, markdown(doc))
+    report(progress, 1.0, "study done")
+    return doc

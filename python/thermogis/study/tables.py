@@ -1,0 +1,93 @@
+"""The study's report.md: the seed-style tables (subgroup × threshold, SAV and EMD), truth errors,
+corrections and the recommendation."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..evaluate.quality import BUILDINGS
+from ..evaluate.report import fmt
+
+
+def metric_table(doc: dict[str, Any], key: str, reading: str | None = None) -> list[str]:
+    """Rows experiment × subgroup, columns thresholds, cells ``key`` (sav | emd | a reading)."""
+    ts = doc["thresholds"]
+    rows = ["| experiment | subgroup | " + " | ".join(f"{t} m" if t != "none" else "none"
+                                                     for t in ts) + " |",
+            "|---|---|" + "---|" * len(ts)]
+    for e in doc["experiments"]:
+        for g in e["sweep"][ts[0]]:
+            cells = []
+            for t in ts:
+                q = e["sweep"][t][g]
+                v = q["emd_readings"].get(reading) if reading else q.get(key)
+                cells.append(fmt(v))
+            rows.append(f"| {e['experiment']['name']} | {g} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def study_tables(doc: dict[str, Any]) -> dict[str, list[str]]:
+    """All tables of the study as markdown row lists."""
+    t1 = ["| experiment | district | angle | path | altitude | overlap | images | points | "
+          "flight (min) |", "|---|---|---|---|---|---|---|---|---|"]
+    for e in doc["experiments"]:
+        x = e["experiment"]
+        t1.append(f"| {x['name']} | {x['style']} | {x['camera_angle_deg']:g}° | {x['pattern']} | "
+                  f"{x['altitude_m']:g} m | {x['front_overlap']:g}/{x['side_overlap']:g} | "
+                  f"{e['images']} | {e['points']} | {e['flight_min']:.1f} |")
+    ts = doc["thresholds"]
+    tr = ["| experiment | threshold | bias | MAE | RMSE | p5 | p95 | coverage | SAV | EMD |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
+    for e in doc["experiments"]:
+        for t in ts:
+            q = e["sweep"][t][BUILDINGS]
+            x = q["truth"]
+            p = x.get("percentiles") or {}
+            tr.append(f"| {e['experiment']['name']} | {t} | {fmt(x['bias'])} | {fmt(x['mae'])} | "
+                      f"{fmt(x['rmse'])} | {fmt(p.get('p5'))} | {fmt(p.get('p95'))} | "
+                      f"{fmt(x['coverage'])} | {fmt(q['sav'])} | {fmt(q['emd'])} |")
+    names = list(doc["experiments"][0]["corrections"]["variants"]) if doc["experiments"] else []
+    co = ["| correction | " + " | ".join(e["experiment"]["name"] for e in doc["experiments"])
+          + " |", "|---|" + "---|" * len(doc["experiments"])]
+    for n in names:
+        cells = []
+        for e in doc["experiments"]:
+            v = e["corrections"]["variants"][n][BUILDINGS]
+            cells.append(f"{fmt(v['rmse'])} / {fmt(v['bias'])}")
+        co.append(f"| {n} | " + " | ".join(cells) + " |")
+    rec = doc["recommendation"]
+    rc = ["| experiment | building RMSE (K) | flight (min) | RMSE × min |", "|---|---|---|---|"]
+    for r in rec["rows"]:
+        rc.append(f"| {r['experiment']} | {fmt(r['rmse_k'])} | {r['flight_min']:.1f} | "
+                  f"{fmt(r['rmse_x_min'], 2)} |")
+    return {"experiments": t1, "sav": metric_table(doc, "sav"), "emd": metric_table(doc, "emd"),
+            "emd_both": metric_table(doc, "emd", "both_masses"), "truth": tr,
+            "corrections": co, "recommendation": rc}
+
+
+def markdown(doc: dict[str, Any]) -> str:
+    """report.md of the study."""
+    t = study_tables(doc)
+    rec = doc["recommendation"]
+    lines = [
+        "# Flight-configuration study" + (" (quick)" if doc["quick"] else ""), "",
+        f"Seed {doc['seed']}; sensor drift {'on' if doc['drift'] else 'off'}; "
+        f"default threshold {doc['default_threshold_m']} m. SAV = mean per-point SD over the "
+        "points seen at least twice; EMD = Rubner's EMD (the seed's Eqs. 7–12 as written) to the "
+        "ideal histogram; 'EMD, both masses' = the same optimal cost divided by the sum of both "
+        "histograms' masses, the reading that reproduces the seed's EMD ≈ SAV/2.", "",
+        "## Table 1 — experiments", "", *t["experiments"], "",
+        "## Table 2 — SAV (K) per subgroup and threshold", "", *t["sav"], "",
+        "## Table 3 — EMD (K) per subgroup and threshold", "", *t["emd"], "",
+        "## Table 3b — EMD, both-masses reading (K)", "", *t["emd_both"], "",
+        "## Errors against the truth (all buildings; fused mean − true, K)", "", *t["truth"], "",
+        f"## Corrections at {doc['default_threshold_m']} m: building RMSE / bias (K)", "",
+        *t["corrections"], "",
+        "## Recommendation", "", *t["recommendation"], "",
+        f"Lowest error: **{rec['lowest_error']}**; lowest error per flight minute: "
+        f"**{rec['lowest_error_per_minute']}**.", "",
+        "![SAV and EMD against the threshold](sav_emd_threshold.png)", ""]
+    for e in doc["experiments"]:
+        lines += [f"### {e['experiment']['name']}", "", *[f"![{f}]({f})" for f in e["figures"]],
+                  ""]
+    return "\n".join(lines)
