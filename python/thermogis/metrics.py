@@ -64,18 +64,15 @@ def emd_1d(p: np.ndarray, q: np.ndarray, bin_width: float = BIN) -> float:
     ne = k - 1
     nvar = 2 * ne + k
     cost = np.concatenate([np.full(2 * ne, bin_width), np.zeros(k)])
-    from scipy.sparse import lil_matrix
+    from scipy.sparse import coo_matrix
 
-    a_eq = lil_matrix((k, nvar))
-    for i in range(k):
-        # inflow − outflow − absorbed = −supply
-        if i > 0:
-            a_eq[i, i - 1] += 1.0          # r_{i−1} comes in
-            a_eq[i, ne + i - 1] -= 1.0     # l_{i−1} goes out (to i−1)
-        if i < ne:
-            a_eq[i, i] -= 1.0              # r_i goes out
-            a_eq[i, ne + i] += 1.0         # l_i comes in
-        a_eq[i, 2 * ne + i] -= 1.0
+    # inflow − outflow − absorbed = −supply, per bin i (built in one go: sparse COO triplets)
+    e = np.arange(ne)
+    rows = np.concatenate([e + 1, e, e, e + 1, np.arange(k)])
+    cols = np.concatenate([e, e, ne + e, ne + e, 2 * ne + np.arange(k)])
+    vals = np.concatenate([np.ones(ne), -np.ones(ne), np.ones(ne), -np.ones(ne), -np.ones(k)])
+    # r_e: +1 at e+1 (comes in), −1 at e (goes out); l_e: +1 at e (comes in), −1 at e+1
+    a_eq = coo_matrix((vals, (rows, cols)), shape=(k, nvar))
     b_eq = -p
     bounds = [(0, None)] * (2 * ne) + [(0, float(w)) for w in q]
     res = linprog(cost, A_eq=a_eq.tocsr(), b_eq=b_eq, bounds=bounds, method="highs")
@@ -100,7 +97,8 @@ def emd_readings(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN) -> d
     * ``larger_mass`` — cost / the larger mass (what ``cv2.EMD`` returns for unequal masses);
     * ``both_masses`` — cost / the sum of both masses (the histogram's plus the ideal's);
       for N points ≫ bins this is ≈ SAV / 2, the ratio found in every row of the seed's tables;
-    * ``density`` — both histograms normalised to unit mass first (a plain Wasserstein-1).
+    * ``density`` — both histograms normalised to unit mass first (a plain Wasserstein-1, in
+      closed form: the L1 distance of the cumulative histograms times the bin width).
     """
     h = sd_histogram(sd, count, bin_width).astype(np.float64)
     nan = float("nan")
@@ -111,4 +109,4 @@ def emd_readings(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN) -> d
     cost = e * min(h.sum(), q.sum())
     return {"rubner": e, "larger_mass": cost / max(h.sum(), q.sum()),
             "both_masses": cost / (h.sum() + q.sum()),
-            "density": emd_1d(h / h.sum(), q / q.sum(), bin_width)}
+            "density": float(np.abs(np.cumsum(h / h.sum() - q / q.sum())).sum() * bin_width)}

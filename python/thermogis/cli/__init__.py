@@ -19,6 +19,7 @@ from ..errors import ThermogisError
 _COMMAND_MODULES = (
     "calibration",
     "demo",
+    "evaluate",
     "fusion",
     "info",
     "poses",

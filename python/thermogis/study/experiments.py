@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from typing import Any
 
+from ..cameras import Sensor
 from ..simulate.survey import SurveyConfig
 
 
@@ -30,7 +33,7 @@ class Experiment:
         cfg = SurveyConfig(style=self.style, seed=seed, pattern=self.pattern,
                            altitude=self.altitude, camera_angle=self.camera_angle,
                            front_overlap=self.front_overlap, side_overlap=self.side_overlap,
-                           write_rgb=False, noise=noise)
+                           spacing=STUDY_SPACING, write_rgb=False, noise=noise)
         if quick:
             cfg = replace(cfg, front_overlap=min(cfg.front_overlap, QUICK_OVERLAP[0]),
                           side_overlap=min(cfg.side_overlap, QUICK_OVERLAP[1]),
@@ -53,9 +56,39 @@ SEED_EXPERIMENTS: tuple[Experiment, ...] = (
 )
 """The seed's Table 1 (camera angle from the vertical, path, altitude above ground)."""
 
+STUDY_SPACING = 0.5
+"""Cloud spacing of the full study, m (the demo's 0.3 m would not fit 20 minutes on 2 cores)."""
 QUICK_OVERLAP = (0.4, 0.3)
 QUICK_SPACING = 0.8
-"""--quick: less overlap and a sparser cloud (the tests' setting)."""
+QUICK_THERMAL_SCALE = 0.5
+"""--quick: less overlap, a sparser cloud and a half-resolution thermal camera (same field of
+view, so the same flight plan): the tests' setting."""
+
+
+@contextmanager
+def thermal_resolution(scale: float) -> Iterator[None]:
+    """Simulate with the Duo Pro R thermal camera scaled by ``scale`` (same field of view).
+
+    The simulator has no resolution setting (yet): this swaps its camera factory for the duration.
+    """
+    from ..simulate import survey
+
+    original = survey.thermal_sensor
+    if scale == 1.0:
+        yield
+        return
+
+    def scaled() -> Sensor:
+        s = original()
+        w, h = int(round(s.width * scale)), int(round(s.height * scale))
+        return replace(s, width=w, height=h, fx=s.fx * scale, fy=s.fy * scale,
+                       cx=(s.cx + 0.5) * scale - 0.5, cy=(s.cy + 0.5) * scale - 0.5)
+
+    survey.thermal_sensor = scaled  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        survey.thermal_sensor = original  # type: ignore[assignment]
 
 
 def parse_experiment(text: str) -> Experiment:

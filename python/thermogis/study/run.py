@@ -18,13 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from ..progress import ProgressCallback, report, scaled
 from ..evaluate import figures
 from ..evaluate.observations import Observations, observe
 from ..evaluate.pointstats import THRESHOLDS, corrected_values, drift_offsets, fuse_observations
 from ..evaluate.quality import ALL, BUILDINGS, evaluate_groups, subgroups, truth_errors
 from ..evaluate.report import component_groups, write_report
-from .experiments import SEED_EXPERIMENTS, Experiment
+from ..progress import ProgressCallback, report, scaled
+from .experiments import QUICK_THERMAL_SCALE, SEED_EXPERIMENTS, Experiment, thermal_resolution
 from .tables import markdown
 
 DEFAULT_THRESHOLD = 0.3
@@ -83,7 +83,8 @@ def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = Fals
     slug = exp.name.split(" ")[0] if exp.name[:1] == "E" else "exp"
     survey_dir = out / "surveys" / slug
     cfg = exp.survey_config(seed, quick, drift)
-    survey = simulate_survey(survey_dir, cfg, scaled(progress, 0.0, 0.6))
+    with thermal_resolution(QUICK_THERMAL_SCALE if quick else 1.0):
+        survey = simulate_survey(survey_dir, cfg, scaled(progress, 0.0, 0.6))
     t_sim = time.perf_counter() - t0
     cloud = read_cloud(survey.cloud_path)
     cameras = read_cameras(survey.cameras_path)
@@ -101,8 +102,12 @@ def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = Fals
     default = None
     for k, t in enumerate(thresholds):
         res = fuse_observations(obs, t)
-        doc["sweep"][tkey(t)] = evaluate_groups(res.sd, res.count, groups, mean=res.mean,
-                                                truth=truth)
+        main = {g: m for g, m in groups.items() if not g.startswith("building ")}
+        each = {g: m for g, m in groups.items() if g.startswith("building ")}
+        doc["sweep"][tkey(t)] = {
+            **evaluate_groups(res.sd, res.count, main, mean=res.mean, truth=truth),
+            **evaluate_groups(res.sd, res.count, each, mean=res.mean, truth=truth,
+                              readings=False)}
         if t == DEFAULT_THRESHOLD or (default is None and k == len(thresholds) - 1):
             default = res
         report(progress, 0.85 + 0.1 * (k + 1) / len(thresholds), f"threshold {tkey(t)}")

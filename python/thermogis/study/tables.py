@@ -20,7 +20,7 @@ def metric_table(doc: dict[str, Any], key: str, reading: str | None = None) -> l
             cells = []
             for t in ts:
                 q = e["sweep"][t][g]
-                v = q["emd_readings"].get(reading) if reading else q.get(key)
+                v = (q.get("emd_readings") or {}).get(reading) if reading else q.get(key)
                 cells.append(fmt(v))
             rows.append(f"| {e['experiment']['name']} | {g} | " + " | ".join(cells) + " |")
     return rows

@@ -1,0 +1,77 @@
+"""``thermogis evaluate`` (a fused cloud's quality) and ``thermogis study`` (flight plans)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from .progressbar import progress_bar
+
+
+@click.command("evaluate")
+@click.argument("fused", type=click.Path(path_type=Path))
+@click.option("--groups", "groups_field", default=None,
+              help="Per-point field with a building id (< 0: not a building) for per-building "
+                   "subgroups; default: from the truth, else classes only.")
+@click.option("--truth", default=None,
+              help="Simulated survey folder, its truth/points.npz, or a true-temperature field "
+                   "of the cloud: adds bias, MAE, RMSE, error percentiles and coverage.")
+@click.option("--out", "out_dir", required=True, type=click.Path(path_type=Path),
+              help="Folder for report.md, report.json and the figures.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def evaluate_command(fused: Path, groups_field: str | None, truth: str | None, out_dir: Path,
+                     quiet: bool) -> None:
+    """The seed's fusion-quality metrics (SD histogram, SAV, EMD) per subgroup of FUSED.laz."""
+    from ..evaluate import evaluate
+
+    with progress_bar("evaluating", quiet=quiet) as cb:
+        doc = evaluate(fused, out_dir, groups_field=groups_field, truth=truth, progress=cb)
+    g = doc["groups"]["all buildings with surroundings"]
+    click.echo(f"{g['points']} points, {g['multi']} seen at least twice, SAV {g['sav']:.3f} K, "
+               f"EMD {g['emd']:.3f} K")
+    click.echo(f"report: {out_dir / 'report.md'}")
+
+
+def _thresholds(text: str) -> tuple[float | None, ...]:
+    out: list[float | None] = []
+    for part in text.split(","):
+        p = part.strip().lower()
+        if p in ("none", "off"):
+            out.append(None)
+            continue
+        try:
+            out.append(float(p))
+        except ValueError:
+            raise click.BadParameter(f"{part!r} is not a number of metres or 'none'") from None
+    return tuple(out)
+
+
+@click.command("study")
+@click.option("--out", "out_dir", required=True, type=click.Path(path_type=Path),
+              help="Folder for the surveys, report.md, report.json and the figures.")
+@click.option("--quick", is_flag=True, help="Smaller surveys (the tests' setting).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Layout and noise seed.")
+@click.option("--experiment", "experiments", multiple=True,
+              help="STYLE:ANGLE:PATTERN:ALTITUDE[:FRONT:SIDE] (repeatable), e.g. "
+                   "campus:45:grid:60:0.8:0.7; default: the seed's five experiments.")
+@click.option("--thresholds", default="0.1,0.2,0.3,0.4,0.5,none", show_default=True,
+              help="Distance thresholds (m) to sweep, comma-separated; 'none' = no threshold.")
+@click.option("--no-drift", is_flag=True, help="Switch the simulated sensor drift off.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def study_command(out_dir: Path, quick: bool, seed: int, experiments: tuple[str, ...],
+                  thresholds: str, no_drift: bool, quiet: bool) -> None:
+    """Compare flight configurations on simulated districts (the seed's study, with the truth)."""
+    from ..study import SEED_EXPERIMENTS, parse_experiment, run_study
+
+    exps = tuple(parse_experiment(e) for e in experiments) or SEED_EXPERIMENTS
+    with progress_bar("study", quiet=quiet) as cb:
+        doc = run_study(out_dir, exps, seed=seed, quick=quick, thresholds=_thresholds(thresholds),
+                        drift=not no_drift, progress=cb)
+    rec = doc["recommendation"]
+    click.echo(f"lowest error: {rec['lowest_error']}; lowest error per flight minute: "
+               f"{rec['lowest_error_per_minute']}")
+    click.echo(f"report: {out_dir / 'report.md'}")
+
+
+commands = [evaluate_command, study_command]
