@@ -68,9 +68,9 @@ def study_command(out_dir: Path, quick: bool, seed: int, experiments: tuple[str,
     with progress_bar("study", quiet=quiet) as cb:
         doc = run_study(out_dir, exps, seed=seed, quick=quick, thresholds=_thresholds(thresholds),
                         drift=not no_drift, progress=cb)
-    rec = doc["recommendation"]
-    click.echo(f"lowest error: {rec['lowest_error']}; lowest error per flight minute: "
-               f"{rec['lowest_error_per_minute']}")
+    for style, d in doc["recommendation"]["districts"].items():
+        click.echo(f"{style}: lowest error {d['lowest_error']}; lowest error per flight minute "
+                   f"{d['lowest_error_per_minute']}")
     click.echo(f"report: {out_dir / 'report.md'}")
 
 

@@ -60,8 +60,8 @@ STUDY_SPACING = 0.5
 """Cloud spacing of the full study, m (the demo's 0.3 m would not fit 20 minutes on 2 cores)."""
 QUICK_OVERLAP = (0.4, 0.3)
 QUICK_SPACING = 0.8
-QUICK_THERMAL_SCALE = 0.5
-"""--quick: less overlap, a sparser cloud and a half-resolution thermal camera (same field of
+QUICK_THERMAL_SCALE = 0.25
+"""--quick: less overlap, a sparser cloud and a quarter-resolution thermal camera (same field of
 view, so the same flight plan): the tests' setting."""
 
 

@@ -68,6 +68,23 @@ def corrections(obs: Observations, truth: np.ndarray, groups: dict[str, np.ndarr
     return out
 
 
+def drift_check(survey_dir: Path, obs: Observations, estimate: list[float]) -> dict[str, Any]:
+    """How well the estimated per-image offsets match the simulator's drift (truth/frames.csv)."""
+    import csv
+
+    with open(survey_dir / "truth" / "frames.csv", newline="") as fh:
+        true = {r["id"]: float(r["drift_offset_k"]) for r in csv.DictReader(fh)}
+    d = np.array([true.get(i, np.nan) for i in obs.image_ids])
+    e = np.asarray(estimate)
+    ok = np.isfinite(d)
+    if ok.sum() < 3:
+        return {"true_sd_k": None, "residual_rms_k": None, "correlation": None}
+    d, e = d[ok] - d[ok].mean(), e[ok] - e[ok].mean()  # the absolute level is not observable
+    corr = float(np.corrcoef(d, e)[0, 1]) if d.std() > 0 and e.std() > 0 else None
+    return {"true_sd_k": float(d.std()), "residual_rms_k": float(np.sqrt(((e - d) ** 2).mean())),
+            "correlation": corr}
+
+
 def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = False,
                    thresholds: Sequence[float | None] = THRESHOLDS, drift: bool = True,
                    keep_survey: bool = True,
@@ -94,7 +111,10 @@ def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = Fals
     truth = truth_pts["temperature"].astype(np.float64)
     comp = truth_pts["component"]
     groups = subgroups(len(truth), truth_pts["building"].astype(np.int64), comp)
-    doc: dict[str, Any] = {"experiment": exp.to_dict(), "survey": survey_dir.name,
+    x = exp.to_dict()
+    x.update(front_overlap=cfg.front_overlap, side_overlap=cfg.side_overlap,
+             spacing_m=cfg.spacing)
+    doc: dict[str, Any] = {"experiment": x, "survey": survey_dir.name,
                            "images": survey.n_images, "points": int(len(truth)),
                            "observations": int(len(obs)),
                            "flight_min": float(survey.flight.times[-1]) / 60.0,
@@ -112,6 +132,8 @@ def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = Fals
             default = res
         report(progress, 0.85 + 0.1 * (k + 1) / len(thresholds), f"threshold {tkey(t)}")
     doc["corrections"] = corrections(obs, truth, groups)
+    doc["corrections"]["drift_estimate"] = drift_check(survey_dir, obs,
+                                                       doc["corrections"]["drift_offset_k"])
     assert default is not None
     comps = component_groups(comp, len(truth))
     figures.stacked_histogram(out / f"{slug}_sd_histogram.png", default.sd, default.count, comps,
@@ -138,16 +160,19 @@ def recommend(experiments: list[dict[str, Any]]) -> dict[str, Any]:
             if tkey(DEFAULT_THRESHOLD) in e["sweep"] else None
         if tr is None or tr["rmse"] is None:
             continue
-        rows.append((e["experiment"]["name"], tr["rmse"], e["flight_min"]))
-    if not rows:
-        return {"lowest_error": None, "lowest_error_per_minute": None, "rows": []}
-    best = min(rows, key=lambda r: r[1])
-    per_min = min(rows, key=lambda r: r[1] * r[2])
-    return {"criterion": "building-envelope RMSE (K) at the default threshold; "
-                         "per minute: RMSE × flight minutes",
-            "lowest_error": best[0], "lowest_error_per_minute": per_min[0],
-            "rows": [{"experiment": n, "rmse_k": r, "flight_min": m, "rmse_x_min": r * m}
-                     for n, r, m in rows]}
+        rows.append((e["experiment"]["name"], tr["rmse"], e["flight_min"],
+                     e["experiment"]["style"]))
+    out: dict[str, Any] = {
+        "criterion": "building-envelope RMSE (K) at the default threshold; per minute: "
+                     "RMSE × flight minutes; compared within each district",
+        "rows": [{"experiment": n, "district": s, "rmse_k": r, "flight_min": m,
+                  "rmse_x_min": r * m} for n, r, m, s in rows], "districts": {}}
+    for style in dict.fromkeys(r[3] for r in rows):
+        mine = [r for r in rows if r[3] == style]
+        out["districts"][style] = {
+            "lowest_error": min(mine, key=lambda r: r[1])[0],
+            "lowest_error_per_minute": min(mine, key=lambda r: r[1] * r[2])[0]}
+    return out
 
 
 def run_study(out: str | os.PathLike[str], experiments: Sequence[Experiment] = SEED_EXPERIMENTS,

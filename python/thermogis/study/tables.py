@@ -56,19 +56,28 @@ def study_tables(doc: dict[str, Any]) -> dict[str, list[str]]:
             cells.append(f"{fmt(v['rmse'])} / {fmt(v['bias'])}")
         co.append(f"| {n} | " + " | ".join(cells) + " |")
     rec = doc["recommendation"]
-    rc = ["| experiment | building RMSE (K) | flight (min) | RMSE × min |", "|---|---|---|---|"]
+    rc = ["| experiment | district | building RMSE (K) | flight (min) | RMSE × min |",
+          "|---|---|---|---|---|"]
     for r in rec["rows"]:
-        rc.append(f"| {r['experiment']} | {fmt(r['rmse_k'])} | {r['flight_min']:.1f} | "
-                  f"{fmt(r['rmse_x_min'], 2)} |")
+        rc.append(f"| {r['experiment']} | {r['district']} | {fmt(r['rmse_k'])} | "
+                  f"{r['flight_min']:.1f} | {fmt(r['rmse_x_min'], 2)} |")
+    for style, d in rec["districts"].items():
+        rc += ["", f"{style}: lowest error **{d['lowest_error']}**; lowest error per flight "
+                   f"minute **{d['lowest_error_per_minute']}**."]
+    dr = ["| experiment | true drift SD (K) | estimate residual RMS (K) | correlation |",
+          "|---|---|---|---|"]
+    for e in doc["experiments"]:
+        x = e["corrections"]["drift_estimate"]
+        dr.append(f"| {e['experiment']['name']} | {fmt(x['true_sd_k'])} | "
+                  f"{fmt(x['residual_rms_k'])} | {fmt(x['correlation'], 2)} |")
     return {"experiments": t1, "sav": metric_table(doc, "sav"), "emd": metric_table(doc, "emd"),
             "emd_both": metric_table(doc, "emd", "both_masses"), "truth": tr,
-            "corrections": co, "recommendation": rc}
+            "corrections": co, "drift": dr, "recommendation": rc}
 
 
 def markdown(doc: dict[str, Any]) -> str:
     """report.md of the study."""
     t = study_tables(doc)
-    rec = doc["recommendation"]
     lines = [
         "# Flight-configuration study" + (" (quick)" if doc["quick"] else ""), "",
         f"Seed {doc['seed']}; sensor drift {'on' if doc['drift'] else 'off'}; "
@@ -83,9 +92,9 @@ def markdown(doc: dict[str, Any]) -> str:
         "## Errors against the truth (all buildings; fused mean − true, K)", "", *t["truth"], "",
         f"## Corrections at {doc['default_threshold_m']} m: building RMSE / bias (K)", "",
         *t["corrections"], "",
+        "Per-image drift offsets estimated from the 3D redundancy against the simulator's drift:",
+        "", *t["drift"], "",
         "## Recommendation", "", *t["recommendation"], "",
-        f"Lowest error: **{rec['lowest_error']}**; lowest error per flight minute: "
-        f"**{rec['lowest_error_per_minute']}**.", "",
         "![SAV and EMD against the threshold](sav_emd_threshold.png)", ""]
     for e in doc["experiments"]:
         lines += [f"### {e['experiment']['name']}", "", *[f"![{f}]({f})" for f in e["figures"]],
