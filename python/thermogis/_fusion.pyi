@@ -42,18 +42,24 @@ class Fuser:
         splat_scale: float = 1.0,
         max_incidence: float | None = None,
         max_range: float | None = None,
-    ) -> Fuser: ...
+        thresholds: list[float | None] | None = None,
+    ) -> Fuser:
+        """``thresholds`` (with ``max_distance=None``): keep statistics for several
+        ``max_distance`` values at once (48 bytes per point per threshold)."""
     def __len__(self) -> int: ...
+    @property
+    def n_thresholds(self) -> int:
+        """Number of thresholds the statistics are kept for."""
     def add_frames(
         self,
         images: list[npt.NDArray[np.float32]],
         sensors: list[npt.NDArray[np.float64]],
         rotations: list[npt.NDArray[np.float64]],
         translations: list[npt.NDArray[np.float64]],
-    ) -> list[int]:
-        """Fuse a batch of images; returns the number of observations each gave."""
-    def result(self) -> dict[str, npt.NDArray[np.generic]]:
-        """count, mean, sd, min, max, angle, range per point (NaN where unobserved)."""
+    ) -> list[list[int]]:
+        """Fuse a batch of images; observations per threshold and image (``[j][f]``)."""
+    def result(self, index: int = 0) -> dict[str, npt.NDArray[np.generic]]:
+        """count, mean, sd, min, max, angle, range per point for threshold ``index``."""
     def spacing(self) -> npt.NDArray[np.float32]:
         """Local point spacing (m) per point."""
     def normals(self) -> npt.NDArray[np.float64]:

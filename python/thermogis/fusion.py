@@ -1,4 +1,4 @@
-"""``fuse``: project thermal images onto a point cloud (DESIGN.md §3 "Fusion").
+"""``fuse`` and ``fuse_sweep``: project thermal images onto a point cloud (DESIGN.md §3 "Fusion").
 
 The work happens in the Rust core (``thermogis._fusion.Fuser``); this module checks inputs,
 streams images in batches (memory O(points + batch)), reports progress and packs the result.
@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -17,7 +18,7 @@ from . import metrics
 from .camera import sensor_array
 from .cameras import CameraSet
 from .cloud import Cloud
-from .errors import Cancelled, InputError
+from .errors import InputError
 from .images import read_temperature
 from .progress import ProgressCallback, report
 
@@ -119,11 +120,74 @@ def fuse(
     mesh
         ``(vertices (N, 3) in CRS coordinates, triangles (M, 3))`` for the ray method.
     """
+    return _fuse(cloud, cameras, method, [_check_distance(max_distance)], progress, mesh=mesh,
+                 sensors=sensors, batch_size=batch_size, splat_scale=splat_scale,
+                 max_incidence=max_incidence, max_range=max_range)[0]
+
+
+SWEEP_THRESHOLDS: tuple[float | None, ...] = (0.1, 0.2, 0.3, 0.4, 0.5, None)
+
+
+def fuse_sweep(
+    cloud: Cloud,
+    cameras: CameraSet,
+    thresholds: Sequence[float | None] = SWEEP_THRESHOLDS,
+    method: Method = "zbuffer",
+    progress: ProgressCallback | None = None,
+    *,
+    mesh: tuple[np.ndarray, np.ndarray] | None = None,
+    sensors: list[str] | None = None,
+    batch_size: int = DEFAULT_BATCH,
+    splat_scale: float = 1.0,
+    max_incidence: float | None = None,
+    max_range: float | None = None,
+) -> dict[float | None, FusionResult]:
+    """Fuse once and keep the result for several ``max_distance`` thresholds (issue 7's sweep).
+
+    Every observation is projected once; its distance to the surface the pixel sees (zbuffer:
+    how far the point lies behind the depth buffer along the ray; ray: hit point ↔ nearest
+    point) is compared with every threshold, and it counts for each threshold ≥ that distance
+    (and for ``None``). Each result equals ``fuse(..., max_distance=t)`` exactly.
+
+    Memory: the core keeps one set of running statistics (48 bytes) per point per threshold,
+    i.e. 288 MB for 1 M points and the six default thresholds, on top of what ``fuse`` needs.
+    The kernel time grows little with the number of thresholds (only the accumulation is
+    repeated).
+
+    Returns
+    -------
+    dict
+        ``{threshold: FusionResult}`` in the order given (``None`` = no threshold);
+        the other parameters are those of :func:`fuse`.
+    """
+    checked = list(dict.fromkeys(_check_distance(t) for t in thresholds))
+    if not checked:
+        raise InputError("no thresholds to sweep", fix="give e.g. (0.1, 0.2, 0.3, None)")
+    results = _fuse(cloud, cameras, method, checked, progress, mesh=mesh, sensors=sensors,
+                    batch_size=batch_size, splat_scale=splat_scale,
+                    max_incidence=max_incidence, max_range=max_range)
+    return dict(zip(checked, results, strict=True))
+
+
+def _fuse(
+    cloud: Cloud,
+    cameras: CameraSet,
+    method: Method,
+    thresholds: list[float | None],
+    progress: ProgressCallback | None,
+    *,
+    mesh: tuple[np.ndarray, np.ndarray] | None,
+    sensors: list[str] | None,
+    batch_size: int,
+    splat_scale: float,
+    max_incidence: float | None,
+    max_range: float | None,
+) -> list[FusionResult]:
+    """One pass of the core over all images, statistics kept for each of ``thresholds``."""
     from . import _fusion
 
     if method not in ("zbuffer", "ray"):
         raise InputError(f"unknown fusion method {method!r}", fix="use 'zbuffer' or 'ray'")
-    max_distance = _check_distance(max_distance)
     if cloud.crs is not None and cameras.crs:
         import pyproj
 
@@ -141,12 +205,13 @@ def fuse(
         mesh_t = np.ascontiguousarray(mesh[1], dtype=np.uint32)
     report(progress, 0.0, "preparing the cloud (neighbours, normals)")
     try:
-        fuser = _fusion.Fuser(local, max_distance, normals=normals, mesh_vertices=mesh_v,
+        fuser = _fusion.Fuser(local, None, normals=normals, mesh_vertices=mesh_v,
                               mesh_triangles=mesh_t, method=method, splat_scale=splat_scale,
-                              max_incidence=max_incidence, max_range=max_range)
+                              max_incidence=max_incidence, max_range=max_range,
+                              thresholds=thresholds)
     except ValueError as e:
         raise InputError(str(e), path=cloud.path) from None
-    per_image: dict[str, int] = {}
+    per_image: list[dict[str, int]] = [{} for _ in thresholds]
     batch_size = max(1, int(batch_size))
     for start in range(0, len(images), batch_size):
         batch = images[start:start + batch_size]
@@ -154,26 +219,28 @@ def fuse(
         sens = [sensor_array(cameras.sensor_of(im)) for im in batch]
         counts = fuser.add_frames(arrays, sens, [np.ascontiguousarray(im.R) for im in batch],
                                   [np.ascontiguousarray(im.t) for im in batch])
-        for im, c in zip(batch, counts, strict=True):
-            per_image[im.id] = int(c)
-            if c == 0:
+        for j, per_threshold in enumerate(counts):
+            for im, c in zip(batch, per_threshold, strict=True):
+                per_image[j][im.id] = int(c)
+        # A camera that sees nothing even with the widest threshold has a bad pose.
+        for k, im in enumerate(batch):
+            if max(c[k] for c in counts) == 0:
                 warnings.warn(f"{cameras.image_path(im)}: this camera sees no point of the cloud "
-                              "(check its pose)", stacklevel=2)
+                              "(check its pose)", stacklevel=3)
         done = start + len(batch)
-        try:
-            report(progress, 0.05 + 0.9 * done / len(images), f"fused {done}/{len(images)} images")
-        except Cancelled:
-            raise
-    r = fuser.result()
-    count = r["count"]
-    result = FusionResult(
-        mean=r["mean"], sd=r["sd"], count=count, min=r["min"], max=r["max"],
-        angle=r["angle"], range=r["range"],
-        sav=metrics.sav(r["sd"], count), emd=metrics.emd(r["sd"], count),
-        method=method, max_distance=max_distance, observations_per_image=per_image,
-    )
+        report(progress, 0.05 + 0.9 * done / len(images), f"fused {done}/{len(images)} images")
+    results = []
+    for j, max_distance in enumerate(thresholds):
+        r = fuser.result(j)
+        count = r["count"]
+        results.append(FusionResult(
+            mean=r["mean"], sd=r["sd"], count=count, min=r["min"], max=r["max"],
+            angle=r["angle"], range=r["range"],
+            sav=metrics.sav(r["sd"], count), emd=metrics.emd(r["sd"], count),
+            method=method, max_distance=max_distance, observations_per_image=per_image[j],
+        ))
     report(progress, 1.0, "done")
-    return result
+    return results
 
 
 def _selected_images(cameras: CameraSet, sensors: list[str] | None) -> list:

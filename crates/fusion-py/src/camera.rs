@@ -37,6 +37,9 @@ pub fn rows3(a: &PyReadonlyArray2<f64>, name: &str) -> PyResult<Vec<[f64; 3]>> {
     Ok(s.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
 }
 
+/// Pixel coordinates (N, 2) and camera depths (N,).
+type UvDepth<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// project(sensor, R, t, points) -> (uv (N, 2), depth (N,)); NaN uv behind the camera.
 #[pyfunction]
 fn project<'py>(
@@ -45,7 +48,7 @@ fn project<'py>(
     r: PyReadonlyArray2<'py, f64>,
     t: PyReadonlyArray1<'py, f64>,
     points: PyReadonlyArray2<'py, f64>,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<UvDepth<'py>> {
     let cam = camera(&sensor, &r, &t)?;
     let pts = rows3(&points, "points")?;
     let (uv, depth): (Vec<[f64; 2]>, Vec<f64>) = py.allow_threads(|| {

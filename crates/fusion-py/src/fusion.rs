@@ -20,7 +20,7 @@ impl PyFuser {
     #[new]
     #[pyo3(signature = (points, max_distance, *, normals=None, mesh_vertices=None,
                         mesh_triangles=None, method="zbuffer", splat_scale=1.0,
-                        max_incidence=None, max_range=None))]
+                        max_incidence=None, max_range=None, thresholds=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -33,6 +33,7 @@ impl PyFuser {
         splat_scale: f64,
         max_incidence: Option<f64>,
         max_range: Option<f64>,
+        thresholds: Option<Vec<Option<f64>>>,
     ) -> PyResult<Self> {
         let method = match method {
             "zbuffer" => Method::ZBuffer,
@@ -54,8 +55,15 @@ impl PyFuser {
             _ => return Err(PyValueError::new_err("give both mesh vertices and triangles")),
         };
         let opts = FusionOptions { method, max_distance, splat_scale, max_incidence, max_range, ..Default::default() };
+        let thresholds = match thresholds {
+            Some(_) if max_distance.is_some() => {
+                return Err(PyValueError::new_err("give max_distance=None with thresholds"));
+            }
+            Some(t) => t,
+            None => vec![max_distance],
+        };
         let inner = py
-            .allow_threads(|| Fuser::new(&pts, nrm.as_deref(), mesh, opts))
+            .allow_threads(|| Fuser::with_thresholds(&pts, nrm.as_deref(), mesh, opts, &thresholds))
             .map_err(to_py_err)?;
         Ok(Self { inner })
     }
@@ -65,7 +73,14 @@ impl PyFuser {
         self.inner.len()
     }
 
-    /// Fuse a batch of images; returns the number of observations each gave.
+    /// Number of thresholds the statistics are kept for.
+    #[getter]
+    fn n_thresholds(&self) -> usize {
+        self.inner.n_thresholds()
+    }
+
+    /// Fuse a batch of images; returns the number of observations each gave, per threshold
+    /// (`counts[j][f]`: threshold `j`, image `f`).
     fn add_frames(
         &mut self,
         py: Python<'_>,
@@ -73,7 +88,7 @@ impl PyFuser {
         sensors: Vec<PyReadonlyArray1<'_, f64>>,
         rotations: Vec<PyReadonlyArray2<'_, f64>>,
         translations: Vec<PyReadonlyArray1<'_, f64>>,
-    ) -> PyResult<Vec<u64>> {
+    ) -> PyResult<Vec<Vec<u64>>> {
         let n = images.len();
         if sensors.len() != n || rotations.len() != n || translations.len() != n {
             return Err(PyValueError::new_err("images, sensors, rotations and translations differ in length"));
@@ -89,9 +104,17 @@ impl PyFuser {
         py.allow_threads(|| inner.add_frames(&frames)).map_err(to_py_err)
     }
 
-    /// Per-point results: count, mean, sd, min, max, angle, range (NaN where unobserved).
-    fn result<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let r = py.allow_threads(|| self.inner.result());
+    /// Per-point results of threshold `index`: count, mean, sd, min, max, angle, range (NaN
+    /// where unobserved).
+    #[pyo3(signature = (index=0))]
+    fn result<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
+        if index >= self.inner.n_thresholds() {
+            return Err(PyValueError::new_err(format!(
+                "threshold index {index} out of range (the fuser has {})",
+                self.inner.n_thresholds()
+            )));
+        }
+        let r = py.allow_threads(|| self.inner.result_at(index));
         let d = PyDict::new(py);
         d.set_item("count", r.count.into_pyarray(py))?;
         d.set_item("mean", r.mean.into_pyarray(py))?;

@@ -74,6 +74,28 @@ impl Stats {
     }
 }
 
+/// Add one observation at distance `dist` (point ↔ surface the pixel sees) to the statistics of
+/// every limit it is within: `stats[j]` and `counts[j]` belong to `limits[j]`
+/// (`f64::INFINITY` = no threshold). The same observation order for every limit keeps each
+/// limit's result bit-identical to a fusion with that limit alone.
+#[inline]
+pub fn push_within(
+    stats: &mut [Stats],
+    counts: &mut [u64],
+    limits: &[f64],
+    dist: f64,
+    value: f32,
+    angle_deg: f32,
+    range: f32,
+) {
+    for ((s, n), &m) in stats.iter_mut().zip(counts.iter_mut()).zip(limits) {
+        if dist <= m {
+            s.push(value, angle_deg, range);
+            *n += 1;
+        }
+    }
+}
+
 /// Finalised per-point arrays (NaN where a point was never observed).
 #[derive(Clone, Debug, Default)]
 pub struct FusedArrays {

@@ -177,7 +177,7 @@ impl Camera {
     /// A camera from intrinsics and a world→camera pose; checks that `r` is a rotation.
     pub fn new(intr: Intrinsics, r: Matrix3<f64>, t: Vector3<f64>) -> Result<Self> {
         let ortho = (r * r.transpose() - Matrix3::identity()).abs().max();
-        if !(ortho < 1e-6) || r.determinant() < 0.0 || !t.iter().all(|v| v.is_finite()) {
+        if ortho.is_nan() || ortho >= 1e-6 || r.determinant() < 0.0 || !t.iter().all(|v| v.is_finite()) {
             return Err(FusionError::InvalidInput(
                 "a camera pose needs a rotation matrix (orthonormal, det +1) and a finite t".into(),
             ));

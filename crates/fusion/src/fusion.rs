@@ -7,7 +7,9 @@
 //!   given, else the cloud's splatted depth buffer); the nearest cloud point takes the value.
 //!
 //! `max_distance` is, in both, the largest distance allowed between a point and the surface the
-//! pixel actually sees; `None` keeps every observation.
+//! pixel actually sees; `None` keeps every observation. A threshold sweep
+//! ([`Fuser::with_thresholds`]) keeps statistics for several such limits in one pass: each
+//! observation's distance is compared with every limit, and it counts for each limit ≥ it.
 //!
 //! Points are held in Morton order, cut into tiles; images arrive in batches
 //! ([`Fuser::add_frames`]) so that memory stays O(points + batch).
@@ -17,7 +19,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
-use crate::accumulate::{FusedArrays, Stats};
+use crate::accumulate::{push_within, FusedArrays, Stats};
 use crate::camera::Camera;
 use crate::depthmap::DepthMap;
 use crate::error::{FusionError, Result};
@@ -83,6 +85,8 @@ pub struct Frame<'a> {
 /// Accumulates observations over batches of frames.
 pub struct Fuser {
     opts: FusionOptions,
+    /// Distance limits of the sweep (`f64::INFINITY` = no threshold), at least one.
+    limits: Vec<f64>,
     order: Vec<u32>,
     points: Vec<[f64; 3]>,
     normals: Vec<Vector3<f64>>,
@@ -90,6 +94,7 @@ pub struct Fuser {
     tiles: Vec<Tile>,
     neighbours: Neighbours,
     mesh: Option<MeshScene>,
+    /// Point-major: the statistics of sorted point `s` for limit `j` are at `s · limits.len() + j`.
     stats: Vec<Stats>,
 }
 
@@ -98,6 +103,8 @@ struct Obs {
     value: f32,
     angle: f32,
     range: f32,
+    /// Distance between the point and the surface the pixel sees (m).
+    dist: f64,
 }
 
 impl Fuser {
@@ -109,6 +116,22 @@ impl Fuser {
         mesh: Option<MeshScene>,
         opts: FusionOptions,
     ) -> Result<Self> {
+        Self::with_thresholds(points, normals, mesh, opts, &[opts.max_distance])
+    }
+
+    /// Prepare a threshold sweep: statistics for every `max_distance` in `thresholds` at once
+    /// (`opts.max_distance` is not used). Result `j` equals a separate fusion with
+    /// `max_distance = thresholds[j]`. Memory: one [`Stats`] (48 B) per point per threshold.
+    pub fn with_thresholds(
+        points: &[[f64; 3]],
+        normals: Option<&[[f64; 3]]>,
+        mesh: Option<MeshScene>,
+        opts: FusionOptions,
+        thresholds: &[Option<f64>],
+    ) -> Result<Self> {
+        if thresholds.is_empty() {
+            return Err(FusionError::InvalidInput("give at least one threshold".into()));
+        }
         if points.is_empty() {
             return Err(FusionError::InvalidInput("the cloud has no points".into()));
         }
@@ -123,11 +146,10 @@ impl Fuser {
                 return Err(FusionError::InvalidInput("normals and points differ in number".into()));
             }
         }
-        if let Some(m) = opts.max_distance {
-            if !(m >= 0.0) {
-                return Err(FusionError::InvalidInput("max_distance must be ≥ 0".into()));
-            }
+        if thresholds.iter().flatten().any(|&m| m.is_nan() || m < 0.0) {
+            return Err(FusionError::InvalidInput("max_distance must be ≥ 0".into()));
         }
+        let limits: Vec<f64> = thresholds.iter().map(|m| m.unwrap_or(f64::INFINITY)).collect();
         let order = morton_order(points);
         let sorted: Vec<[f64; 3]> = order.iter().map(|&i| points[i as usize]).collect();
         let neighbours = Neighbours::new(&sorted);
@@ -147,7 +169,8 @@ impl Fuser {
         let tiles = make_tiles(&sorted);
         Ok(Self {
             opts,
-            stats: vec![Stats::default(); sorted.len()],
+            stats: vec![Stats::default(); sorted.len() * limits.len()],
+            limits,
             order,
             points: sorted,
             normals,
@@ -187,8 +210,14 @@ impl Fuser {
         out
     }
 
-    /// Fuse a batch of frames; returns the number of observations each frame gave.
-    pub fn add_frames(&mut self, frames: &[Frame]) -> Result<Vec<u64>> {
+    /// Number of thresholds (1 unless built by [`Fuser::with_thresholds`]).
+    pub fn n_thresholds(&self) -> usize {
+        self.limits.len()
+    }
+
+    /// Fuse a batch of frames; returns the number of observations each frame gave, per
+    /// threshold: `counts[j][f]` for threshold `j` and frame `f`.
+    pub fn add_frames(&mut self, frames: &[Frame]) -> Result<Vec<Vec<u64>>> {
         for f in frames {
             let (w, h) = (f.camera.intr.width as usize, f.camera.intr.height as usize);
             if f.image.width != w || f.image.height != h || f.image.data.len() != w * h {
@@ -198,10 +227,18 @@ impl Fuser {
                 )));
             }
         }
-        match self.opts.method {
-            Method::ZBuffer => Ok(self.add_zbuffer(frames)),
-            Method::Ray => Ok(self.add_ray(frames)),
-        }
+        let flat = match self.opts.method {
+            Method::ZBuffer => self.add_zbuffer(frames),
+            Method::Ray => self.add_ray(frames),
+        };
+        // flat is frame-major: flat[f · k + j]
+        let k = self.limits.len();
+        Ok((0..k).map(|j| (0..frames.len()).map(|f| flat[f * k + j]).collect()).collect())
+    }
+
+    /// The largest limit: observations beyond it count for no threshold.
+    fn widest(&self) -> f64 {
+        self.limits.iter().copied().fold(0.0, f64::max)
     }
 
     fn visibility(&self, frames: &[Frame]) -> Vec<Vec<bool>> {
@@ -241,42 +278,44 @@ impl Fuser {
     fn add_zbuffer(&mut self, frames: &[Frame]) -> Vec<u64> {
         let vis = self.visibility(frames);
         let depth = self.depth_maps(frames, &vis);
-        let counts: Vec<AtomicU64> = frames.iter().map(|_| AtomicU64::new(0)).collect();
+        let nl = self.limits.len();
+        let counts: Vec<AtomicU64> = (0..frames.len() * nl).map(|_| AtomicU64::new(0)).collect();
         let centers: Vec<Point3<f64>> = frames.iter().map(|f| f.camera.center()).collect();
-        let max_d = self.opts.max_distance;
+        let widest = self.widest();
         let mut stats = std::mem::take(&mut self.stats);
         {
             let this = &*self;
-            stats.par_chunks_mut(TILE).zip(this.tiles.par_iter()).enumerate().for_each(
+            let limits = &this.limits[..];
+            stats.par_chunks_mut(TILE * nl).zip(this.tiles.par_iter()).enumerate().for_each(
                 |(ti, (st, tile))| {
+                    let mut n = vec![0u64; nl];
                     for (fi, f) in frames.iter().enumerate() {
                         if !vis[fi][ti] {
                             continue;
                         }
-                        let mut n = 0u64;
+                        n.fill(0);
                         for (k, i) in (tile.start..tile.end).enumerate() {
                             let p = Point3::from(this.points[i]);
                             let Some(pr) = f.camera.project(&p) else { continue };
                             if !f.camera.intr.contains(pr.u, pr.v) {
                                 continue;
                             }
-                            if let Some(m) = max_d {
-                                let zb = f64::from(depth[fi].at(pr.u, pr.v));
-                                let behind = (pr.depth - zb).max(0.0)
-                                    * (1.0 + pr.x * pr.x + pr.y * pr.y).sqrt();
-                                if behind > m {
-                                    continue;
-                                }
+                            let zb = f64::from(depth[fi].at(pr.u, pr.v));
+                            let behind =
+                                (pr.depth - zb).max(0.0) * (1.0 + pr.x * pr.x + pr.y * pr.y).sqrt();
+                            if behind > widest {
+                                continue;
                             }
                             let value = f.image.bilinear(pr.u, pr.v);
                             if !value.is_finite() {
                                 continue;
                             }
                             let Some((angle, range)) = this.geometry(i, &centers[fi]) else { continue };
-                            st[k].push(value, angle, range);
-                            n += 1;
+                            push_within(&mut st[k * nl..(k + 1) * nl], &mut n, limits, behind, value, angle, range);
                         }
-                        counts[fi].fetch_add(n, Ordering::Relaxed);
+                        for (j, &c) in n.iter().enumerate() {
+                            counts[fi * nl + j].fetch_add(c, Ordering::Relaxed);
+                        }
                     }
                 },
             );
@@ -297,9 +336,15 @@ impl Fuser {
             .enumerate()
             .map(|(fi, f)| self.ray_frame(f, depth.as_ref().map(|d| &d[fi])))
             .collect();
-        let counts = obs.iter().map(|o| o.len() as u64).collect();
-        for o in obs.iter().flatten() {
-            self.stats[o.point as usize].push(o.value, o.angle, o.range);
+        let nl = self.limits.len();
+        let mut counts = vec![0u64; frames.len() * nl];
+        for (fi, frame_obs) in obs.iter().enumerate() {
+            let n = &mut counts[fi * nl..(fi + 1) * nl];
+            for o in frame_obs {
+                let p = o.point as usize;
+                let st = &mut self.stats[p * nl..(p + 1) * nl];
+                push_within(st, n, &self.limits, o.dist, o.value, o.angle, o.range);
+            }
         }
         counts
     }
@@ -309,7 +354,7 @@ impl Fuser {
         let c = cam.center();
         let rt = cam.r.transpose();
         let (w, h) = (f.image.width, f.image.height);
-        let max_d = self.opts.max_distance;
+        let widest = self.widest();
         (0..h)
             .into_par_iter()
             .flat_map_iter(|y| {
@@ -338,20 +383,31 @@ impl Fuser {
                     };
                     let hit = c + dir * toi;
                     let (i, dist) = self.neighbours.nearest(&[hit.x, hit.y, hit.z]);
-                    if max_d.is_some_and(|m| dist > m) {
+                    if dist > widest {
                         continue;
                     }
                     let Some((angle, range)) = self.geometry(i as usize, &c) else { continue };
-                    row.push(Obs { point: i, value, angle, range });
+                    row.push(Obs { point: i, value, angle, range, dist });
                 }
                 row
             })
             .collect()
     }
 
-    /// The per-point statistics, in input order.
+    /// The per-point statistics of the first threshold, in input order.
     pub fn result(&self) -> FusedArrays {
-        let stats = self.unsort(&self.stats);
+        self.result_at(0)
+    }
+
+    /// The per-point statistics of threshold `j` (panics when `j ≥ n_thresholds()`), in input
+    /// order.
+    pub fn result_at(&self, j: usize) -> FusedArrays {
+        let nl = self.limits.len();
+        assert!(j < nl, "threshold {j} of {nl}");
+        let mut stats = vec![Stats::default(); self.order.len()];
+        for (s, &i) in self.order.iter().enumerate() {
+            stats[i as usize] = self.stats[s * nl + j];
+        }
         FusedArrays::from_stats(stats.iter())
     }
 }
@@ -385,7 +441,7 @@ mod tests {
                 .map(|&(x, y)| Frame { camera: nadir(x, y, 10.0), image: ImageView { width: 64, height: 48, data: &data } })
                 .collect();
             let counts = fu.add_frames(&frames).unwrap();
-            assert!(counts.iter().all(|&c| c > 0));
+            assert!(counts[0].iter().all(|&c| c > 0));
             let r = fu.result();
             let seen: Vec<usize> = (0..pts.len()).filter(|&i| r.count[i] > 0).collect();
             assert!(seen.len() > 500, "{method:?}: {} points seen", seen.len());
@@ -415,6 +471,68 @@ mod tests {
             let range = (p[0] * p[0] + p[1] * p[1] + 100.0).sqrt();
             assert!((f64::from(r.range[i]) - range).abs() < 1e-4);
             assert!((f64::from(r.angle[i]) - (10.0 / range).acos().to_degrees()).abs() < 1e-3);
+        }
+    }
+
+    /// A step (a 1 m high plateau over half the plane) seen by oblique cameras: occlusion gives
+    /// observations at many distances behind the visible surface.
+    fn step_scene() -> (Vec<[f64; 3]>, Vec<Camera>, Vec<Vec<f32>>) {
+        let mut pts = plane(41, 0.1);
+        for p in pts.iter_mut().filter(|p| p[0] > 0.0) {
+            p[2] = 1.0;
+        }
+        let cams: Vec<Camera> = [(-3.0, 0.5), (3.0, -0.5), (0.2, 2.5)]
+            .iter()
+            .map(|&(x, y)| {
+                let c = Vector3::new(x, y, 6.0);
+                // look at the origin
+                let z = (-c).normalize();
+                let xa = Vector3::z().cross(&z).normalize();
+                let ya = z.cross(&xa);
+                let r = Matrix3::from_rows(&[xa.transpose(), ya.transpose(), z.transpose()]);
+                Camera::new(Intrinsics::pinhole(64, 48, 50.0), r, -(r * c)).unwrap()
+            })
+            .collect();
+        let images = (0..3)
+            .map(|k| (0..64 * 48).map(|i| (i % 64) as f32 * 0.1 + (i / 64) as f32 * 0.05 + k as f32).collect())
+            .collect();
+        (pts, cams, images)
+    }
+
+    #[test]
+    fn a_threshold_sweep_equals_separate_fusions() {
+        let (pts, cams, images) = step_scene();
+        let thresholds = [Some(0.05), Some(0.3), None, Some(0.0), Some(1.0)];
+        let frames: Vec<Frame> = cams
+            .iter()
+            .zip(&images)
+            .map(|(c, d)| Frame { camera: *c, image: ImageView { width: 64, height: 48, data: d } })
+            .collect();
+        for method in [Method::ZBuffer, Method::Ray] {
+            let opts = FusionOptions { method, ..Default::default() };
+            let mut sweep = Fuser::with_thresholds(&pts, None, None, opts, &thresholds).unwrap();
+            assert_eq!(sweep.n_thresholds(), 5);
+            let sweep_counts = sweep.add_frames(&frames[..2]).unwrap();
+            let more = sweep.add_frames(&frames[2..]).unwrap();
+            let mut totals = Vec::new();
+            for (j, &t) in thresholds.iter().enumerate() {
+                let one = FusionOptions { max_distance: t, ..opts };
+                let mut fu = Fuser::new(&pts, None, None, one).unwrap();
+                let c = fu.add_frames(&frames[..2]).unwrap();
+                let c2 = fu.add_frames(&frames[2..]).unwrap();
+                assert_eq!((&c[0], &c2[0]), (&sweep_counts[j], &more[j]), "{method:?} {t:?}");
+                let (a, b) = (sweep.result_at(j), fu.result());
+                assert_eq!(a.count, b.count);
+                for (x, y) in [(&a.mean, &b.mean), (&a.sd, &b.sd), (&a.min, &b.min), (&a.max, &b.max),
+                               (&a.angle, &b.angle), (&a.range, &b.range)] {
+                    let bits = |v: &Vec<f32>| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(x), bits(y), "{method:?} {t:?}");
+                }
+                totals.push(a.count.iter().map(|&c| u64::from(c)).sum::<u64>());
+            }
+            // Tighter limits keep fewer observations, and the sweep does cut some.
+            assert!(totals[3] <= totals[0] && totals[0] <= totals[1] && totals[1] <= totals[4]);
+            assert!(totals[4] <= totals[2] && totals[3] < totals[2], "{method:?} {totals:?}");
         }
     }
 

@@ -188,7 +188,7 @@ mod tests {
             .map(|i| [f64::from(i % 50) * 0.1, f64::from(i / 50) * 0.1, 0.0])
             .collect();
         pts.extend((0..1000).map(|_| [rng.gen_range(0.0..5.0), rng.gen_range(0.0..5.0), rng.gen_range(0.0..2.0)]));
-        pts.extend(std::iter::repeat([1.0, 1.0, 0.0]).take(100));
+        pts.extend(std::iter::repeat_n([1.0, 1.0, 0.0], 100));
         let tree = KdTree::new(&pts);
         for _ in 0..300 {
             let q = [rng.gen_range(-1.0..6.0), rng.gen_range(-1.0..6.0), rng.gen_range(-0.5..2.5)];
