@@ -58,17 +58,18 @@ def time_rust(out: Path, method: str) -> dict:
     cams = thermogis.read_cameras(out / "cameras.json")
     local = np.ascontiguousarray(cloud.xyz - cams.offset)
     images = [read_temperature(cams.image_path(im)) for im in cams.images]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     fuser = _fusion.Fuser(local, 0.3, method=method)
-    setup = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    setup, setup_cpu = time.perf_counter() - t0, time.process_time() - c0
+    t0, c0 = time.perf_counter(), time.process_time()
     for k in range(0, len(images), 8):
         batch = cams.images[k:k + 8]
         fuser.add_frames(images[k:k + 8], [sensor_array(cams.sensor_of(im)) for im in batch],
                          [im.R for im in batch], [im.t for im in batch])
-    kernel = time.perf_counter() - t0
+    kernel, kernel_cpu = time.perf_counter() - t0, time.process_time() - c0
     count = fuser.result()["count"]
-    return {"setup": setup, "kernel": kernel, "observations": int(count.sum())}
+    return {"setup": setup, "setup_cpu": setup_cpu, "kernel": kernel, "kernel_cpu": kernel_cpu,
+            "observations": int(count.sum())}
 
 
 def time_reference(out: Path, method: str, n_images: int) -> dict:
@@ -80,9 +81,9 @@ def time_reference(out: Path, method: str, n_images: int) -> dict:
     cams = thermogis.read_cameras(out / "cameras.json")
     sub = CameraSet(cams.sensors, cams.images[:n_images], crs=cams.crs, offset=cams.offset,
                     root=cams.root)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     fuse_reference(cloud.xyz - cams.offset, sub, method, 0.3)
-    return {"seconds": time.perf_counter() - t0}
+    return {"seconds": time.perf_counter() - t0, "cpu": time.process_time() - c0}
 
 
 def main() -> None:
@@ -116,24 +117,31 @@ def main() -> None:
             ref_pairs = n * args.ref_images / ref["seconds"]
             rows.append((method, rust, ref, rust_pairs, ref_pairs))
             print(f"\n[{method}]")
-            print(f"  rust setup (spacing, normals, tiles): {rust['setup']:.2f} s")
+            print(f"  rust setup (spacing, normals, tiles): {rust['setup']:.2f} s "
+                  f"({rust['setup_cpu']:.2f} CPU-s)")
             print(f"  rust kernel: {rust['kernel']:.2f} s for {m} images → "
                   f"{rust_pairs:.3g} point-image pairs/s"
                   + (f", {m * pixels / rust['kernel']:.3g} rays/s" if method == "ray" else "")
                   + f" ({rust['observations']} observations)")
+            print(f"  rust kernel CPU time: {rust['kernel_cpu']:.2f} CPU-s → "
+                  f"{n * m / rust['kernel_cpu']:.3g} pairs per CPU-second")
             print(f"  rust incl. setup: {n * m / (rust['kernel'] + rust['setup']):.3g} pairs/s")
-            print(f"  reference: {ref['seconds']:.2f} s for {args.ref_images} images → "
-                  f"{ref_pairs:.3g} pairs/s"
+            print(f"  reference: {ref['seconds']:.2f} s ({ref['cpu']:.2f} CPU-s) for "
+                  f"{args.ref_images} images → {ref_pairs:.3g} pairs/s"
                   + (f", {args.ref_images * pixels / ref['seconds']:.3g} rays/s"
                      if method == "ray" else ""))
-            print(f"  ratio rust / reference: {rust_pairs / ref_pairs:.1f}×")
+            print(f"  ratio rust / reference: {rust_pairs / ref_pairs:.1f}× (wall), "
+                  f"{(n * m / rust['kernel_cpu']) / (n * args.ref_images / ref['cpu']):.1f}× "
+                  "(CPU time)")
         print(f"\nend-to-end thermogis.fuse (zbuffer, image I/O included): {res['seconds']:.2f} s,"
-              f" {n * m / res['seconds']:.3g} pairs/s; peak memory {res['peak_bytes'] / 2**30:.2f} GiB")
+              f" {n * m / res['seconds']:.3g} pairs/s; peak memory "
+              f"{res['peak_bytes'] / 2**30:.2f} GiB")
         z = rows[0]
-        print("\ntargets: zbuffer ≥ 1e8 pairs/s: "
+        print("\ntargets (wall clock, this machine's cores): zbuffer ≥ 1e8 pairs/s: "
               f"{'met' if z[3] >= 1e8 else 'MISSED'} ({z[3]:.3g}); ≥ 30× reference: "
               f"{'met' if z[3] / z[4] >= 30 else 'MISSED'} ({z[3] / z[4]:.0f}×); peak < 1.5 GB: "
-              f"{'met' if res['peak_bytes'] < 1.5e9 else 'MISSED'} ({res['peak_bytes'] / 1e9:.2f} GB)")
+              f"{'met' if res['peak_bytes'] < 1.5e9 else 'MISSED'} "
+              f"({res['peak_bytes'] / 1e9:.2f} GB)")
 
 
 if __name__ == "__main__":

@@ -1,12 +1,20 @@
-//! Streaming, mergeable per-point statistics of thermal observations (Welford / Chan et al.).
+//! Streaming, mergeable per-point statistics of thermal observations.
+//!
+//! Sums of deviations from a shift (the point's first observation) — the "shifted data"
+//! algorithm of Chan, Golub & LeVeque (1983, "Algorithms for computing the sample variance",
+//! The American Statistician 37:242) — stable like Welford's because the shift lies within the
+//! data's spread, and free of Welford's division per observation. Merging follows Chan et al.
+//! (1979) after moving one side to the other's shift.
 
 /// Running statistics of one point's observations.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stats {
     pub count: u32,
-    pub mean: f64,
-    /// Sum of squared deviations from the mean.
-    pub m2: f64,
+    /// The first observation: sums below are of deviations from it.
+    pub shift: f32,
+    /// Σ (x − shift) and Σ (x − shift)².
+    pub s1: f64,
+    pub s2: f64,
     pub min: f32,
     pub max: f32,
     /// Sums for the mean viewing geometry.
@@ -18,8 +26,9 @@ impl Default for Stats {
     fn default() -> Self {
         Self {
             count: 0,
-            mean: 0.0,
-            m2: 0.0,
+            shift: 0.0,
+            s1: 0.0,
+            s2: 0.0,
             min: f32::INFINITY,
             max: f32::NEG_INFINITY,
             angle_sum: 0.0,
@@ -32,18 +41,18 @@ impl Stats {
     /// Add one observation (temperature in °C, incidence angle in degrees, range in metres).
     #[inline]
     pub fn push(&mut self, value: f32, angle_deg: f32, range: f32) {
+        self.shift = if self.count == 0 { value } else { self.shift };
         self.count += 1;
-        let x = f64::from(value);
-        let delta = x - self.mean;
-        self.mean += delta / f64::from(self.count);
-        self.m2 += delta * (x - self.mean);
+        let d = f64::from(value) - f64::from(self.shift);
+        self.s1 += d;
+        self.s2 += d * d;
         self.min = self.min.min(value);
         self.max = self.max.max(value);
         self.angle_sum += f64::from(angle_deg);
         self.range_sum += f64::from(range);
     }
 
-    /// Merge another point's statistics into this one (Chan, Golub & LeVeque 1979).
+    /// Merge another point's statistics into this one.
     pub fn merge(&mut self, o: &Stats) {
         if o.count == 0 {
             return;
@@ -52,11 +61,11 @@ impl Stats {
             *self = *o;
             return;
         }
-        let (na, nb) = (f64::from(self.count), f64::from(o.count));
-        let n = na + nb;
-        let delta = o.mean - self.mean;
-        self.mean += delta * nb / n;
-        self.m2 += o.m2 + delta * delta * na * nb / n;
+        // o's deviations from our shift: d + δ
+        let delta = f64::from(o.shift) - f64::from(self.shift);
+        let nb = f64::from(o.count);
+        self.s1 += o.s1 + nb * delta;
+        self.s2 += o.s2 + 2.0 * delta * o.s1 + nb * delta * delta;
         self.count += o.count;
         self.min = self.min.min(o.min);
         self.max = self.max.max(o.max);
@@ -64,13 +73,23 @@ impl Stats {
         self.range_sum += o.range_sum;
     }
 
-    /// Population standard deviation (0 for a single observation, NaN for none).
-    pub fn sd(&self) -> f64 {
+    /// Mean of the observations (NaN for none).
+    pub fn mean(&self) -> f64 {
         if self.count == 0 {
             f64::NAN
         } else {
-            (self.m2.max(0.0) / f64::from(self.count)).sqrt()
+            f64::from(self.shift) + self.s1 / f64::from(self.count)
         }
+    }
+
+    /// Population standard deviation (0 for a single observation, NaN for none).
+    pub fn sd(&self) -> f64 {
+        if self.count == 0 {
+            return f64::NAN;
+        }
+        let n = f64::from(self.count);
+        let m2 = self.s2 - self.s1 * self.s1 / n;
+        (m2.max(0.0) / n).sqrt()
     }
 }
 
@@ -129,7 +148,7 @@ impl FusedArrays {
                 }
             } else {
                 let c = f64::from(s.count);
-                out.mean.push(s.mean as f32);
+                out.mean.push(s.mean() as f32);
                 out.sd.push(s.sd() as f32);
                 out.min.push(s.min);
                 out.max.push(s.max);
@@ -155,9 +174,28 @@ mod tests {
         let mean = xs.iter().map(|&x| f64::from(x)).sum::<f64>() / 5.0;
         let var = xs.iter().map(|&x| (f64::from(x) - mean).powi(2)).sum::<f64>() / 5.0;
         assert_eq!(s.count, 5);
-        assert!((s.mean - mean).abs() < 1e-12);
+        assert!((s.mean() - mean).abs() < 1e-12);
         assert!((s.sd() - var.sqrt()).abs() < 1e-12);
         assert_eq!((s.min, s.max), (19.75, 22.25));
+    }
+
+    #[test]
+    fn a_small_spread_on_a_large_value_keeps_its_digits() {
+        // 30 000 observations of 1000 °C ± 2⁻⁷: plain Σx² in f64 would lose most digits of
+        // the variance; the shifted sums keep them.
+        let mut s = Stats::default();
+        for i in 0..30_000 {
+            let d = 0.007_812_5f32; // 2⁻⁷: 1000 ± d is exact in f32
+            s.push(if i % 2 == 0 { 1000.0 + d } else { 1000.0 - d }, 0.0, 1.0);
+        }
+        assert_eq!(s.mean(), 1000.0);
+        assert!((s.sd() - 0.007_812_5).abs() < 1e-12, "{}", s.sd());
+        let mut outlier_first = Stats::default();
+        for x in [40.0f32, 20.0, 20.5, 19.5, 20.0] {
+            outlier_first.push(x, 0.0, 1.0);
+        }
+        assert!((outlier_first.mean() - 24.0).abs() < 1e-12);
+        assert!((outlier_first.sd() - 64.1f64.sqrt()).abs() < 1e-12);
     }
 
     #[test]
@@ -170,7 +208,7 @@ mod tests {
         xs[37..].iter().for_each(|&x| b.push(x, 1.0, 2.0));
         a.merge(&b);
         assert_eq!(a.count, all.count);
-        assert!((a.mean - all.mean).abs() < 1e-12 && (a.sd() - all.sd()).abs() < 1e-12);
+        assert!((a.mean() - all.mean()).abs() < 1e-12 && (a.sd() - all.sd()).abs() < 1e-12);
         let mut empty = Stats::default();
         empty.merge(&all);
         assert_eq!(empty, all);

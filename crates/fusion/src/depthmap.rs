@@ -1,13 +1,18 @@
 //! Per-image depth buffer from splatted points: the visible surface of the cloud.
 
-use nalgebra::Point3;
-
 use crate::camera::Camera;
 use crate::image::nearest_pixel;
+use crate::projection::{project, FlatCamera, PointsSoA, Projected};
 use crate::tiles::Tile;
 
 /// Largest splat half-width in pixels (bounds the cost of very near or very sparse points).
 pub const MAX_HALF: i64 = 6;
+
+/// The smaller of two depths (neither is NaN), branch-free.
+#[inline(always)]
+fn keep_nearer(cell: f32, d: f32) -> f32 {
+    if d < cell { d } else { cell }
+}
 
 /// Camera-z depth of the nearest splatted point per pixel (∞ where none).
 pub struct DepthMap {
@@ -19,9 +24,10 @@ pub struct DepthMap {
 impl DepthMap {
     /// Splat every point of the visible tiles as a square of half-width
     /// `round(splat_scale · spacing · f / depth / 2)` pixels (at least the point's own pixel).
+    /// `points` and `spacing` are in sorted (tile) order.
     pub fn splat(
         cam: &Camera,
-        points: &[[f64; 3]],
+        points: &PointsSoA,
         spacing: &[f32],
         tiles: &[Tile],
         visible: &[bool],
@@ -29,26 +35,35 @@ impl DepthMap {
     ) -> Self {
         let (w, h) = (cam.intr.width as usize, cam.intr.height as usize);
         let mut z = vec![f32::INFINITY; w * h];
-        let f = cam.intr.fx.max(cam.intr.fy);
+        let scale = splat_scale * cam.intr.fx.max(cam.intr.fy) * 0.5;
+        let mut pr = Projected::default();
+        let flat = FlatCamera::new(cam);
         for (tile, _) in tiles.iter().zip(visible).filter(|(_, &v)| v) {
-            for i in tile.start..tile.end {
-                let Some(pr) = cam.project(&Point3::from(points[i])) else { continue };
+            project(&flat, points, tile.start..tile.end, &mut pr, false);
+            for (k, &sp) in spacing[tile.start..tile.end].iter().enumerate() {
+                let (u, v) = (pr.u[k], pr.v[k]);
+                if u.is_nan() {
+                    continue; // behind the camera
+                }
                 // round-half-up of a non-negative number without a libm call
-                let half = ((splat_scale * f64::from(spacing[i]) * f / pr.depth) * 0.5 + 0.5) as i64;
+                let half = (scale * f64::from(sp) * f64::from(pr.iz[k]) + 0.5) as i64;
                 let half = half.clamp(0, MAX_HALF);
-                let (cu, cv) = (nearest_pixel(pr.u), nearest_pixel(pr.v));
+                let (cu, cv) = (nearest_pixel(u), nearest_pixel(v));
                 if cu + half < 0 || cv + half < 0 || cu - half >= w as i64 || cv - half >= h as i64 {
                     continue;
                 }
-                let d = pr.depth as f32;
+                let d = pr.depth[k];
+                if half == 0 {
+                    // the common case: one pixel (inside, by the test above)
+                    let cell = &mut z[cv as usize * w + cu as usize];
+                    *cell = keep_nearer(*cell, d);
+                    continue;
+                }
                 let (y0, y1) = ((cv - half).max(0) as usize, ((cv + half) as usize).min(h - 1));
                 let (x0, x1) = ((cu - half).max(0) as usize, ((cu + half) as usize).min(w - 1));
                 for y in y0..=y1 {
-                    let row = &mut z[y * w + x0..=y * w + x1];
-                    for cell in row {
-                        if d < *cell {
-                            *cell = d;
-                        }
+                    for cell in &mut z[y * w + x0..=y * w + x1] {
+                        *cell = keep_nearer(*cell, d);
                     }
                 }
             }

@@ -23,10 +23,15 @@ use crate::accumulate::{push_within, FusedArrays, Stats};
 use crate::camera::Camera;
 use crate::depthmap::DepthMap;
 use crate::error::{FusionError, Result};
-use crate::image::ImageView;
+use crate::image::{prefetch_region, ImageView};
 use crate::mesh::MeshScene;
 use crate::neighbours::{spacing_and_normals, Neighbours};
+use crate::projection::{project, FlatCamera, PointsSoA, Projected};
 use crate::tiles::{make_tiles, morton_order, Tile, TILE};
+
+/// Largest pixel box of a tile that is prefetched before sampling (larger ones are oblique views
+/// of a deep tile, where the points cover the box sparsely).
+const PREFETCH_PIXELS: usize = 8192;
 
 /// How thermal pixels reach the points.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -89,6 +94,8 @@ pub struct Fuser {
     limits: Vec<f64>,
     order: Vec<u32>,
     points: Vec<[f64; 3]>,
+    /// The same points (and normals) as structure-of-arrays, for the z-buffer kernel.
+    soa: PointsSoA,
     normals: Vec<Vector3<f64>>,
     spacing: Vec<f32>,
     tiles: Vec<Tile>,
@@ -167,12 +174,14 @@ impl Fuser {
             None => pca.unwrap_or_default(),
         };
         let tiles = make_tiles(&sorted);
+        let soa = PointsSoA::new(&sorted, &normals);
         Ok(Self {
             opts,
             stats: vec![Stats::default(); sorted.len() * limits.len()],
             limits,
             order,
             points: sorted,
+            soa,
             normals,
             spacing,
             tiles,
@@ -256,7 +265,7 @@ impl Fuser {
             .par_iter()
             .zip(vis)
             .map(|(f, v)| {
-                DepthMap::splat(&f.camera, &self.points, &self.spacing, &self.tiles, v, self.opts.splat_scale)
+                DepthMap::splat(&f.camera, &self.soa, &self.spacing, &self.tiles, v, self.opts.splat_scale)
             })
             .collect()
     }
@@ -280,48 +289,73 @@ impl Fuser {
         let depth = self.depth_maps(frames, &vis);
         let nl = self.limits.len();
         let counts: Vec<AtomicU64> = (0..frames.len() * nl).map(|_| AtomicU64::new(0)).collect();
-        let centers: Vec<Point3<f64>> = frames.iter().map(|f| f.camera.center()).collect();
-        let widest = self.widest();
         let mut stats = std::mem::take(&mut self.stats);
-        {
-            let this = &*self;
-            let limits = &this.limits[..];
-            stats.par_chunks_mut(TILE * nl).zip(this.tiles.par_iter()).enumerate().for_each(
-                |(ti, (st, tile))| {
-                    let mut n = vec![0u64; nl];
-                    for (fi, f) in frames.iter().enumerate() {
-                        if !vis[fi][ti] {
-                            continue;
-                        }
-                        n.fill(0);
-                        for (k, i) in (tile.start..tile.end).enumerate() {
-                            let p = Point3::from(this.points[i]);
-                            let Some(pr) = f.camera.project(&p) else { continue };
-                            if !f.camera.intr.contains(pr.u, pr.v) {
-                                continue;
-                            }
-                            let zb = f64::from(depth[fi].at(pr.u, pr.v));
-                            let behind =
-                                (pr.depth - zb).max(0.0) * (1.0 + pr.x * pr.x + pr.y * pr.y).sqrt();
-                            if behind > widest {
-                                continue;
-                            }
-                            let value = f.image.bilinear(pr.u, pr.v);
-                            if !value.is_finite() {
-                                continue;
-                            }
-                            let Some((angle, range)) = this.geometry(i, &centers[fi]) else { continue };
-                            push_within(&mut st[k * nl..(k + 1) * nl], &mut n, limits, behind, value, angle, range);
-                        }
-                        for (j, &c) in n.iter().enumerate() {
-                            counts[fi * nl + j].fetch_add(c, Ordering::Relaxed);
-                        }
+        stats.par_chunks_mut(TILE * nl).zip(self.tiles.par_iter()).enumerate().for_each(
+            |(ti, (st, tile))| {
+                let mut n = vec![0u64; nl];
+                let seen: Vec<usize> = (0..frames.len()).filter(|&fi| vis[fi][ti]).collect();
+                // Project (and prefetch the pixels of) the next frame while sampling this one.
+                let (mut cur, mut next) = (Projected::default(), Projected::default());
+                if let Some(&first) = seen.first() {
+                    self.prepare(tile, &frames[first], &depth[first], &mut cur);
+                }
+                for (s, &fi) in seen.iter().enumerate() {
+                    if let Some(&after) = seen.get(s + 1) {
+                        self.prepare(tile, &frames[after], &depth[after], &mut next);
                     }
-                },
-            );
-        }
+                    n.fill(0);
+                    self.sample_tile(&frames[fi], &depth[fi], &cur, st, &mut n);
+                    for (j, &c) in n.iter().enumerate() {
+                        counts[fi * nl + j].fetch_add(c, Ordering::Relaxed);
+                    }
+                    std::mem::swap(&mut cur, &mut next);
+                }
+            },
+        );
         self.stats = stats;
         counts.into_iter().map(AtomicU64::into_inner).collect()
+    }
+
+    /// Project a tile into frame `f` and prefetch the depth and image pixels it falls on.
+    fn prepare(&self, tile: &Tile, f: &Frame, depth: &DepthMap, pr: &mut Projected) {
+        project(&FlatCamera::new(&f.camera), &self.soa, tile.start..tile.end, pr, true);
+        if let Some(b) = pr.pixel_box(f.image.width, f.image.height, PREFETCH_PIXELS) {
+            prefetch_region(&depth.z, depth.width, b);
+            prefetch_region(f.image.data, f.image.width, b);
+        }
+    }
+
+    /// Z-buffer test, sampling and accumulation of one tile's projections `pr` in frame `f`:
+    /// `st` holds the tile's statistics, `n` counts the observations per threshold.
+    #[inline]
+    fn sample_tile(&self, f: &Frame, depth: &DepthMap, pr: &Projected, st: &mut [Stats], n: &mut [u64]) {
+        let nl = self.limits.len();
+        let widest = self.widest();
+        let wlim = f64::from(f.camera.intr.width) - 0.5;
+        let hlim = f64::from(f.camera.intr.height) - 0.5;
+        let (max_angle, max_range) =
+            (self.opts.max_incidence.unwrap_or(f64::INFINITY), self.opts.max_range.unwrap_or(f64::INFINITY));
+        for k in 0..pr.u.len() {
+            let (u, v) = (pr.u[k], pr.v[k]);
+            // on the image (which spans −0.5 … size − 0.5); false for NaN (behind the camera)
+            if !(u >= -0.5 && v >= -0.5 && u < wlim && v < hlim) {
+                continue;
+            }
+            // how far the point lies behind the visible surface, along its ray
+            let behind = f64::from((pr.depth[k] - depth.at(u, v)).max(0.0) * pr.range[k] * pr.iz[k]);
+            if behind > widest {
+                continue;
+            }
+            let value = f.image.bilinear(u, v);
+            if !value.is_finite() {
+                continue;
+            }
+            let (angle, range) = (pr.angle[k], pr.range[k]);
+            if f64::from(angle) > max_angle || f64::from(range) > max_range {
+                continue;
+            }
+            push_within(&mut st[k * nl..(k + 1) * nl], n, &self.limits, behind, value, angle, range);
+        }
     }
 
     fn add_ray(&mut self, frames: &[Frame]) -> Vec<u64> {

@@ -13,6 +13,28 @@ pub fn nearest_pixel(x: f64) -> i64 {
     floor_i64(x + 0.5)
 }
 
+/// Ask the CPU to bring rows `y0..=y1`, columns `x0..=x1` of a row-major image of `width`
+/// columns into its L2 cache (a hint: no effect on results, a no-op off x86-64). Sampling a
+/// tile's pixels after this finds them cached instead of waiting for each line in turn.
+#[inline]
+pub fn prefetch_region(data: &[f32], width: usize, [x0, y0, x1, y1]: [usize; 4]) {
+    #[cfg(target_arch = "x86_64")]
+    for y in y0..=y1 {
+        let row = &data[y * width + x0..=y * width + x1];
+        // one hint per 64-byte line (16 floats), and the row's last line
+        for p in row.iter().step_by(16).chain(row.last()) {
+            // SAFETY: prefetching is a hint that never faults; the address lies in `data`.
+            unsafe {
+                std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T1 }>(
+                    std::ptr::from_ref(p).cast::<i8>(),
+                )
+            };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (data, width, x0, y0, x1, y1);
+}
+
 /// Row-major H×W view.
 #[derive(Clone, Copy)]
 pub struct ImageView<'a> {
@@ -69,5 +91,7 @@ mod tests {
         let img2 = ImageView { width: w, height: h, data: &d2 };
         assert_eq!(img2.bilinear(2.2, 2.2), img2.at(2, 2));
         assert!(img2.bilinear(2.9, 2.9).is_nan());
+        assert_eq!((nearest_pixel(-0.5), nearest_pixel(-0.51), nearest_pixel(2.49)), (0, -1, 2));
+        assert_eq!(floor_i64(-2.5), -3);
     }
 }

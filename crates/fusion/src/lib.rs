@@ -12,6 +12,7 @@ pub mod image;
 pub mod kdtree;
 pub mod mesh;
 pub mod neighbours;
+pub mod projection;
 pub mod tiles;
 
 pub use accumulate::{FusedArrays, Stats};

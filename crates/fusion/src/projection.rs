@@ -1,0 +1,279 @@
+//! Batched projection of a tile's points into one camera: the inner loop of the z-buffer
+//! fusion.
+//!
+//! Points are stored as structure-of-arrays (f64 coordinates, f32 unit normals) and each loop
+//! is branch-free so that the compiler vectorises it; on x86-64 CPUs with AVX2 a copy compiled
+//! for AVX2 is chosen at run time (the same IEEE operations in both copies, in the same order:
+//! results do not depend on the CPU). Pixel coordinates stay f64 — a discontinuity in the image
+//! (a roof edge) turns any rounding of them into a temperature error.
+
+use std::ops::Range;
+
+use nalgebra::Vector3;
+
+use crate::camera::Camera;
+use crate::image::nearest_pixel;
+
+/// The cloud as structure-of-arrays, in sorted order.
+#[derive(Clone, Debug, Default)]
+pub struct PointsSoA {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub z: Vec<f64>,
+    pub nx: Vec<f32>,
+    pub ny: Vec<f32>,
+    pub nz: Vec<f32>,
+}
+
+impl PointsSoA {
+    /// From points and their unit normals.
+    pub fn new(points: &[[f64; 3]], normals: &[Vector3<f64>]) -> Self {
+        Self {
+            x: points.iter().map(|p| p[0]).collect(),
+            y: points.iter().map(|p| p[1]).collect(),
+            z: points.iter().map(|p| p[2]).collect(),
+            nx: normals.iter().map(|v| v.x as f32).collect(),
+            ny: normals.iter().map(|v| v.y as f32).collect(),
+            nz: normals.iter().map(|v| v.z as f32).collect(),
+        }
+    }
+}
+
+/// A camera unpacked into plain numbers for the vectorised loops.
+#[derive(Clone, Copy, Debug)]
+pub struct FlatCamera {
+    r: [f64; 9],
+    t: [f64; 3],
+    centre: [f64; 3],
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    k: [f64; 3],
+    p: [f64; 2],
+    pinhole: bool,
+}
+
+impl FlatCamera {
+    pub fn new(cam: &Camera) -> Self {
+        let r = cam.r;
+        let c = cam.center();
+        let i = &cam.intr;
+        Self {
+            r: [r[(0, 0)], r[(0, 1)], r[(0, 2)], r[(1, 0)], r[(1, 1)], r[(1, 2)], r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+            t: [cam.t.x, cam.t.y, cam.t.z],
+            centre: [c.x, c.y, c.z],
+            fx: i.fx,
+            fy: i.fy,
+            cx: i.cx,
+            cy: i.cy,
+            k: [i.k1, i.k2, i.k3],
+            p: [i.p1, i.p2],
+            pinhole: i.is_pinhole(),
+        }
+    }
+}
+
+/// Projections of one tile's points (scratch reused across tiles and cameras). `u`, `v` are NaN
+/// for points at or behind the camera plane; `range` and `angle` are filled only by
+/// [`project`] with `geometry = true`.
+#[derive(Clone, Debug, Default)]
+pub struct Projected {
+    pub u: Vec<f64>,
+    pub v: Vec<f64>,
+    /// Depth along the optical axis (camera z), m.
+    pub depth: Vec<f32>,
+    /// 1 / depth.
+    pub iz: Vec<f32>,
+    /// Camera-to-point distance, m.
+    pub range: Vec<f32>,
+    /// Incidence angle between the view ray and the normal (either side), degrees.
+    pub angle: Vec<f32>,
+}
+
+impl Projected {
+    /// The pixels the projected points fall on (inclusive `[x0, y0, x1, y1]`, widened by one
+    /// pixel for bilinear sampling and clipped to a `w`×`h` image); `None` when no point lands
+    /// on the image or the box exceeds `max_pixels`.
+    pub fn pixel_box(&self, w: usize, h: usize, max_pixels: usize) -> Option<[usize; 4]> {
+        let (mut u0, mut u1, mut v0, mut v1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for (&u, &v) in self.u.iter().zip(&self.v) {
+            // min/max ignore NaN (points behind the camera)
+            (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
+        }
+        if u0 > u1 {
+            return None; // every point behind the camera
+        }
+        let (wi, hi) = (w as i64 - 1, h as i64 - 1);
+        let (x0, x1) = (nearest_pixel(u0).saturating_sub(1), nearest_pixel(u1).saturating_add(1));
+        let (y0, y1) = (nearest_pixel(v0).saturating_sub(1), nearest_pixel(v1).saturating_add(1));
+        if x1 < 0 || y1 < 0 || x0 > wi || y0 > hi {
+            return None;
+        }
+        let b = [x0.clamp(0, wi), y0.clamp(0, hi), x1.clamp(0, wi), y1.clamp(0, hi)].map(|c| c as usize);
+        ((b[2] - b[0] + 1) * (b[3] - b[1] + 1) <= max_pixels).then_some(b)
+    }
+}
+
+/// Project points `idx` of `pts` with `cam` into `out` (resized to `idx.len()`); with `geometry`
+/// also their range and incidence angle.
+pub fn project(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut Projected, geometry: bool) {
+    let n = idx.len();
+    for v in [&mut out.u, &mut out.v] {
+        v.resize(n, 0.0);
+    }
+    for v in [&mut out.depth, &mut out.iz, &mut out.range, &mut out.angle] {
+        v.resize(n, 0.0);
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the running CPU supports AVX2 (checked just above).
+        unsafe { project_avx2(cam, pts, idx, out, geometry) };
+        return;
+    }
+    project_body(cam, pts, idx, out, geometry);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn project_avx2(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut Projected, geometry: bool) {
+    project_body(cam, pts, idx, out, geometry);
+}
+
+#[inline(always)]
+fn project_body(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut Projected, geometry: bool) {
+    if cam.pinhole {
+        pixels::<false>(cam, pts, idx.clone(), out);
+    } else {
+        pixels::<true>(cam, pts, idx.clone(), out);
+    }
+    if geometry {
+        viewing(cam, pts, idx, out);
+    }
+}
+
+/// Pixel coordinates and depth (Brown–Conrady distortion as in `Intrinsics::distort` when
+/// `DISTORT`).
+#[inline(always)]
+fn pixels<const DISTORT: bool>(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut Projected) {
+    let n = idx.len();
+    let (xs, ys, zs) = (&pts.x[idx.clone()], &pts.y[idx.clone()], &pts.z[idx]);
+    let (us, vs, ds, izs) = (&mut out.u[..n], &mut out.v[..n], &mut out.depth[..n], &mut out.iz[..n]);
+    let r = cam.r;
+    let [k1, k2, k3] = cam.k;
+    let [p1, p2] = cam.p;
+    for i in 0..n {
+        let (x, y, z) = (xs[i], ys[i], zs[i]);
+        let qx = r[0] * x + r[1] * y + r[2] * z + cam.t[0];
+        let qy = r[3] * x + r[4] * y + r[5] * z + cam.t[1];
+        let qz = r[6] * x + r[7] * y + r[8] * z + cam.t[2];
+        let iz = 1.0 / qz;
+        let (mut a, mut b) = (qx * iz, qy * iz);
+        if DISTORT {
+            let r2 = a * a + b * b;
+            let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+            let ab = a * b;
+            let da = a * radial + 2.0 * p1 * ab + p2 * (r2 + 2.0 * a * a);
+            let db = b * radial + p1 * (r2 + 2.0 * b * b) + 2.0 * p2 * ab;
+            (a, b) = (da, db);
+        }
+        let front = qz > 1e-9;
+        us[i] = if front { cam.fx * a + cam.cx } else { f64::NAN };
+        vs[i] = if front { cam.fy * b + cam.cy } else { f64::NAN };
+        ds[i] = qz as f32;
+        izs[i] = iz as f32;
+    }
+}
+
+/// Range and incidence angle (acos by Abramowitz & Stegun 4.4.46, as `fusion::acos_deg`).
+#[inline(always)]
+fn viewing(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut Projected) {
+    const A: [f64; 8] = [
+        1.570_796_305_0, -0.214_598_801_3, 0.088_978_987_4, -0.050_174_304_3,
+        0.030_891_881_0, -0.017_088_125_6, 0.006_670_090_1, -0.001_262_491_1,
+    ];
+    let n = idx.len();
+    let (xs, ys, zs) = (&pts.x[idx.clone()], &pts.y[idx.clone()], &pts.z[idx.clone()]);
+    let (nx, ny, nz) = (&pts.nx[idx.clone()], &pts.ny[idx.clone()], &pts.nz[idx]);
+    let (rs, angles) = (&mut out.range[..n], &mut out.angle[..n]);
+    let c = cam.centre;
+    for i in 0..n {
+        let (dx, dy, dz) = (c[0] - xs[i], c[1] - ys[i], c[2] - zs[i]);
+        let range = (dx * dx + dy * dy + dz * dz).sqrt();
+        let dot = f64::from(nx[i]) * dx + f64::from(ny[i]) * dy + f64::from(nz[i]) * dz;
+        let cos = (dot / range).abs().min(1.0);
+        let mut p = A[7];
+        for &a in A[..7].iter().rev() {
+            p = p * cos + a;
+        }
+        rs[i] = range as f32;
+        angles[i] = ((1.0 - cos).max(0.0).sqrt() * p).to_degrees() as f32;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Intrinsics;
+    use crate::fusion::acos_deg;
+    use crate::tiles::make_tiles;
+    use nalgebra::{Point3, Rotation3};
+
+    #[test]
+    fn matches_the_f64_camera() {
+        let intr = Intrinsics {
+            width: 640, height: 512, fx: 1090.0, fy: 1085.0, cx: 320.3, cy: 255.1,
+            k1: -0.21, k2: 0.08, p1: 0.0012, p2: -0.0007, k3: -0.01,
+        };
+        // Points a few hundred metres from the frame origin, seen from 60 m.
+        let pts: Vec<[f64; 3]> = (0..5000)
+            .map(|i| {
+                let f = f64::from(i);
+                [300.0 + (f * 0.37).sin() * 20.0, -450.0 + (f * 0.11).cos() * 20.0, 100.0 + (f * 0.05).sin() * 5.0]
+            })
+            .collect();
+        let normals: Vec<Vector3<f64>> =
+            (0..5000).map(|i| Vector3::new(0.1, f64::from(i % 7) * 0.1, 1.0).normalize()).collect();
+        let tiles = make_tiles(&pts);
+        let local = PointsSoA::new(&pts, &normals);
+        for pinhole in [false, true] {
+            let intr = if pinhole { Intrinsics { k1: 0.0, k2: 0.0, p1: 0.0, p2: 0.0, k3: 0.0, ..intr } } else { intr };
+            let r = *Rotation3::from_euler_angles(3.0, 0.2, 1.1).matrix();
+            let centre = Vector3::new(305.0, -440.0, 160.0);
+            let cam = Camera::new(intr, r, -(r * centre)).unwrap();
+            let mut out = Projected::default();
+            let mut seen = 0;
+            for t in &tiles {
+                project(&FlatCamera::new(&cam), &local, t.start..t.end, &mut out, true);
+                for (k, i) in (t.start..t.end).enumerate() {
+                    let p = Point3::from(pts[i]);
+                    let pr = cam.project(&p).unwrap();
+                    if !cam.intr.contains(pr.u, pr.v) {
+                        continue;
+                    }
+                    seen += 1;
+                    assert!((out.u[k] - pr.u).abs() < 1e-9, "{} {}", out.u[k], pr.u);
+                    assert!((out.v[k] - pr.v).abs() < 1e-9);
+                    assert!((f64::from(out.depth[k]) - pr.depth).abs() < 1e-5 * pr.depth);
+                    let ray = centre - p.coords;
+                    assert!((f64::from(out.range[k]) - ray.norm()).abs() < 1e-5 * ray.norm());
+                    let angle = acos_deg((normals[i].dot(&ray) / ray.norm()).abs().min(1.0));
+                    assert!((f64::from(out.angle[k]) - angle).abs() < 1e-4, "{} {angle}", out.angle[k]);
+                }
+            }
+            assert!(seen > 1000, "{seen}");
+        }
+    }
+
+    #[test]
+    fn points_behind_the_camera_project_to_nan() {
+        let pts = [[0.0, 0.0, 5.0], [0.0, 0.0, -5.0]];
+        let local = PointsSoA::new(&pts, &[Vector3::z(); 2]);
+        let cam = Camera::new(Intrinsics::pinhole(64, 48, 50.0), nalgebra::Matrix3::identity(), Vector3::zeros())
+            .unwrap();
+        let mut out = Projected::default();
+        project(&FlatCamera::new(&cam), &local, 0..2, &mut out, false);
+        assert_eq!((out.u[0], out.v[0], out.depth[0]), (31.5, 23.5, 5.0));
+        assert!(out.u[1].is_nan() && out.v[1].is_nan());
+    }
+}
