@@ -70,3 +70,19 @@ def test_evaluate_cli_with_a_truth_field(scene, swept, tmp_path):
     # a cloud without thermal fields: one-line error, exit 2
     res = CliRunner().invoke(main, ["evaluate", str(scene.cloud.path), "--out", str(out)])
     assert res.exit_code == 2 and "thermal_sd" in res.output
+
+
+def test_core_fuse_sweep_equals_the_observation_sweep(scene, swept):
+    from thermogis.fusion import fuse_sweep
+
+    _, results = swept
+    core = fuse_sweep(scene.cloud, scene.cameras, THRESHOLDS)
+    assert list(core) == list(THRESHOLDS)
+    for t in THRESHOLDS:
+        a, r = results[t], core[t]
+        same = r.count == a.count
+        assert same.mean() > 0.999
+        both = same & (r.count > 0)
+        assert np.abs(r.mean[both] - a.mean[both]).max() < 1e-3
+        assert a.sav == pytest.approx(r.sav, abs=1e-3)
+        assert a.emd == pytest.approx(r.emd, abs=1e-3)
