@@ -104,3 +104,19 @@ def test_recommendation_names_an_experiment_per_district(study):
         assert d["lowest_error"] in names and d["lowest_error_per_minute"] in names
     best = min((r for r in rec["rows"] if r["district"] == "campus"), key=lambda r: r["rmse_k"])
     assert rec["districts"]["campus"]["lowest_error"] == best["experiment"]
+
+
+def test_own_experiments_are_parsed_and_bad_ones_refused(tmp_path):
+    from thermogis.errors import InputError
+    from thermogis.study import parse_experiment
+
+    e = parse_experiment("city:30:y:80:0.8:0.7")
+    assert (e.style, e.camera_angle, e.pattern, e.altitude) == ("city", 30.0, "y", 80.0)
+    assert (e.front_overlap, e.side_overlap) == (0.8, 0.7)
+    cfg = e.survey_config(seed=3)
+    assert (cfg.altitude, cfg.camera_angle, cfg.pattern, cfg.seed) == (80.0, 30.0, "y", 3)
+    assert cfg.noise.drift_step > 0 and e.survey_config(drift=False).noise.drift_step == 0
+    with pytest.raises(InputError):
+        parse_experiment("campus:45:spiral:60")
+    res = CliRunner().invoke(main, ["study", "--out", str(tmp_path), "--experiment", "x:1"])
+    assert res.exit_code == 2 and "STYLE:ANGLE:PATTERN:ALTITUDE" in res.output

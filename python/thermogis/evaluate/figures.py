@@ -103,8 +103,8 @@ def cloud_by_sd(path: str | os.PathLike[str], xyz: np.ndarray, sd: np.ndarray,
     u, v, s, c = u[order], v[order], s[order], c[order]
     fig, ax = plt.subplots(figsize=(9, 6))
     grey = c < 2
-    ax.scatter(u[grey], v[grey], s=0.3, c="0.75", linewidths=0)
-    sc = ax.scatter(u[~grey], v[~grey], s=0.3, c=s[~grey], cmap="turbo", vmin=0.0, vmax=1.0,
+    ax.scatter(u[grey], v[grey], s=1.0, c="0.75", linewidths=0)
+    sc = ax.scatter(u[~grey], v[~grey], s=1.0, c=s[~grey], cmap="turbo", vmin=0.0, vmax=1.0,
                     linewidths=0)
     fig.colorbar(sc, ax=ax, label="SD (K)")
     ax.set_aspect("equal")
