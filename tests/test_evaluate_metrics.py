@@ -163,3 +163,19 @@ def test_weighted_and_robust_means():
     assert w.count[0] == 2
     t = fuse_observations(obs, 0.3)
     assert t.count[0] == 2 and t.mean[0] == pytest.approx(0.5)
+
+
+def test_corrected_fusion_removes_drift_and_rejects_an_outlier():
+    from thermogis.evaluate import corrected_fusion
+
+    obs, true_t, off = synthetic_observations(seed=2)
+    # one wild observation (a mixed pixel) on point 0
+    k = int(np.nonzero(obs.point == 0)[0][0])
+    obs.value[k] += 30.0
+    plain = fuse_observations(obs, None)
+    best = corrected_fusion(obs, None)
+    assert abs(plain.mean[0] - true_t[0]) > 3.0
+    assert abs(best.mean[0] - true_t[0]) < 0.3
+    others = np.arange(len(true_t)) != 0
+    assert np.abs(best.mean[others] - true_t[others]).mean() < \
+        0.5 * np.abs(plain.mean[others] - true_t[others]).mean()

@@ -7,6 +7,7 @@ from __future__ import annotations
 from .observations import Observations, observe
 from .pointstats import (
     THRESHOLDS,
+    corrected_fusion,
     corrected_values,
     drift_offsets,
     fuse_observations,
@@ -15,6 +16,6 @@ from .pointstats import (
 from .quality import evaluate_groups, sd_quality, subgroups, truth_errors
 from .report import evaluate, evaluate_fused
 
-__all__ = ["THRESHOLDS", "Observations", "corrected_values", "drift_offsets", "evaluate",
-           "evaluate_fused", "evaluate_groups", "fuse_observations", "observe", "sd_quality",
-           "subgroups", "sweep", "truth_errors"]
+__all__ = ["THRESHOLDS", "Observations", "corrected_fusion", "corrected_values",
+           "drift_offsets", "evaluate", "evaluate_fused", "evaluate_groups", "fuse_observations",
+           "observe", "sd_quality", "subgroups", "sweep", "truth_errors"]

@@ -133,3 +133,20 @@ def drift_offsets(obs: Observations, max_distance: float | None = 0.3, gain: boo
 def corrected_values(obs: Observations, offset: np.ndarray, gain: np.ndarray) -> np.ndarray:
     """Observation values with the per-image offset and gain removed."""
     return (obs.value - offset[obs.image]) / gain[obs.image]
+
+
+def corrected_fusion(obs: Observations, max_distance: float | None = 0.3, *, drift: bool = True,
+                     incidence_weight: bool = True, robust: bool = True) -> FusionResult:
+    """The corrections the study found best, together (issue 7 item 4).
+
+    ``drift``: remove the per-image offsets estimated by :func:`drift_offsets`;
+    ``incidence_weight``: weight each observation by the cosine of its incidence angle;
+    ``robust``: the point's value is the (weighted observations') median.
+    """
+    values = None
+    if drift:
+        off, gain = drift_offsets(obs, max_distance)
+        values = corrected_values(obs, off, gain)
+    weights = obs.cos_incidence.astype(np.float64) if incidence_weight else None
+    return fuse_observations(obs, max_distance, values=values, weights=weights, robust=robust,
+                             label="zbuffer+corrections")

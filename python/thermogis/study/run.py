@@ -20,7 +20,13 @@ import numpy as np
 
 from ..evaluate import figures
 from ..evaluate.observations import Observations, observe
-from ..evaluate.pointstats import THRESHOLDS, corrected_values, drift_offsets, fuse_observations
+from ..evaluate.pointstats import (
+    THRESHOLDS,
+    corrected_fusion,
+    corrected_values,
+    drift_offsets,
+    fuse_observations,
+)
 from ..evaluate.quality import ALL, BUILDINGS, evaluate_groups, subgroups, truth_errors
 from ..evaluate.report import component_groups, write_report
 from ..progress import ProgressCallback, report, scaled
@@ -55,8 +61,7 @@ def corrections(obs: Observations, truth: np.ndarray, groups: dict[str, np.ndarr
             obs, max_distance, weights=(cos >= steep).astype(float)),
         "range weight 1/r²": fuse_observations(obs, max_distance, weights=1.0 / r ** 2),
         "robust (median)": fuse_observations(obs, max_distance, robust=True),
-        "drift offset + cos θ + median": fuse_observations(obs, max_distance, values=fixed,
-                                                           weights=cos, robust=True),
+        "drift offset + cos θ + median": corrected_fusion(obs, max_distance),
     }
     out: dict[str, Any] = {"max_distance_m": max_distance, "drift_offset_k": off.tolist(),
                            "variants": {}}
