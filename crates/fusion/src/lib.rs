@@ -15,6 +15,7 @@ pub mod mesh;
 pub mod neighbours;
 pub mod projection;
 pub mod render;
+pub mod surfel;
 pub mod tiles;
 
 pub use accumulate::{FusedArrays, Stats};

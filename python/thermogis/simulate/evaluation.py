@@ -10,15 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from ..evaluate.quality import truth_errors
 from .district import BUILDING_COMPONENTS, COMPONENT_NAMES
-
-
-def _stats(err: np.ndarray) -> dict[str, float | None]:
-    if err.size == 0:
-        return {"bias": None, "mae": None, "rmse": None, "p95_abs": None}
-    return {"bias": float(err.mean()), "mae": float(np.abs(err).mean()),
-            "rmse": float(np.sqrt((err ** 2).mean())),
-            "p95_abs": float(np.percentile(np.abs(err), 95))}
 
 
 def _group(mean: np.ndarray, count: np.ndarray, sd: np.ndarray, truth: np.ndarray,
@@ -33,7 +26,8 @@ def _group(mean: np.ndarray, count: np.ndarray, sd: np.ndarray, truth: np.ndarra
         "mean_count": float(count[sel].mean()) if n else None,
         "sav": float(np.nanmean(sd[sel & (count >= 2)])) if (sel & (count >= 2)).any() else None,
     }
-    out.update(_stats((mean[multi] - truth[multi]).astype(np.float64)))
+    err = truth_errors(mean[sel], count[sel], truth[sel], min_count)
+    out.update({k: err[k] for k in ("bias", "mae", "rmse", "p95_abs")})
     return out
 
 
