@@ -41,22 +41,21 @@ impl DepthMap {
         for (tile, _) in tiles.iter().zip(visible).filter(|(_, &v)| v) {
             project(&flat, points, tile.start..tile.end, &mut pr, false);
             for (k, &sp) in spacing[tile.start..tile.end].iter().enumerate() {
-                let (u, v) = (pr.u[k], pr.v[k]);
+                let (u, v, d) = (pr.u[k], pr.v[k], pr.depth[k]);
                 if u.is_nan() {
                     continue; // behind the camera
                 }
-                // round-half-up of a non-negative number without a libm call
-                let half = (scale * f64::from(sp) * f64::from(pr.iz[k]) + 0.5) as i64;
-                let half = half.clamp(0, MAX_HALF);
-                let (cu, cv) = (nearest_pixel(u), nearest_pixel(v));
-                if cu + half < 0 || cv + half < 0 || cu - half >= w as i64 || cv - half >= h as i64 {
+                // half-width rounded half-up: round(x) = 0 ⟺ x + 0.5 < 1
+                let half_up = scale * f64::from(sp) * f64::from(pr.iz[k]) + 0.5;
+                if half_up < 1.0 && pr.pix[k] != u32::MAX {
+                    // the common case: the one pixel containing the point
+                    let cell = &mut z[pr.pix[k] as usize];
+                    *cell = keep_nearer(*cell, d);
                     continue;
                 }
-                let d = pr.depth[k];
-                if half == 0 {
-                    // the common case: one pixel (inside, by the test above)
-                    let cell = &mut z[cv as usize * w + cu as usize];
-                    *cell = keep_nearer(*cell, d);
+                let half = (half_up as i64).clamp(0, MAX_HALF);
+                let (cu, cv) = (nearest_pixel(u), nearest_pixel(v));
+                if cu + half < 0 || cv + half < 0 || cu - half >= w as i64 || cv - half >= h as i64 {
                     continue;
                 }
                 let (y0, y1) = ((cv - half).max(0) as usize, ((cv + half) as usize).min(h - 1));

@@ -331,22 +331,19 @@ impl Fuser {
     fn sample_tile(&self, f: &Frame, depth: &DepthMap, pr: &Projected, st: &mut [Stats], n: &mut [u64]) {
         let nl = self.limits.len();
         let widest = self.widest();
-        let wlim = f64::from(f.camera.intr.width) - 0.5;
-        let hlim = f64::from(f.camera.intr.height) - 0.5;
         let (max_angle, max_range) =
             (self.opts.max_incidence.unwrap_or(f64::INFINITY), self.opts.max_range.unwrap_or(f64::INFINITY));
-        for k in 0..pr.u.len() {
-            let (u, v) = (pr.u[k], pr.v[k]);
-            // on the image (which spans −0.5 … size − 0.5); false for NaN (behind the camera)
-            if !(u >= -0.5 && v >= -0.5 && u < wlim && v < hlim) {
-                continue;
+        for k in 0..pr.pix.len() {
+            let pix = pr.pix[k];
+            if pix == u32::MAX {
+                continue; // off the image or behind the camera
             }
             // how far the point lies behind the visible surface, along its ray
-            let behind = f64::from((pr.depth[k] - depth.at(u, v)).max(0.0) * pr.range[k] * pr.iz[k]);
+            let behind = f64::from((pr.depth[k] - depth.z[pix as usize]).max(0.0) * pr.range[k] * pr.iz[k]);
             if behind > widest {
                 continue;
             }
-            let value = f.image.bilinear(u, v);
+            let value = f.image.sample(pr.taps(k));
             if !value.is_finite() {
                 continue;
             }

@@ -55,23 +55,54 @@ impl<'a> ImageView<'a> {
     /// that too is NaN), so that no-data never leaks into a valid value.
     #[inline]
     pub fn bilinear(&self, u: f64, v: f64) -> f32 {
-        let wmax = (self.width - 1) as f64;
-        let hmax = (self.height - 1) as f64;
-        let uc = u.clamp(0.0, wmax);
-        let vc = v.clamp(0.0, hmax);
-        let x0 = uc as usize; // uc, vc ≥ 0: truncation is floor
-        let y0 = vc as usize;
+        self.sample(Taps::new(u, v, self.width, self.height))
+    }
+
+    /// The bilinear sample at precomputed taps (see [`ImageView::bilinear`]).
+    #[inline]
+    pub fn sample(&self, t: Taps) -> f32 {
+        let (x0, y0) = (t.x0 as usize, t.y0 as usize);
         let x1 = (x0 + 1).min(self.width - 1);
         let y1 = (y0 + 1).min(self.height - 1);
-        let fx = (uc - x0 as f64) as f32;
-        let fy = (vc - y0 as f64) as f32;
+        let (fx, fy) = (t.fx, t.fy);
         let (a, b, c, d) = (self.at(x0, y0), self.at(x1, y0), self.at(x0, y1), self.at(x1, y1));
         let val = (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy;
         if val.is_finite() {
             val
         } else {
-            self.at((uc + 0.5).min(wmax) as usize, (vc + 0.5).min(hmax) as usize)
+            let (x, y) = t.nearest();
+            self.at(x as usize, y as usize)
         }
+    }
+}
+
+/// Where a bilinear sample reads: the top-left texel and the weights towards the next ones.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Taps {
+    pub x0: u32,
+    pub y0: u32,
+    pub fx: f32,
+    pub fy: f32,
+}
+
+impl Taps {
+    /// The taps of pixel coordinates (u, v) on a `width`×`height` image, clamped to its edges
+    /// (branch-free, so that the projection loop computes it vectorised).
+    #[inline(always)]
+    pub fn new(u: f64, v: f64, width: usize, height: usize) -> Self {
+        // max/min (not clamp) map NaN to 0, so uc, vc are always in [0, size − 1]
+        let uc = u.max(0.0).min((width - 1) as f64);
+        let vc = v.max(0.0).min((height - 1) as f64);
+        // SAFETY: uc, vc are finite and in [0, size − 1] ⊂ i32; truncation of them is floor.
+        // (A saturating `as` cast would not vectorise.)
+        let (x0, y0) = unsafe { (uc.to_int_unchecked::<i32>() as u32, vc.to_int_unchecked::<i32>() as u32) };
+        Self { x0, y0, fx: (uc - f64::from(x0)) as f32, fy: (vc - f64::from(y0)) as f32 }
+    }
+
+    /// The pixel nearest to the sample point (clamped to the image).
+    #[inline(always)]
+    pub fn nearest(&self) -> (u32, u32) {
+        (self.x0 + u32::from(self.fx >= 0.5), self.y0 + u32::from(self.fy >= 0.5))
     }
 }
 
@@ -93,5 +124,10 @@ mod tests {
         assert!(img2.bilinear(2.9, 2.9).is_nan());
         assert_eq!((nearest_pixel(-0.5), nearest_pixel(-0.51), nearest_pixel(2.49)), (0, -1, 2));
         assert_eq!(floor_i64(-2.5), -3);
+        let t = Taps::new(7.8, -0.3, w, h);
+        assert_eq!((t.x0, t.y0, t.fx, t.fy, t.nearest()), (7, 0, 0.0, 0.0, (7, 0)));
+        let t = Taps::new(2.6, 3.25, w, h);
+        assert_eq!((t.x0, t.y0, t.nearest()), (2, 3, (3, 3)));
+        assert!((t.fx - 0.6).abs() < 1e-6 && t.fy == 0.25);
     }
 }

@@ -12,7 +12,7 @@ use std::ops::Range;
 use nalgebra::Vector3;
 
 use crate::camera::Camera;
-use crate::image::nearest_pixel;
+use crate::image::{nearest_pixel, Taps};
 
 /// The cloud as structure-of-arrays, in sorted order.
 #[derive(Clone, Debug, Default)]
@@ -52,6 +52,8 @@ pub struct FlatCamera {
     k: [f64; 3],
     p: [f64; 2],
     pinhole: bool,
+    width: usize,
+    height: usize,
 }
 
 impl FlatCamera {
@@ -70,6 +72,8 @@ impl FlatCamera {
             k: [i.k1, i.k2, i.k3],
             p: [i.p1, i.p2],
             pinhole: i.is_pinhole(),
+            width: i.width as usize,
+            height: i.height as usize,
         }
     }
 }
@@ -81,6 +85,14 @@ impl FlatCamera {
 pub struct Projected {
     pub u: Vec<f64>,
     pub v: Vec<f64>,
+    /// Row-major index of the pixel containing the point, `u32::MAX` off the image (which spans
+    /// −0.5 … size − 0.5) or behind the camera.
+    pub pix: Vec<u32>,
+    /// Bilinear taps ([`Taps`] as structure-of-arrays).
+    pub x0: Vec<u32>,
+    pub y0: Vec<u32>,
+    pub fx: Vec<f32>,
+    pub fy: Vec<f32>,
     /// Depth along the optical axis (camera z), m.
     pub depth: Vec<f32>,
     /// 1 / depth.
@@ -92,6 +104,12 @@ pub struct Projected {
 }
 
 impl Projected {
+    /// The bilinear taps of point `k`.
+    #[inline(always)]
+    pub fn taps(&self, k: usize) -> Taps {
+        Taps { x0: self.x0[k], y0: self.y0[k], fx: self.fx[k], fy: self.fy[k] }
+    }
+
     /// The pixels the projected points fall on (inclusive `[x0, y0, x1, y1]`, widened by one
     /// pixel for bilinear sampling and clipped to a `w`×`h` image); `None` when no point lands
     /// on the image or the box exceeds `max_pixels`.
@@ -122,15 +140,31 @@ pub fn project(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut P
     for v in [&mut out.u, &mut out.v] {
         v.resize(n, 0.0);
     }
-    for v in [&mut out.depth, &mut out.iz, &mut out.range, &mut out.angle] {
+    for v in [&mut out.pix, &mut out.x0, &mut out.y0] {
+        v.resize(n, 0);
+    }
+    for v in [&mut out.fx, &mut out.fy, &mut out.depth, &mut out.iz, &mut out.range, &mut out.angle] {
         v.resize(n, 0.0);
     }
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the running CPU supports AVX2 (checked just above).
-        unsafe { project_avx2(cam, pts, idx, out, geometry) };
-        return;
+    {
+        if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512dq") {
+            // SAFETY: the running CPU supports these features (checked just above).
+            unsafe { project_avx512(cam, pts, idx, out, geometry) };
+            return;
+        }
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the running CPU supports AVX2 (checked just above).
+            unsafe { project_avx2(cam, pts, idx, out, geometry) };
+            return;
+        }
     }
+    project_body(cam, pts, idx, out, geometry);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq")]
+unsafe fn project_avx512(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut Projected, geometry: bool) {
     project_body(cam, pts, idx, out, geometry);
 }
 
@@ -159,6 +193,10 @@ fn pixels<const DISTORT: bool>(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usi
     let n = idx.len();
     let (xs, ys, zs) = (&pts.x[idx.clone()], &pts.y[idx.clone()], &pts.z[idx]);
     let (us, vs, ds, izs) = (&mut out.u[..n], &mut out.v[..n], &mut out.depth[..n], &mut out.iz[..n]);
+    let (pix, x0s, y0s) = (&mut out.pix[..n], &mut out.x0[..n], &mut out.y0[..n]);
+    let (fxs, fys) = (&mut out.fx[..n], &mut out.fy[..n]);
+    let (w, h) = (cam.width, cam.height);
+    let (wlim, hlim) = (w as f64 - 0.5, h as f64 - 0.5);
     let r = cam.r;
     let [k1, k2, k3] = cam.k;
     let [p1, p2] = cam.p;
@@ -178,8 +216,14 @@ fn pixels<const DISTORT: bool>(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usi
             (a, b) = (da, db);
         }
         let front = qz > 1e-9;
-        us[i] = if front { cam.fx * a + cam.cx } else { f64::NAN };
-        vs[i] = if front { cam.fy * b + cam.cy } else { f64::NAN };
+        let u = if front { cam.fx * a + cam.cx } else { f64::NAN };
+        let v = if front { cam.fy * b + cam.cy } else { f64::NAN };
+        let t = Taps::new(u, v, w, h);
+        // On the image, the taps' nearest pixel is the one containing (u, v).
+        let (px, py) = t.nearest();
+        let inside = u >= -0.5 && v >= -0.5 && u < wlim && v < hlim; // false for NaN
+        pix[i] = if inside { py * w as u32 + px } else { u32::MAX };
+        (us[i], vs[i], x0s[i], y0s[i], fxs[i], fys[i]) = (u, v, t.x0, t.y0, t.fx, t.fy);
         ds[i] = qz as f32;
         izs[i] = iz as f32;
     }
@@ -252,6 +296,9 @@ mod tests {
                         continue;
                     }
                     seen += 1;
+                    let (x, y) = (nearest_pixel(pr.u), nearest_pixel(pr.v));
+                    assert_eq!(out.pix[k], (y * 640 + x) as u32);
+                    assert_eq!(out.taps(k), Taps::new(out.u[k], out.v[k], 640, 512));
                     assert!((out.u[k] - pr.u).abs() < 1e-9, "{} {}", out.u[k], pr.u);
                     assert!((out.v[k] - pr.v).abs() < 1e-9);
                     assert!((f64::from(out.depth[k]) - pr.depth).abs() < 1e-5 * pr.depth);
@@ -275,5 +322,6 @@ mod tests {
         project(&FlatCamera::new(&cam), &local, 0..2, &mut out, false);
         assert_eq!((out.u[0], out.v[0], out.depth[0]), (31.5, 23.5, 5.0));
         assert!(out.u[1].is_nan() && out.v[1].is_nan());
+        assert_eq!((out.pix[0], out.pix[1]), (24 * 64 + 32, u32::MAX));
     }
 }
