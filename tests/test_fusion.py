@@ -86,7 +86,8 @@ def test_without_threshold_hidden_points_take_occluders_values(box):
 def test_viewing_geometry(box):
     scene, cloud, cameras = box
     r = thermogis.fuse(cloud, cameras)
-    roof = (scene.part == ROOF) & (r.count > 0)
+    # (PCA normals are vertical away from the roof's edges)
+    roof = (scene.part == ROOF) & (r.count > 0) & ~near_box_edge(scene.local, 0.3)
     centres = np.array([im.center for im in cameras.images])
     # Mean range over the cameras that saw a roof point lies between the nearest and farthest.
     d = np.linalg.norm(scene.local[roof][:, None] - centres[None], axis=2)
@@ -123,12 +124,13 @@ def random_scene(tmp_path, seed, distortion=True):
 
 
 @pytest.mark.parametrize("method", ["zbuffer", "ray"])
-@pytest.mark.parametrize("max_distance", [0.3, None])
-@pytest.mark.parametrize("seed", [1, 2])
-def test_rust_core_matches_the_numpy_reference(tmp_path, method, max_distance, seed):
+@pytest.mark.parametrize("max_distance, splat_scale, seed", [
+    (0.3, 2.0, 1), (None, 2.0, 1), (0.3, 2.0, 2), (None, 2.0, 2), (0.3, 1.0, 3), (0.3, 4.0, 3)])
+def test_rust_core_matches_the_numpy_reference(tmp_path, method, max_distance, splat_scale, seed):
     pts, cameras = random_scene(tmp_path, seed)
-    r = thermogis.fuse(Cloud(xyz=pts), cameras, method=method, max_distance=max_distance)
-    ref = fuse_reference(pts, cameras, method, max_distance)
+    r = thermogis.fuse(Cloud(xyz=pts), cameras, method=method, max_distance=max_distance,
+                       splat_scale=splat_scale)
+    ref = fuse_reference(pts, cameras, method, max_distance, splat_scale=splat_scale)
     same = r.count == ref["count"]
     assert same.mean() > 0.999
     both = same & (r.count > 0)

@@ -61,7 +61,7 @@ class Fuser:
         mesh_vertices: npt.NDArray[np.float64] | None = None,
         mesh_triangles: npt.NDArray[np.uint32] | None = None,
         method: str = "zbuffer",
-        splat_scale: float = 1.0,
+        splat_scale: float = 2.0,
         max_incidence: float | None = None,
         max_range: float | None = None,
         thresholds: list[float | None] | None = None,

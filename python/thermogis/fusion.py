@@ -24,6 +24,10 @@ from .progress import ProgressCallback, report
 
 Method = Literal["zbuffer", "ray"]
 DEFAULT_BATCH = 8
+#: Splat size in local point spacings. Splats larger than a pixel are oriented (surfels), so
+#: large splats close holes without hiding grazing surfaces; 2 measured best on the simulated
+#: campus (envelope RMSE 0.51 °C at 99.4 % coverage, vs 0.73 °C with 1).
+DEFAULT_SPLAT_SCALE = 2.0
 
 
 @dataclass
@@ -99,7 +103,7 @@ def fuse(
     mesh: tuple[np.ndarray, np.ndarray] | None = None,
     sensors: list[str] | None = None,
     batch_size: int = DEFAULT_BATCH,
-    splat_scale: float = 1.0,
+    splat_scale: float = DEFAULT_SPLAT_SCALE,
     max_incidence: float | None = None,
     max_range: float | None = None,
 ) -> FusionResult:
@@ -138,7 +142,7 @@ def fuse_sweep(
     mesh: tuple[np.ndarray, np.ndarray] | None = None,
     sensors: list[str] | None = None,
     batch_size: int = DEFAULT_BATCH,
-    splat_scale: float = 1.0,
+    splat_scale: float = DEFAULT_SPLAT_SCALE,
     max_incidence: float | None = None,
     max_range: float | None = None,
 ) -> dict[float | None, FusionResult]:

@@ -3,7 +3,8 @@
 Small and readable rather than fast: the tests use it as an oracle for the Rust core on random
 scenes, and ``make bench`` as the baseline. It follows the same definitions (DESIGN.md §3):
 spacing = mean distance to the 4 nearest points at other positions, PCA normals over 12
-neighbours, square splats of half-width round(spacing · f / depth / 2) (≤ 6 px), the distance
+neighbours, square splats of half-width round(scale · spacing · f / depth / 2) (≤ 6 px; oriented along
+the tangent plane when larger than a pixel), the distance
 behind the depth buffer measured along the pixel ray, bilinear sampling with a nearest-pixel
 fallback next to no-data.
 """
@@ -14,9 +15,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .cameras import CameraSet, Sensor
-from .fusion import _load, _selected_images
+from .fusion import DEFAULT_SPLAT_SCALE, _load, _selected_images
 
 MAX_HALF = 6
+SURFEL_REACH = 4.0
 
 
 def distort(s: Sensor, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -64,19 +66,33 @@ def _project(s: Sensor, R: np.ndarray, t: np.ndarray, p: np.ndarray):
     return s.fx * xd + s.cx, s.fy * yd + s.cy, z, x, y
 
 
-def _depth_map(s: Sensor, u: np.ndarray, v: np.ndarray, z: np.ndarray, spacing: np.ndarray,
-               front: np.ndarray) -> np.ndarray:
+def _depth_map(s: Sensor, R: np.ndarray, u: np.ndarray, v: np.ndarray, z: np.ndarray,
+               spacing: np.ndarray, normals: np.ndarray, front: np.ndarray,
+               splat_scale: float) -> np.ndarray:
+    """Square splats; those larger than a pixel oriented along the point's tangent plane."""
     w, h = s.width, s.height
+    f = max(s.fx, s.fy)
     depth = np.full(h * w, np.inf)
-    half = np.clip(np.round(spacing * max(s.fx, s.fy) / np.where(front, z, 1) * 0.5), 0, MAX_HALF)
+    zs = np.where(front, z, 1.0)
+    half = np.clip(np.floor(splat_scale * spacing * f / zs * 0.5 + 0.5), 0, MAX_HALF)
     cu, cv = np.floor(u + 0.5), np.floor(v + 0.5)
+    n_cam = normals @ R.T
+    a = n_cam[:, 0] * (u - s.cx) / s.fx + n_cam[:, 1] * (v - s.cy) / s.fy + n_cam[:, 2]
+    reach = SURFEL_REACH * (half + 0.5) * zs / f
     for dy in range(-MAX_HALF, MAX_HALF + 1):
         for dx in range(-MAX_HALF, MAX_HALF + 1):
             m = front & (np.abs(dx) <= half) & (np.abs(dy) <= half)
             x, y = cu[m] + dx, cv[m] + dy
             ok = (x >= 0) & (y >= 0) & (x < w) & (y < h)
+            zm, am, rm = zs[m], a[m], reach[m]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                denom = am + n_cam[m, 0] * (x - u[m]) / s.fx + n_cam[m, 1] * (y - v[m]) / s.fy
+                plane = zm * am / denom
+            good = np.isfinite(plane) & (denom * am > 0)
+            oriented = np.where(good, np.clip(plane, zm - rm, zm + rm), zm + rm)
+            d = np.where(half[m] == 0, zm, oriented)
             np.minimum.at(depth, (y[ok] * w + x[ok]).astype(np.int64),
-                          z[m][ok].astype(np.float32).astype(np.float64))
+                          d[ok].astype(np.float32).astype(np.float64))
     return depth.reshape(h, w)
 
 
@@ -95,7 +111,8 @@ def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def fuse_reference(points: np.ndarray, cameras: CameraSet, method: str = "zbuffer",
                    max_distance: float | None = 0.3,
-                   normals: np.ndarray | None = None) -> dict[str, np.ndarray]:
+                   normals: np.ndarray | None = None,
+                   splat_scale: float = DEFAULT_SPLAT_SCALE) -> dict[str, np.ndarray]:
     """Fuse with NumPy; ``points`` are local coordinates.
 
     Returns count, mean, sd, min, max, angle and range per point.
@@ -120,7 +137,7 @@ def fuse_reference(points: np.ndarray, cameras: CameraSet, method: str = "zbuffe
             inside = front & (u >= -0.5) & (v >= -0.5) & (u < s.width - 0.5) & (v < s.height - 0.5)
             idx = np.nonzero(inside)[0]
             if max_distance is not None:
-                depth = _depth_map(s, u, v, z, spacing, front)
+                depth = _depth_map(s, im.R, u, v, z, spacing, normals, front, splat_scale)
                 zb = depth[np.floor(v[idx] + 0.5).astype(int), np.floor(u[idx] + 0.5).astype(int)]
                 behind = np.maximum(z[idx] - zb, 0) * np.sqrt(1 + x[idx] ** 2 + y[idx] ** 2)
                 idx = idx[behind <= max_distance]
@@ -128,7 +145,7 @@ def fuse_reference(points: np.ndarray, cameras: CameraSet, method: str = "zbuffe
             ok = np.isfinite(val)
             idx, val = idx[ok], val[ok]
         else:
-            depth = _depth_map(s, u, v, z, spacing, front)
+            depth = _depth_map(s, im.R, u, v, z, spacing, normals, front, splat_scale)
             vv, uu = np.nonzero(np.isfinite(img) & np.isfinite(depth))
             xn, yn = undistort(s, (uu - s.cx) / s.fx, (vv - s.cy) / s.fy)
             stretch = np.sqrt(1 + xn ** 2 + yn ** 2)

@@ -19,7 +19,7 @@ pub struct PyFuser {
 impl PyFuser {
     #[new]
     #[pyo3(signature = (points, max_distance, *, normals=None, mesh_vertices=None,
-                        mesh_triangles=None, method="zbuffer", splat_scale=1.0,
+                        mesh_triangles=None, method="zbuffer", splat_scale=2.0,
                         max_incidence=None, max_range=None, thresholds=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(

@@ -61,7 +61,7 @@ impl Default for FusionOptions {
         Self {
             method: Method::ZBuffer,
             max_distance: Some(0.3),
-            splat_scale: 1.0,
+            splat_scale: 2.0,
             max_incidence: None,
             max_range: None,
             normal_neighbours: 12,

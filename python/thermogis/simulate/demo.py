@@ -21,7 +21,7 @@ from ..progress import ProgressCallback, report, scaled
 from .evaluation import evaluate_truth
 from .survey import SurveyConfig, load_truth, simulate_survey
 
-VARIANTS: tuple[dict[str, float], ...] = ({"splat_scale": 1.5}, {"splat_scale": 2.0},
+VARIANTS: tuple[dict[str, float], ...] = ({"splat_scale": 1.0}, {"splat_scale": 3.0},
                                          {"max_incidence": 60.0})
 """Further fusions of the same survey the report compares (the fusion's own defaults first)."""
 
