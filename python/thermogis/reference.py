@@ -3,10 +3,9 @@
 Small and readable rather than fast: the tests use it as an oracle for the Rust core on random
 scenes, and ``make bench`` as the baseline. It follows the same definitions (DESIGN.md §3):
 spacing = mean distance to the 4 nearest points at other positions, PCA normals over 12
-neighbours, square splats of half-width round(scale · spacing · f / depth / 2) (≤ 6 px; oriented along
-the tangent plane when larger than a pixel), the distance
-behind the depth buffer measured along the pixel ray, bilinear sampling with a nearest-pixel
-fallback next to no-data.
+neighbours, square splats of half-width round(scale · spacing · f / depth / 2) (≤ 6 px;
+oriented along the tangent plane when larger than a pixel), the distance behind the depth buffer
+measured along the pixel ray, bilinear sampling with a nearest-pixel fallback next to no-data.
 """
 
 from __future__ import annotations
