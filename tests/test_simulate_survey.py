@@ -106,10 +106,11 @@ def test_fused_accuracy_against_the_truth(demo):
     # Facades are seen only at 40–80° incidence from a 30° camera: colder (emissivity) and
     # smeared at window edges, so worse than roofs but still within a degree on average.
     assert comp["facade"]["bias"] < 0 and comp["facade"]["mae"] < 1.5
-    # The oracle (true poses, exact visibility) bounds what any fusion of these images can do on
-    # roofs, and the default fusion is not far from it there.
+    # The oracle (true poses, exact visibility, every observation) is the yardstick for roofs: the
+    # default fusion is no worse than it there (it may be better: its splats also drop some
+    # grazing or edge observations the oracle keeps).
     oracle = rep["oracle"]
-    assert oracle["roof_coverage"] >= 0.95 and oracle["roof_rmse"] <= comp["roof"]["rmse"] + 0.05
+    assert oracle["roof_coverage"] >= 0.95 and comp["roof"]["rmse"] <= oracle["roof_rmse"] + 0.05
     assert oracle["roof_rmse"] <= 0.5
     # The report's numbers are those of the written cloud.
     las = laspy.read(demo / "fused.laz")
