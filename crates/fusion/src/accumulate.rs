@@ -46,8 +46,8 @@ impl Stats {
         let d = f64::from(value) - f64::from(self.shift);
         self.s1 += d;
         self.s2 += d * d;
-        self.min = self.min.min(value);
-        self.max = self.max.max(value);
+        self.min = if value < self.min { value } else { self.min };
+        self.max = if value > self.max { value } else { self.max };
         self.angle_sum += f64::from(angle_deg);
         self.range_sum += f64::from(range);
     }
@@ -93,25 +93,96 @@ impl Stats {
     }
 }
 
-/// Add one observation at distance `dist` (point ↔ surface the pixel sees) to the statistics of
-/// every limit it is within: `stats[j]` and `counts[j]` belong to `limits[j]`
-/// (`f64::INFINITY` = no threshold). The same observation order for every limit keeps each
-/// limit's result bit-identical to a fusion with that limit alone.
-#[inline]
-pub fn push_within(
-    stats: &mut [Stats],
-    counts: &mut [u64],
-    limits: &[f64],
-    dist: f64,
-    value: f32,
-    angle_deg: f32,
-    range: f32,
-) {
-    for ((s, n), &m) in stats.iter_mut().zip(counts.iter_mut()).zip(limits) {
-        if dist <= m {
-            s.push(value, angle_deg, range);
-            *n += 1;
+/// The statistics of a run of points (one tile, one threshold) as structure-of-arrays, so that
+/// one frame's observations of the whole run are added by one vectorised loop
+/// ([`Columns::add_within`]). The arithmetic is that of [`Stats::push`], term for term.
+#[derive(Clone, Debug, Default)]
+pub struct Columns {
+    pub count: Vec<u32>,
+    pub shift: Vec<f32>,
+    pub s1: Vec<f64>,
+    pub s2: Vec<f64>,
+    pub min: Vec<f32>,
+    pub max: Vec<f32>,
+    pub angle_sum: Vec<f64>,
+    pub range_sum: Vec<f64>,
+}
+
+impl Columns {
+    /// `n` points without observations.
+    pub fn new(n: usize) -> Self {
+        Self {
+            count: vec![0; n],
+            shift: vec![0.0; n],
+            s1: vec![0.0; n],
+            s2: vec![0.0; n],
+            min: vec![f32::INFINITY; n],
+            max: vec![f32::NEG_INFINITY; n],
+            angle_sum: vec![0.0; n],
+            range_sum: vec![0.0; n],
         }
+    }
+
+    /// The statistics of point `k`.
+    pub fn get(&self, k: usize) -> Stats {
+        Stats {
+            count: self.count[k],
+            shift: self.shift[k],
+            s1: self.s1[k],
+            s2: self.s2[k],
+            min: self.min[k],
+            max: self.max[k],
+            angle_sum: self.angle_sum[k],
+            range_sum: self.range_sum[k],
+        }
+    }
+
+    /// Add one observation to point `k`.
+    #[inline]
+    pub fn push(&mut self, k: usize, value: f32, angle_deg: f32, range: f32) {
+        let mut s = self.get(k);
+        s.push(value, angle_deg, range);
+        self.set(k, &s);
+    }
+
+    fn set(&mut self, k: usize, s: &Stats) {
+        self.count[k] = s.count;
+        self.shift[k] = s.shift;
+        self.s1[k] = s.s1;
+        self.s2[k] = s.s2;
+        self.min[k] = s.min;
+        self.max[k] = s.max;
+        self.angle_sum[k] = s.angle_sum;
+        self.range_sum[k] = s.range_sum;
+    }
+
+    /// Add observation `k` (value, angle, range) to point `k` for every `k` whose distance
+    /// `dist[k]` is within `limit` (NaN = no observation); returns how many were added.
+    /// Branch-free, so that it vectorises; an observation left out adds exact zeros.
+    #[inline]
+    pub fn add_within(&mut self, limit: f64, dist: &[f32], value: &[f32], angle: &[f32], range: &[f32]) -> u64 {
+        let n = self.count.len();
+        let (dist, value, angle, range) = (&dist[..n], &value[..n], &angle[..n], &range[..n]);
+        let (shift, s1, s2) = (&mut self.shift[..n], &mut self.s1[..n], &mut self.s2[..n]);
+        let (min, max) = (&mut self.min[..n], &mut self.max[..n]);
+        let (asum, rsum) = (&mut self.angle_sum[..n], &mut self.range_sum[..n]);
+        let count = &mut self.count[..n];
+        let mut added = 0u64;
+        for k in 0..n {
+            let m = f64::from(dist[k]) <= limit; // false for NaN
+            let x = value[k];
+            shift[k] = if m && count[k] == 0 { x } else { shift[k] };
+            count[k] += u32::from(m);
+            let d = if m { f64::from(x) - f64::from(shift[k]) } else { 0.0 };
+            s1[k] += d;
+            s2[k] += d * d;
+            min[k] = if m && x < min[k] { x } else { min[k] };
+            max[k] = if m && x > max[k] { x } else { max[k] };
+            asum[k] += if m { f64::from(angle[k]) } else { 0.0 };
+            rsum[k] += if m { f64::from(range[k]) } else { 0.0 };
+            added += u64::from(m);
+        }
+        added
     }
 }
 
@@ -196,6 +267,34 @@ mod tests {
         }
         assert!((outlier_first.mean() - 24.0).abs() < 1e-12);
         assert!((outlier_first.sd() - 64.1f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn columns_add_exactly_what_stats_push_adds() {
+        let xs: Vec<f32> = (0..64).map(|i| (i as f32 * 0.37).sin() * 5.0 + 10.0).collect();
+        let dist: Vec<f32> = (0..64).map(|i| if i % 5 == 0 { f32::NAN } else { i as f32 * 0.01 }).collect();
+        let angle: Vec<f32> = (0..64).map(|i| i as f32).collect();
+        let range: Vec<f32> = (0..64).map(|i| 50.0 + i as f32).collect();
+        let mut cols = Columns::new(64);
+        let mut one = vec![Stats::default(); 64];
+        for frame in 0..3 {
+            let vals: Vec<f32> = xs.iter().map(|&x| x + frame as f32 * 0.25).collect();
+            let added = cols.add_within(0.3, &dist, &vals, &angle, &range);
+            let mut expect = 0;
+            for k in 0..64 {
+                if f64::from(dist[k]) <= 0.3 {
+                    one[k].push(vals[k], angle[k], range[k]);
+                    expect += 1;
+                }
+            }
+            assert_eq!(added, expect);
+        }
+        cols.push(3, 99.0, 1.0, 2.0);
+        one[3].push(99.0, 1.0, 2.0);
+        for (k, s) in one.iter().enumerate() {
+            assert_eq!(cols.get(k), *s, "{k}");
+        }
+        assert_eq!(cols.get(0), Stats::default());
     }
 
     #[test]

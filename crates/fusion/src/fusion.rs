@@ -19,7 +19,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
-use crate::accumulate::{push_within, FusedArrays, Stats};
+use crate::accumulate::{Columns, FusedArrays, Stats};
 use crate::camera::Camera;
 use crate::depthmap::DepthMap;
 use crate::error::{FusionError, Result};
@@ -101,8 +101,16 @@ pub struct Fuser {
     tiles: Vec<Tile>,
     neighbours: Neighbours,
     mesh: Option<MeshScene>,
-    /// Point-major: the statistics of sorted point `s` for limit `j` are at `s · limits.len() + j`.
-    stats: Vec<Stats>,
+    /// Per tile, per limit: the statistics of the tile's points.
+    stats: Vec<Vec<Columns>>,
+}
+
+/// Scratch of the z-buffer sampling: per point of a tile, the distance behind the visible
+/// surface (NaN = no observation) and the sampled value.
+#[derive(Default)]
+struct Observed {
+    dist: Vec<f32>,
+    value: Vec<f32>,
 }
 
 struct Obs {
@@ -128,7 +136,8 @@ impl Fuser {
 
     /// Prepare a threshold sweep: statistics for every `max_distance` in `thresholds` at once
     /// (`opts.max_distance` is not used). Result `j` equals a separate fusion with
-    /// `max_distance = thresholds[j]`. Memory: one [`Stats`] (48 B) per point per threshold.
+    /// `max_distance = thresholds[j]`. Memory: one set of statistics (48 B) per point per
+    /// threshold.
     pub fn with_thresholds(
         points: &[[f64; 3]],
         normals: Option<&[[f64; 3]]>,
@@ -177,7 +186,7 @@ impl Fuser {
         let soa = PointsSoA::new(&sorted, &normals);
         Ok(Self {
             opts,
-            stats: vec![Stats::default(); sorted.len() * limits.len()],
+            stats: tiles.iter().map(|t| vec![Columns::new(t.end - t.start); limits.len()]).collect(),
             limits,
             order,
             points: sorted,
@@ -290,28 +299,26 @@ impl Fuser {
         let nl = self.limits.len();
         let counts: Vec<AtomicU64> = (0..frames.len() * nl).map(|_| AtomicU64::new(0)).collect();
         let mut stats = std::mem::take(&mut self.stats);
-        stats.par_chunks_mut(TILE * nl).zip(self.tiles.par_iter()).enumerate().for_each(
-            |(ti, (st, tile))| {
-                let mut n = vec![0u64; nl];
-                let seen: Vec<usize> = (0..frames.len()).filter(|&fi| vis[fi][ti]).collect();
-                // Project (and prefetch the pixels of) the next frame while sampling this one.
-                let (mut cur, mut next) = (Projected::default(), Projected::default());
-                if let Some(&first) = seen.first() {
-                    self.prepare(tile, &frames[first], &depth[first], &mut cur);
+        stats.par_iter_mut().zip(self.tiles.par_iter()).enumerate().for_each(|(ti, (st, tile))| {
+            let seen: Vec<usize> = (0..frames.len()).filter(|&fi| vis[fi][ti]).collect();
+            // Project (and prefetch the pixels of) the next frame while sampling this one.
+            let (mut cur, mut next) = (Projected::default(), Projected::default());
+            let mut obs = Observed::default();
+            if let Some(&first) = seen.first() {
+                self.prepare(tile, &frames[first], &depth[first], &mut cur);
+            }
+            for (s, &fi) in seen.iter().enumerate() {
+                if let Some(&after) = seen.get(s + 1) {
+                    self.prepare(tile, &frames[after], &depth[after], &mut next);
                 }
-                for (s, &fi) in seen.iter().enumerate() {
-                    if let Some(&after) = seen.get(s + 1) {
-                        self.prepare(tile, &frames[after], &depth[after], &mut next);
-                    }
-                    n.fill(0);
-                    self.sample_tile(&frames[fi], &depth[fi], &cur, st, &mut n);
-                    for (j, &c) in n.iter().enumerate() {
-                        counts[fi * nl + j].fetch_add(c, Ordering::Relaxed);
-                    }
-                    std::mem::swap(&mut cur, &mut next);
+                self.sample_tile(&frames[fi], &depth[fi], &cur, &mut obs);
+                for (j, (cols, &limit)) in st.iter_mut().zip(&self.limits).enumerate() {
+                    let added = cols.add_within(limit, &obs.dist, &obs.value, &cur.angle, &cur.range);
+                    counts[fi * nl + j].fetch_add(added, Ordering::Relaxed);
                 }
-            },
-        );
+                std::mem::swap(&mut cur, &mut next);
+            }
+        });
         self.stats = stats;
         counts.into_iter().map(AtomicU64::into_inner).collect()
     }
@@ -325,33 +332,31 @@ impl Fuser {
         }
     }
 
-    /// Z-buffer test, sampling and accumulation of one tile's projections `pr` in frame `f`:
-    /// `st` holds the tile's statistics, `n` counts the observations per threshold.
-    #[inline]
-    fn sample_tile(&self, f: &Frame, depth: &DepthMap, pr: &Projected, st: &mut [Stats], n: &mut [u64]) {
-        let nl = self.limits.len();
+    /// Z-buffer test and sampling of one tile's projections `pr` in frame `f`: per point, the
+    /// observed value and how far the point lies behind the visible surface along its ray (NaN
+    /// where there is no observation).
+    fn sample_tile(&self, f: &Frame, depth: &DepthMap, pr: &Projected, obs: &mut Observed) {
+        let n = pr.pix.len();
+        obs.dist.resize(n, 0.0);
+        obs.value.resize(n, 0.0);
         let widest = self.widest();
-        let (max_angle, max_range) =
-            (self.opts.max_incidence.unwrap_or(f64::INFINITY), self.opts.max_range.unwrap_or(f64::INFINITY));
-        for k in 0..pr.pix.len() {
+        let max_angle = self.opts.max_incidence.unwrap_or(f64::INFINITY);
+        let max_range = self.opts.max_range.unwrap_or(f64::INFINITY);
+        for k in 0..n {
+            obs.dist[k] = f32::NAN;
             let pix = pr.pix[k];
             if pix == u32::MAX {
                 continue; // off the image or behind the camera
             }
-            // how far the point lies behind the visible surface, along its ray
-            let behind = f64::from((pr.depth[k] - depth.z[pix as usize]).max(0.0) * pr.range[k] * pr.iz[k]);
-            if behind > widest {
+            let behind = (pr.depth[k] - depth.z[pix as usize]).max(0.0) * pr.range[k] * pr.iz[k];
+            if f64::from(behind) > widest {
                 continue;
             }
             let value = f.image.sample(pr.taps(k));
-            if !value.is_finite() {
-                continue;
+            if value.is_finite() && f64::from(pr.angle[k]) <= max_angle && f64::from(pr.range[k]) <= max_range {
+                obs.dist[k] = behind;
+                obs.value[k] = value;
             }
-            let (angle, range) = (pr.angle[k], pr.range[k]);
-            if f64::from(angle) > max_angle || f64::from(range) > max_range {
-                continue;
-            }
-            push_within(&mut st[k * nl..(k + 1) * nl], n, &self.limits, behind, value, angle, range);
         }
     }
 
@@ -372,9 +377,13 @@ impl Fuser {
         for (fi, frame_obs) in obs.iter().enumerate() {
             let n = &mut counts[fi * nl..(fi + 1) * nl];
             for o in frame_obs {
-                let p = o.point as usize;
-                let st = &mut self.stats[p * nl..(p + 1) * nl];
-                push_within(st, n, &self.limits, o.dist, o.value, o.angle, o.range);
+                let (t, k) = (o.point as usize / TILE, o.point as usize % TILE);
+                for ((cols, &limit), c) in self.stats[t].iter_mut().zip(&self.limits).zip(n.iter_mut()) {
+                    if o.dist <= limit {
+                        cols.push(k, o.value, o.angle, o.range);
+                        *c += 1;
+                    }
+                }
             }
         }
         counts
@@ -437,7 +446,7 @@ impl Fuser {
         assert!(j < nl, "threshold {j} of {nl}");
         let mut stats = vec![Stats::default(); self.order.len()];
         for (s, &i) in self.order.iter().enumerate() {
-            stats[i as usize] = self.stats[s * nl + j];
+            stats[i as usize] = self.stats[s / TILE][j].get(s % TILE);
         }
         FusedArrays::from_stats(stats.iter())
     }
