@@ -12,7 +12,11 @@
 //! observation's distance is compared with every limit, and it counts for each limit ≥ it.
 //!
 //! Points are held in Morton order, cut into tiles; images arrive in batches
-//! ([`Fuser::add_frames`]) so that memory stays O(points + batch).
+//! ([`Fuser::add_frames`]) so that memory stays O(points + batch). The z-buffer kernel runs
+//! tile by tile over the frames that may see the tile: a vectorised projection pass
+//! ([`crate::projection`]), the depth test and bilinear sample per point, and a vectorised
+//! accumulation into the tile's column statistics ([`crate::accumulate::Columns`]); the next
+//! frame's pixels are prefetched while one frame is sampled.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
