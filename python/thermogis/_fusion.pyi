@@ -5,7 +5,15 @@ from typing import final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["CancelledError", "Fuser", "__version__", "project", "undistort"]
+__all__ = [
+    "CancelledError",
+    "Fuser",
+    "RenderScene",
+    "__version__",
+    "ept_octree",
+    "project",
+    "undistort",
+]
 __version__: str
 
 class CancelledError(RuntimeError): ...
@@ -26,6 +34,20 @@ def undistort(
 ) -> npt.NDArray[np.float64]:
     """Pixels (N, 2) to undistorted normalised coordinates (N, 2); NaN where Newton fails."""
 
+def ept_octree(
+    xyz: npt.NDArray[np.float64],
+    cube_min: tuple[float, float, float],
+    cube_size: float,
+    span: int = 128,
+    max_points: int = 100000,
+    max_depth: int = 24,
+) -> tuple[npt.NDArray[np.uint32], npt.NDArray[np.uint64], npt.NDArray[np.uint32]]:
+    """Assign points (N, 3) to the nodes of an additive EPT octree over a cube.
+
+    Returns ``(keys, counts, order)``: node keys flat (M*4: depth, x, y, z; sorted), points per
+    node (M,), and input indices node by node (N,).
+    """
+
 @final
 class Fuser:
     """Accumulates thermal observations of a point cloud over batches of images."""
@@ -39,7 +61,7 @@ class Fuser:
         mesh_vertices: npt.NDArray[np.float64] | None = None,
         mesh_triangles: npt.NDArray[np.uint32] | None = None,
         method: str = "zbuffer",
-        splat_scale: float = 1.0,
+        splat_scale: float = 2.0,
         max_incidence: float | None = None,
         max_range: float | None = None,
         thresholds: list[float | None] | None = None,
@@ -64,3 +86,28 @@ class Fuser:
         """Local point spacing (m) per point."""
     def normals(self) -> npt.NDArray[np.float64]:
         """Unit normals (N, 3), given or estimated by PCA."""
+
+@final
+class RenderScene:
+    """A triangle mesh prepared for rendering by ray casting (the survey simulator's camera)."""
+
+    def __new__(
+        cls, vertices: npt.NDArray[np.float64], triangles: npt.NDArray[np.uint32]
+    ) -> RenderScene: ...
+    @property
+    def n_faces(self) -> int:
+        """Number of triangles."""
+    def render(
+        self,
+        sensor: npt.NDArray[np.float64],
+        r: npt.NDArray[np.float64],
+        t: npt.NDArray[np.float64],
+        max_range: float = ...,
+    ) -> tuple[
+        npt.NDArray[np.float64],
+        npt.NDArray[np.int64],
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float32],
+    ]:
+        """Per pixel: hit point (H, W, 3), face id (H, W; −1 = none), cosine of incidence and
+        camera depth (H, W; NaN where no surface is seen)."""

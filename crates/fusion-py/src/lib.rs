@@ -7,8 +7,10 @@
 use pyo3::prelude::*;
 
 mod camera;
+mod ept;
 mod errors;
 mod fusion;
+mod render;
 
 #[pymodule]
 fn _fusion(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -16,5 +18,7 @@ fn _fusion(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CancelledError", m.py().get_type::<errors::CancelledError>())?;
     camera::register(m)?;
     fusion::register(m)?;
+    ept::register(m)?;
+    render::register(m)?;
     Ok(())
 }

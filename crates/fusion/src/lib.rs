@@ -6,6 +6,7 @@
 pub mod accumulate;
 pub mod camera;
 pub mod depthmap;
+pub mod ept;
 pub mod error;
 pub mod fusion;
 pub mod image;
@@ -13,6 +14,8 @@ pub mod kdtree;
 pub mod mesh;
 pub mod neighbours;
 pub mod projection;
+pub mod render;
+pub mod surfel;
 pub mod tiles;
 
 pub use accumulate::{FusedArrays, Stats};

@@ -18,10 +18,13 @@ from ..errors import ThermogisError
 
 _COMMAND_MODULES = (
     "calibration",
+    "demo",
+    "evaluate",
     "fusion",
     "info",
     "poses",
     "thermal",
+    "ept",
 )
 
 
