@@ -3,34 +3,24 @@
 from __future__ import annotations
 
 import csv
-import json
 from pathlib import Path
 
 import click
-import numpy as np
 
-from ..atomic import atomic_path, refuse_overwrite
+from ..atomic import refuse_overwrite
 from ..cameras import read_cameras, write_cameras
 from ..errors import InputError
+from ..poses.importers import FORMATS
 from .progressbar import progress_bar
 
-FORMATS = ("colmap", "contextcapture", "metashape", "bundler", "opensfm")
 EXPORTS = ("colmap", "contextcapture", "bundler")
 
 
 def _import(path: Path, fmt: str, images: Path | None, list_file: Path | None,
             tracks: Path | None, crs: str | None):  # noqa: ANN202 - a PoseModel
-    from ..poses import bundler, colmap, contextcapture, metashape, opensfm
+    from ..poses.importers import import_poses
 
-    if fmt == "colmap":
-        return colmap.import_colmap(path, images)
-    if fmt == "contextcapture":
-        return contextcapture.import_contextcapture(path, images)
-    if fmt == "metashape":
-        return metashape.import_metashape(path, images, crs=crs)
-    if fmt == "bundler":
-        return bundler.import_bundler(path, list_file, images)
-    return opensfm.import_opensfm(path, images, tracks=tracks)
+    return import_poses(path, fmt, images, list_file, tracks, crs)
 
 
 @click.group("poses")
@@ -111,24 +101,13 @@ def check_cmd(path: Path, fmt: str, cloud: Path | None, images: Path | None,
     """Reprojection statistics per image, to see whether poses are right before fusing."""
     from ..poses import check
 
-    if fmt == "cameras":
-        if cloud is None:
-            raise InputError("cameras.json holds no observations", path=path,
-                             fix="give --cloud, or check the suite's model with --format")
-        from ..cloud import read_cloud
-
-        cams = read_cameras(path)
-        c = read_cloud(cloud)
-        with progress_bar("checking") as cb:
-            rows = check.check_cloud(cams, c.xyz - cams.offset, progress=cb)
-        errors = None
-    else:
-        model = _import(path, fmt, images, list_file, tracks, None)
-        with progress_bar("checking") as cb:
-            rows = check.check_model(model, progress=cb)
-        errors = check.reprojection_errors(model)
-    fields = ["id", "observations", "median_px", "mean_px", "rms_px", "p90_px", "max_px",
-              "behind", "in_frame"]
+    if fmt == "cameras" and cloud is None:
+        raise InputError("cameras.json holds no observations", path=path,
+                         fix="give --cloud, or check the suite's model with --format")
+    with progress_bar("checking") as cb:
+        rows, errors = check.check_poses(path, fmt, cloud=cloud, images=images,
+                                         list_file=list_file, tracks=tracks, progress=cb)
+    fields = list(check.FIELDS)
     click.echo("  ".join(f"{f:>12}" for f in fields))
     for r in rows:
         click.echo("  ".join(f"{getattr(r, f):>12.3f}" if isinstance(getattr(r, f), float)
@@ -137,11 +116,7 @@ def check_cmd(path: Path, fmt: str, cloud: Path | None, images: Path | None,
     click.echo("overall: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) and k.endswith("px")
                                        else f"{k} {int(v)}" for k, v in s.items()))
     if csv_out is not None:
-        with atomic_path(csv_out) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
-            w = csv.writer(f)
-            w.writerow(fields)
-            for r in rows:
-                w.writerow([getattr(r, k) for k in fields])
+        check.write_table(csv_out, rows)
 
 
 @poses.command("thermal")
@@ -240,22 +215,13 @@ def georef_cmd(cameras: Path, gps_from: Path | None, gcp: Path | None, crs: str 
                residuals: Path | None) -> None:
     """Move poses (and a cloud) into a projected CRS by a robust similarity."""
     from ..poses import georef
-    from ..poses.exif import read_exif
 
     cams = read_cameras(cameras)
-    if gcp is not None:
-        if crs is None:
-            raise InputError("control points need --crs", fix="give e.g. --crs EPSG:25832")
-        g = georef.georef_from_gcps(gcp, crs, threshold, cams)
-    else:
-        gps = {}
-        for im in cams.images:
-            p = (gps_from / Path(im.path).name) if gps_from is not None else cams.image_path(im)
-            if p.exists():
-                e = read_exif(p)
-                if e.lat is not None and e.lon is not None:
-                    gps[im.id] = (e.lat, e.lon, e.alt or 0.0)
-        g = georef.georef_from_gps(cams, gps, crs, threshold)
+    if gcp is not None and crs is None:
+        raise InputError("control points need --crs", fix="give e.g. --crs EPSG:25832")
+    if cloud is not None and cloud_out is None:
+        raise InputError("--cloud needs --cloud-out", fix="say where to write the cloud")
+    g = georef.georeference(cams, gps_from=gps_from, gcp=gcp, crs=crs, threshold=threshold)
     moved = georef.apply_to_cameras(cams, g)
     write_cameras(out, moved)
     outliers = [n for n, i in zip(g.names, g.inliers, strict=True) if not i]
@@ -263,24 +229,10 @@ def georef_cmd(cameras: Path, gps_from: Path | None, gcp: Path | None, crs: str 
                f"{int(g.inliers.sum())} of {len(g.names)} (outliers: "
                f"{', '.join(outliers) or 'none'})")
     if residuals is not None:
-        with atomic_path(residuals) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
-            w = csv.DictWriter(f, fieldnames=["name", "dx", "dy", "dz", "distance", "inlier"])
-            w.writeheader()
-            w.writerows(g.table())
-    if cloud is not None:
-        if cloud_out is None:
-            raise InputError("--cloud needs --cloud-out", fix="say where to write the cloud")
-        from ..cloud import read_cloud, write_cloud
-
-        c = read_cloud(cloud)
-        c.xyz = georef.apply_to_points(c.xyz, g)
-        if c.las is not None:  # the source offsets would overflow LAS integers in the CRS
-            c.las.header.offsets = np.floor(c.xyz.min(axis=0))
-        c.crs = g.crs
-        write_cloud(cloud_out, c, summary={"georef": json.loads(json.dumps(
-            {"crs": moved.crs, "scale": g.transform.scale, "R": g.transform.R.tolist(),
-             "t": np.asarray(g.transform.t).tolist()}))})
-        click.echo(f"{cloud_out}: {len(c.xyz)} points")
+        georef.write_residuals(residuals, g)
+    if cloud is not None and cloud_out is not None:
+        n = georef.move_cloud(cloud, cloud_out, g, moved.crs)
+        click.echo(f"{cloud_out}: {n} points")
 
 
 commands = [poses, sfm_cmd, georef_cmd]

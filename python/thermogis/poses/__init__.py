@@ -6,6 +6,7 @@ conversions themselves live in :mod:`thermogis.camera.conventions`).
 
 from __future__ import annotations
 
+from .importers import FORMATS, import_poses
 from .model import PoseModel
 
-__all__ = ["PoseModel"]
+__all__ = ["FORMATS", "PoseModel", "import_poses"]

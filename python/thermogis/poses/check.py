@@ -8,12 +8,14 @@ points that land in front of each camera and inside its frame is reported instea
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..camera import project
 from ..cameras import CameraSet
+from ..errors import InputError
 from ..progress import ProgressCallback, report
 from .model import PoseModel
 
@@ -98,3 +100,49 @@ def summary(checks: list[ImageCheck], errors: np.ndarray | None = None) -> dict[
             d.update(median_px=float(np.median(ok)), mean_px=float(ok.mean()),
                      rms_px=float(np.sqrt((ok ** 2).mean())))
     return d
+
+
+# ------------------------------------------------------------ the check step (CLI and QGIS)
+
+FIELDS = ("id", "observations", "median_px", "mean_px", "rms_px", "p90_px", "max_px", "behind",
+          "in_frame")
+
+
+def check_poses(path: str | os.PathLike[str], format: str = "cameras",  # noqa: A002
+                *, cloud: str | os.PathLike[str] | None = None,
+                images: str | os.PathLike[str] | None = None,
+                list_file: str | os.PathLike[str] | None = None,
+                tracks: str | os.PathLike[str] | None = None,
+                progress: ProgressCallback | None = None
+                ) -> tuple[list[ImageCheck], np.ndarray | None]:
+    """Check a cameras.json against a cloud (``format="cameras"``) or a suite's model.
+
+    Returns the per-image rows and, for a suite's model, every observation's error (px).
+    """
+    if format == "cameras":
+        if cloud is None:
+            raise InputError("cameras.json holds no observations", path=path,
+                             fix="give a cloud, or check the suite's model with its format")
+        from ..cameras import read_cameras
+        from ..cloud import read_cloud
+
+        cams = read_cameras(path)
+        c = read_cloud(cloud)
+        return check_cloud(cams, c.xyz - cams.offset, progress=progress), None
+    from .importers import import_poses
+
+    model = import_poses(path, format, images, list_file, tracks, None)
+    return check_model(model, progress=progress), reprojection_errors(model)
+
+
+def write_table(path: str | os.PathLike[str], rows: list[ImageCheck]) -> None:
+    """The rows as CSV (columns :data:`FIELDS`), atomically."""
+    import csv
+
+    from ..atomic import atomic_path
+
+    with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(FIELDS)
+        for r in rows:
+            w.writerow([getattr(r, k) for k in FIELDS])

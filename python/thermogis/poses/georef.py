@@ -295,3 +295,67 @@ def apply_to_cameras(cameras: CameraSet, result: GeorefResult) -> CameraSet:
 def apply_to_points(points: np.ndarray, result: GeorefResult) -> np.ndarray:
     """Model points (N, 3) to full CRS coordinates (a :class:`thermogis.cloud.Cloud`'s xyz)."""
     return result.transform.apply(points)
+
+
+# ------------------------------------------------------------ the georef step (CLI and QGIS)
+
+RESIDUAL_FIELDS = ("name", "dx", "dy", "dz", "distance", "inlier")
+
+
+def gps_of_images(cameras: CameraSet, gps_from: str | os.PathLike[str] | None = None
+                  ) -> dict[str, tuple[float, float, float]]:
+    """EXIF GPS (lat, lon, height) of each image that has it, by image id.
+
+    The images are looked up by file name in ``gps_from`` when given, else at their own paths.
+    """
+    from .exif import read_exif
+
+    gps: dict[str, tuple[float, float, float]] = {}
+    for im in cameras.images:
+        p = (Path(gps_from) / Path(im.path).name) if gps_from is not None \
+            else cameras.image_path(im)
+        if p.exists():
+            e = read_exif(p)
+            if e.lat is not None and e.lon is not None:
+                gps[im.id] = (e.lat, e.lon, e.alt or 0.0)
+    return gps
+
+
+def georeference(cameras: CameraSet, *, gps_from: str | os.PathLike[str] | None = None,
+                 gcp: str | os.PathLike[str] | None = None, crs: str | int | CRS | None = None,
+                 threshold: float | None = None) -> GeorefResult:
+    """Fit the cameras to control points (``gcp``, needs ``crs``) or to their images' GPS."""
+    if gcp is not None:
+        if crs is None:
+            raise InputError("control points need a CRS", path=gcp,
+                             fix="give the CRS of the control points, e.g. EPSG:25832")
+        return georef_from_gcps(gcp, crs, threshold, cameras)
+    return georef_from_gps(cameras, gps_of_images(cameras, gps_from), crs, threshold)
+
+
+def write_residuals(path: str | os.PathLike[str], result: GeorefResult) -> None:
+    """The residual table (:meth:`GeorefResult.table`) as CSV, atomically."""
+    from ..atomic import atomic_path
+
+    with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=list(RESIDUAL_FIELDS))
+        w.writeheader()
+        w.writerows(result.table())
+
+
+def move_cloud(cloud: str | os.PathLike[str], out: str | os.PathLike[str],
+               result: GeorefResult, cameras_crs: str) -> int:
+    """Write the model-frame ``cloud`` moved into the CRS to ``out``; the number of points."""
+    import json
+
+    from ..cloud import read_cloud, write_cloud
+
+    c = read_cloud(cloud)
+    c.xyz = apply_to_points(c.xyz, result)
+    if c.las is not None:  # the source offsets would overflow LAS integers in the CRS
+        c.las.header.offsets = np.floor(c.xyz.min(axis=0))
+    c.crs = result.crs
+    write_cloud(out, c, summary={"georef": json.loads(json.dumps(
+        {"crs": cameras_crs, "scale": result.transform.scale,
+         "R": result.transform.R.tolist(), "t": np.asarray(result.transform.t).tolist()}))})
+    return len(c.xyz)
