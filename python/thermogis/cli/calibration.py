@@ -6,7 +6,6 @@ from pathlib import Path
 
 import click
 
-from ..atomic import refuse_overwrite
 from .progressbar import progress_bar
 
 _board_options = [
@@ -56,26 +55,20 @@ def calibrate_cmd(images: Path, pattern: str, cols: int, rows: int, square: floa
                   quiet: bool) -> None:
     """Calibrate one camera's intrinsics and distortion from board images."""
     from ..calibration.boards import Board
-    from ..calibration.intrinsics import calibrate_folder
-    from ..calibration.posing import sensor_doc, write_json
-    from ..calibration.report import write_intrinsics_report
+    from ..calibration.steps import calibrate_camera
 
     board = Board(pattern, cols, rows, square)
     name = name or ("thermal" if thermal else "rgb")
     wh = _parse_size(size) if size else None
     with progress_bar("calibrating", quiet=quiet) as cb:
-        res = calibrate_folder(images, board, thermal=thermal, min_views=min_views,
-                               fix_k3=fix_k3, size=wh, progress=cb)
-    write_json(out, sensor_doc(name, res.sensor))
-    rep = write_intrinsics_report(report_dir or out.with_suffix(".report"), res,
-                                  thermal=bool(thermal))
-    if cameras is not None:
-        _update_cameras(cameras, {name: res.sensor}, [])
-    _echo_warnings(res.warnings)
+        res, written = calibrate_camera(images, board, out, name=name, thermal=thermal,
+                                        min_views=min_views, fix_k3=fix_k3, size=wh,
+                                        report_dir=report_dir, cameras=cameras, progress=cb)
+    _echo_warnings(written.warnings)
     s = res.sensor
     click.echo(f"{name}: {len(res.used)} of {len(res.views)} views, RMS {res.rms:.3f} px, "
                f"fx {s.fx:.1f} fy {s.fy:.1f} cx {s.cx:.1f} cy {s.cy:.1f} k1 {s.k1:.4f} "
-               f"→ {out} (report: {rep})")
+               f"→ {out} (report: {written.report})")
 
 
 def _parse_size(text: str) -> tuple[int, int]:
@@ -87,13 +80,6 @@ def _parse_size(text: str) -> tuple[int, int]:
         raise InputError(f"--size {text!r} is not WIDTHxHEIGHT",
                          fix="write e.g. 1280x720") from None
     return w, h
-
-
-def _update_cameras(path: Path, sensors: dict, rig: list) -> None:  # noqa: ANN001
-    from ..calibration.posing import update_cameras
-    from ..cameras import read_cameras, write_cameras
-
-    write_cameras(path, update_cameras(read_cameras(path), sensors=sensors, rig=rig))
 
 
 @click.command("calibrate-rig")
@@ -122,22 +108,16 @@ def calibrate_rig_cmd(rgb: Path, thermal: Path, pattern: str, cols: int, rows: i
                       report_dir: Path | None, cameras: Path | None, quiet: bool) -> None:
     """Calibrate the thermal ⇐ RGB pose of a dual camera from synchronized board pairs."""
     from ..calibration.boards import Board
-    from ..calibration.posing import read_sensor_file, write_json
-    from ..calibration.report import write_rig_report
-    from ..calibration.rig import calibrate_rig
+    from ..calibration.steps import calibrate_dual_camera
 
     board = Board(pattern, cols, rows, square)
-    rs = read_sensor_file(rgb_sensor)[1] if rgb_sensor else None
-    ts = read_sensor_file(thermal_sensor)[1] if thermal_sensor else None
     with progress_bar("calibrating rig", quiet=quiet) as cb:
-        res = calibrate_rig(rgb, thermal, board, rgb_sensor=rs, thermal_sensor=ts,
-                            rgb_name=rgb_name, thermal_name=thermal_name, min_pairs=min_pairs,
-                            progress=cb)
-    write_json(out, res.to_cameras_doc())
-    rep = write_rig_report(report_dir or out.with_suffix(".report"), res)
-    if cameras is not None:
-        _update_cameras(cameras, {rgb_name: res.rgb, thermal_name: res.thermal}, [res.rig])
-    _echo_warnings(res.warnings)
+        res, written = calibrate_dual_camera(
+            rgb, thermal, board, out, rgb_sensor=rgb_sensor, thermal_sensor=thermal_sensor,
+            rgb_name=rgb_name, thermal_name=thermal_name, min_pairs=min_pairs,
+            report_dir=report_dir, cameras=cameras, progress=cb)
+    _echo_warnings(written.warnings)
+    rep = written.report
     d = res.to_dict()
     click.echo(f"rig {thermal_name} ⇐ {rgb_name}: {len(res.used)} of {len(res.pairs)} pairs, "
                f"baseline {1000 * d['baseline_m']:.1f} mm, rotation {d['rotation_deg']:.3f}°; "
@@ -162,26 +142,12 @@ def calibrate_rig_cmd(rgb: Path, thermal: Path, pattern: str, cols: int, rows: i
 def register_images_cmd(rig_path: Path, rgb: Path, thermal: Path, out: Path, method: str,
                         distance: float | None, no_overlay: bool, quiet: bool) -> None:
     """Warp thermal images onto their RGB images: 4-band RGB+T TIFFs and overlays."""
-    import numpy as np
+    from ..calibration.steps import register_images
 
-    from ..calibration.posing import read_rig_file, the_rig
-    from ..calibration.register import register_pairs
-    from ..errors import FormatError
-
-    cams, reg = read_rig_file(rig_path)
-    rig = the_rig(cams, rig_path)
-    H = None
-    if method == "homography":
-        if "homography" not in reg:
-            raise FormatError("has no homography", path=rig_path, fix="use --method rig")
-        H = np.asarray(reg["homography"], dtype=np.float64)
-    refuse_overwrite(out, [rgb, thermal])
     with progress_bar("registering", quiet=quiet) as cb:
-        written, warnings = register_pairs(
-            [rgb] if rgb.is_file() else rgb, [thermal] if thermal.is_file() else thermal, out,
-            cams.sensors[rig.from_sensor], cams.sensors[rig.sensor],
-            rig=rig if H is None else None, distance=distance, homography=H,
-            write_overlay=not no_overlay, progress=cb)
+        written, warnings = register_images(rig_path, rgb, thermal, out, method=method,
+                                            distance=distance, overlay=not no_overlay,
+                                            progress=cb)
     _echo_warnings(warnings)
     click.echo(f"{len(written)} file(s) written to {out}")
 
