@@ -105,8 +105,9 @@ def check_cmd(path: Path, fmt: str, cloud: Path | None, images: Path | None,
         raise InputError("cameras.json holds no observations", path=path,
                          fix="give --cloud, or check the suite's model with --format")
     with progress_bar("checking") as cb:
-        rows, errors = check.check_poses(path, fmt, cloud=cloud, images=images,
-                                         list_file=list_file, tracks=tracks, progress=cb)
+        result = check.check_poses(path, fmt, cloud=cloud, images=images,
+                                   list_file=list_file, tracks=tracks, progress=cb)
+    rows, errors = result.rows, result.errors
     fields = list(check.FIELDS)
     click.echo("  ".join(f"{f:>12}" for f in fields))
     for r in rows:

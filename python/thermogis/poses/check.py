@@ -108,17 +108,26 @@ FIELDS = ("id", "observations", "median_px", "mean_px", "rms_px", "p90_px", "max
           "in_frame")
 
 
+@dataclass
+class PoseCheck:
+    """The cameras checked, one row per image, and (suite models) every observation's error."""
+
+    cameras: CameraSet
+    rows: list[ImageCheck]
+    errors: np.ndarray | None = None
+
+    def summary(self) -> dict[str, float]:
+        """:func:`summary` of the rows and errors."""
+        return summary(self.rows, self.errors)
+
+
 def check_poses(path: str | os.PathLike[str], format: str = "cameras",  # noqa: A002
                 *, cloud: str | os.PathLike[str] | None = None,
                 images: str | os.PathLike[str] | None = None,
                 list_file: str | os.PathLike[str] | None = None,
                 tracks: str | os.PathLike[str] | None = None,
-                progress: ProgressCallback | None = None
-                ) -> tuple[list[ImageCheck], np.ndarray | None]:
-    """Check a cameras.json against a cloud (``format="cameras"``) or a suite's model.
-
-    Returns the per-image rows and, for a suite's model, every observation's error (px).
-    """
+                progress: ProgressCallback | None = None) -> PoseCheck:
+    """Check a cameras.json against a cloud (``format="cameras"``) or a suite's model."""
     if format == "cameras":
         if cloud is None:
             raise InputError("cameras.json holds no observations", path=path,
@@ -128,11 +137,12 @@ def check_poses(path: str | os.PathLike[str], format: str = "cameras",  # noqa: 
 
         cams = read_cameras(path)
         c = read_cloud(cloud)
-        return check_cloud(cams, c.xyz - cams.offset, progress=progress), None
+        return PoseCheck(cams, check_cloud(cams, c.xyz - cams.offset, progress=progress))
     from .importers import import_poses
 
     model = import_poses(path, format, images, list_file, tracks, None)
-    return check_model(model, progress=progress), reprojection_errors(model)
+    return PoseCheck(model.cameras, check_model(model, progress=progress),
+                     reprojection_errors(model))
 
 
 def write_table(path: str | os.PathLike[str], rows: list[ImageCheck]) -> None:

@@ -135,3 +135,113 @@ def drop_from_auto_load(context: QgsProcessingContext, paths: list[Any]) -> None
     kept = {k: v for k, v in layers.items() if os.path.normpath(str(k)) not in wanted}
     if len(kept) != len(layers):
         context.setLayersToLoadOnCompletion(kept)
+
+
+# ------------------------------------------------------------------ camera positions (GeoPackage)
+
+CAMERA_LAYER = "cameras"
+
+
+def write_camera_positions(path: str, cameras: Any, values: dict[str, dict[str, Any]],
+                           context: QgsProcessingContext, style_field: str | None = None
+                           ) -> int:
+    """Write a cameras.json's camera centres as a PointZ GeoPackage layer ``cameras``.
+
+    Fields follow REFERENCE.md §4.9 (``image_index``, ``filename``, ``sensor``, ``datetime_utc``)
+    plus, per image id, the ``values`` the API computed (georef residuals, check statistics).
+    With ``style_field`` a graduated style on it is stored in the file as the default style.
+    Returns the number of points written.
+    """
+    from qgis.core import (
+        QgsCoordinateReferenceSystem,
+        QgsFeature,
+        QgsField,
+        QgsFields,
+        QgsGeometry,
+        QgsPoint,
+        QgsVectorFileWriter,
+        QgsVectorLayer,
+        QgsWkbTypes,
+    )
+    from qgis.PyQt.QtCore import QVariant
+
+    keys: list[str] = []
+    for row in values.values():
+        keys += [k for k in row if k not in keys]
+    fields = QgsFields()
+    for name, kind in [("image_index", QVariant.Int), ("filename", QVariant.String),
+                       ("sensor", QVariant.String), ("datetime_utc", QVariant.String)]:
+        fields.append(QgsField(name, kind))
+    for k in keys:
+        sample = next(r[k] for r in values.values() if k in r)
+        kind = QVariant.Bool if isinstance(sample, bool) else QVariant.Int \
+            if isinstance(sample, int) else QVariant.Double if isinstance(sample, float) \
+            else QVariant.String
+        fields.append(QgsField(k, kind))
+    crs = QgsCoordinateReferenceSystem(cameras.crs) if cameras.crs else \
+        QgsCoordinateReferenceSystem()
+    options = QgsVectorFileWriter.SaveVectorOptions()
+    options.driverName = "GPKG"
+    options.layerName = CAMERA_LAYER
+    writer = QgsVectorFileWriter.create(path, fields, QgsWkbTypes.PointZ, crs,
+                                        context.transformContext(), options)
+    if writer.hasError() != QgsVectorFileWriter.NoError:
+        raise OSError(f"cannot write {path}: {writer.errorMessage()}")
+    offset = [float(v) for v in cameras.offset]
+    n = 0
+    for i, im in enumerate(cameras.images):
+        c = [float(v) + o for v, o in zip(im.center, offset)]
+        f = QgsFeature(fields)
+        f.setGeometry(QgsGeometry(QgsPoint(c[0], c[1], c[2])))
+        row = values.get(im.id, {})
+        f.setAttributes([i, im.path, im.sensor, im.time or None]
+                        + [_plain(row.get(k)) for k in keys])
+        writer.addFeature(f)
+        n += 1
+    del writer  # closes the file
+    if style_field and style_field in keys:
+        layer = QgsVectorLayer(f"{path}|layername={CAMERA_LAYER}", CAMERA_LAYER, "ogr")
+        layer.setRenderer(graduated_renderer(layer, style_field))
+        layer.saveStyleToDatabase(CAMERA_LAYER, f"cameras coloured by {style_field}", True, "")
+    return n
+
+
+def _plain(v: Any) -> Any:
+    """A value a QGIS attribute takes (NaN → NULL, numpy scalars → Python)."""
+    if v is None:
+        return None
+    if hasattr(v, "item"):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def graduated_renderer(layer: Any, field: str, classes: int = 5) -> Any:
+    """Points coloured by ``field`` in quantile classes of the cold-to-warm ramp."""
+    from qgis.core import QgsGraduatedSymbolRenderer, QgsMarkerSymbol
+
+    symbol = QgsMarkerSymbol.createSimple({"name": "circle", "size": "2.6",
+                                           "outline_color": "#263238"})
+    renderer = QgsGraduatedSymbolRenderer(field)
+    renderer.setSourceSymbol(symbol)
+    renderer.setSourceColorRamp(thermal_ramp())
+    renderer.updateClasses(layer, QgsGraduatedSymbolRenderer.Quantile, classes)
+    return renderer
+
+
+def add_vector(context: QgsProcessingContext, feedback: QgsProcessingFeedback | None,
+               path: str, name: str, layer_name: str = CAMERA_LAYER) -> Any:
+    """Add a GeoPackage layer (its stored default style applies) to the context's project."""
+    from qgis.core import QgsVectorLayer
+
+    project = context.project()
+    if project is None or not path:
+        return None
+    layer = QgsVectorLayer(f"{path}|layername={layer_name}", name, "ogr")
+    if not layer.isValid():
+        if feedback is not None:
+            feedback.reportError(f"QGIS could not open {path}", False)
+        return None
+    project.addMapLayer(layer)
+    return layer
