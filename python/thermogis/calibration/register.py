@@ -25,6 +25,7 @@ from ..cameras import RigEntry, Sensor
 from ..errors import InputError
 from ..progress import ProgressCallback, report
 from .boards import list_images, to_8bit
+from .opencv import undistort_points
 from .rig import apply_homography, pair_images
 
 METHODS = ("rig", "homography")
@@ -36,7 +37,7 @@ def _rgb_rays(rgb: Sensor) -> np.ndarray:
                          np.arange(rgb.height, dtype=np.float64))
     pts = np.column_stack([uu.ravel(), vv.ravel()]).reshape(-1, 1, 2)
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-10)
-    return cv2.undistortPoints(pts, rgb.K, rgb.dist, R=None, P=None, criteria=crit).reshape(-1, 2)
+    return undistort_points(pts, rgb.K, rgb.dist, None, crit).reshape(-1, 2)
 
 
 def _field_radius(sensor: Sensor) -> float:
@@ -47,8 +48,8 @@ def _field_radius(sensor: Sensor) -> float:
     v = np.concatenate([np.full(33, -0.5), np.linspace(-0.5, h - 0.5, 33),
                         np.full(33, h - 0.5), np.linspace(-0.5, h - 0.5, 33)])
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-12)
-    xy = cv2.undistortPoints(np.column_stack([u, v]).reshape(-1, 1, 2), sensor.K, sensor.dist,
-                             R=None, P=None, criteria=crit).reshape(-1, 2)
+    xy = undistort_points(np.column_stack([u, v]).reshape(-1, 1, 2), sensor.K, sensor.dist,
+                          None, crit).reshape(-1, 2)
     return float(np.sqrt((xy ** 2).sum(axis=1)).max())
 
 

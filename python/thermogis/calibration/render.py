@@ -17,6 +17,7 @@ import numpy as np
 
 from ..cameras import Sensor
 from .boards import Board
+from .opencv import undistort_points
 
 
 @dataclass
@@ -37,8 +38,7 @@ class BoardRenderer:
         uu, vv = np.meshgrid(u, v)
         pts = np.column_stack([uu.ravel(), vv.ravel()]).reshape(-1, 1, 2)
         crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10)
-        xy = cv2.undistortPoints(pts, self.sensor.K, self.sensor.dist, R=None, P=None,
-                                 criteria=crit)
+        xy = undistort_points(pts, self.sensor.K, self.sensor.dist, None, crit)
         self._rays = xy.reshape(-1, 2)
 
     def reflectance(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:

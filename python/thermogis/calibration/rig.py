@@ -35,6 +35,7 @@ from .intrinsics import (
     detect_views,
     view_errors,
 )
+from .opencv import undistort_points
 
 # File-name endings that mark the band of a dual camera's image (DJI _T/_W/_V/_Z, FLIR Duo _R,
 # generic rgb/thermal/ir/visible), removed to pair images by name.
@@ -176,8 +177,8 @@ def align_order(rgb_pts: np.ndarray, th_pts: np.ndarray, board: Board) -> np.nda
 def undistorted_pixels(pts: np.ndarray, sensor: Sensor) -> np.ndarray:
     """Pixels (N, 2) with the lens distortion removed (same camera matrix)."""
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-12)
-    out = cv2.undistortPoints(pts.reshape(-1, 1, 2).astype(np.float64), sensor.K, sensor.dist,
-                              R=None, P=sensor.K, criteria=crit)
+    out = undistort_points(pts.reshape(-1, 1, 2).astype(np.float64), sensor.K, sensor.dist,
+                           sensor.K, crit)
     return out.reshape(-1, 2)
 
 

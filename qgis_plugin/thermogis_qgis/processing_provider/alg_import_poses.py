@@ -18,19 +18,12 @@ from qgis.core import (
 from . import compat, guard
 from .base import ThermogisAlgorithm
 
-# format -> (module of thermogis.poses, its importer)
-FORMATS = {
-    "colmap": ("colmap", "import_colmap"),
-    "contextcapture": ("contextcapture", "import_contextcapture"),
-    "metashape": ("metashape", "import_metashape"),
-    "bundler": ("bundler", "import_bundler"),
-    "opensfm": ("opensfm", "import_opensfm"),
-}
-NAMES = tuple(FORMATS)
+# The suites of thermogis.poses.importers.FORMATS, in this order (the enum stores indices).
+NAMES = ("colmap", "contextcapture", "metashape", "bundler", "opensfm")
 
 
 class Algorithm(ThermogisAlgorithm):
-    """thermogis.poses.<suite>.import_<suite> + thermogis.cameras.write_cameras."""
+    """thermogis.poses.import_poses + thermogis.cameras.write_cameras."""
 
     NAME = "importposes"
     DISPLAY_NAME = "Import camera poses"
@@ -82,19 +75,12 @@ class Algorithm(ThermogisAlgorithm):
                  feedback: QgsProcessingFeedback) -> dict[str, Any]:
         """Import with the suite's reader, then write cameras.json."""
         fmt = NAMES[self.parameterAsEnum(parameters, self.FORMAT, context)]
-        module, function = FORMATS[fmt]
-        importer = getattr(guard.thermogis(f"poses.{module}"), function)
         path = self.parameterAsFile(parameters, self.INPUT, context)
-        images = self.parameterAsFile(parameters, self.IMAGES, context) or None
         out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
-        if fmt == "metashape":
-            crs = self.parameterAsCrs(parameters, self.CRS, context)
-            crs_text = (crs.authid() or crs.toWkt()) if crs.isValid() else None
-            model = importer(path, images, crs=crs_text)
-        elif fmt == "bundler":
-            model = importer(path, None, images)
-        else:
-            model = importer(path, images)
+        crs = self.parameterAsCrs(parameters, self.CRS, context)
+        model = guard.thermogis("poses.importers").import_poses(
+            path, fmt, self.parameterAsFile(parameters, self.IMAGES, context) or None,
+            crs=(crs.authid() or crs.toWkt()) if crs.isValid() else None)
         guard.thermogis("poses.model").relative_to_json(model.cameras, out)
         guard.thermogis("cameras").write_cameras(out, model.cameras)
         feedback.pushInfo(f"{out}: {len(model.cameras.images)} posed images, "

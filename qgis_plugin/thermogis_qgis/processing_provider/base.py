@@ -133,6 +133,17 @@ class ThermogisAlgorithm(QgsProcessingAlgorithm):
         return self.parameterAsDouble(parameters, name, context)
 
     @staticmethod
+    def warn(feedback: QgsProcessingFeedback | None, messages: list[str]) -> None:
+        """Show warnings the API returned (not raised) in the Processing log."""
+        if feedback is None:
+            return
+        for text in messages:
+            if hasattr(feedback, "pushWarning"):
+                feedback.pushWarning(text)
+            else:
+                feedback.reportError(text, False)
+
+    @staticmethod
     def progress(feedback: QgsProcessingFeedback | None) -> Callable[[float, str], bool]:
         """The API's progress callback, feeding ``feedback`` and polling its cancel flag."""
         last = {"message": None}

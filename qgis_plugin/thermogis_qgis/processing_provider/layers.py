@@ -190,7 +190,7 @@ def write_camera_positions(path: str, cameras: Any, values: dict[str, dict[str, 
     offset = [float(v) for v in cameras.offset]
     n = 0
     for i, im in enumerate(cameras.images):
-        c = [float(v) + o for v, o in zip(im.center, offset)]
+        c = [float(v) + o for v, o in zip(im.center, offset, strict=True)]
         f = QgsFeature(fields)
         f.setGeometry(QgsGeometry(QgsPoint(c[0], c[1], c[2])))
         row = values.get(im.id, {})

@@ -18,7 +18,13 @@ from .base import ICON
 ALGORITHMS = (
     "alg_demo_survey",
     "alg_convert_thermal",
+    "alg_calibrate",
+    "alg_calibrate_rig",
+    "alg_register_images",
+    "alg_sfm",
     "alg_import_poses",
+    "alg_georef",
+    "alg_check_poses",
     "alg_fuse",
     "alg_export_ept",
     "alg_cloud_info",

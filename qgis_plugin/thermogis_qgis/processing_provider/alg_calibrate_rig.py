@@ -1,0 +1,130 @@
+"""Calibrate the rig: the thermal ⇐ RGB pose of a dual camera from paired board images."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from qgis.core import (
+    QgsProcessingContext,
+    QgsProcessingFeedback,
+    QgsProcessingOutputFolder,
+    QgsProcessingOutputNumber,
+    QgsProcessingParameterFile,
+    QgsProcessingParameterFileDestination,
+    QgsProcessingParameterNumber,
+    QgsProcessingParameterString,
+)
+
+from . import board, compat, guard
+from .base import ThermogisAlgorithm
+
+
+class Algorithm(ThermogisAlgorithm):
+    """thermogis.calibration.steps.calibrate_dual_camera."""
+
+    NAME = "calibraterig"
+    DISPLAY_NAME = "Calibrate a dual camera (rig)"
+    GROUP_ID = "calibration"
+    HELP = (
+        "Estimates the pose of the thermal camera relative to the RGB camera of a dual camera "
+        "(x_thermal = R · x_rgb + t) from synchronized pairs of board images, and the board-"
+        "distance homography as an alternative. Writes rig.json (both sensors, the rig and the "
+        "homography) and a report folder; reports the registration error of both.<br><br>"
+        "<b>RGB / thermal board images</b>: two folders; pairs match by name (equal names, or "
+        "0001_W.jpg / 0001_T.jpg style suffixes).<br>" + board.HELP + "<br>"
+        "<b>RGB / thermal sensor</b>: sensor.json files from 'Calibrate a camera'; when empty the "
+        "camera is calibrated from its folder first.<br>"
+        "<b>cameras.json to update</b>: optional; sensors and rig are written into it in place."
+    )
+
+    RGB = "RGB"
+    THERMAL = "THERMAL"
+    RGB_SENSOR = "RGB_SENSOR"
+    THERMAL_SENSOR = "THERMAL_SENSOR"
+    RGB_NAME = "RGB_NAME"
+    THERMAL_NAME = "THERMAL_NAME"
+    MIN_PAIRS = "MIN_PAIRS"
+    CAMERAS = "CAMERAS"
+    OUTPUT = "OUTPUT"
+    REPORT = "REPORT"
+    PAIRS_USED = "PAIRS_USED"
+    RIG_RMS = "RIG_RMS"
+    HOMOGRAPHY_RMS = "HOMOGRAPHY_RMS"
+    BASELINE_MM = "BASELINE_MM"
+    ROTATION_DEG = "ROTATION_DEG"
+
+    def initAlgorithm(self, config: dict[str, Any] | None = None) -> None:  # noqa: N802
+        """Declare the parameters and outputs."""
+        self.addParameter(QgsProcessingParameterFile(
+            self.RGB, "RGB board images (folder)", behavior=compat.FILE_FOLDER))
+        self.addParameter(QgsProcessingParameterFile(
+            self.THERMAL, "Thermal board images (folder)", behavior=compat.FILE_FOLDER))
+        board.add_parameters(self)
+        for name, label in [(self.RGB_SENSOR, "RGB sensor (sensor.json; empty = calibrate)"),
+                            (self.THERMAL_SENSOR,
+                             "Thermal sensor (sensor.json; empty = calibrate)"),
+                            (self.CAMERAS, "cameras.json to update (optional)")]:
+            self.addParameter(QgsProcessingParameterFile(
+                name, label, behavior=compat.FILE_FILE, fileFilter="JSON (*.json)",
+                optional=True))
+        self.addParameter(QgsProcessingParameterString(
+            self.RGB_NAME, "RGB sensor name", defaultValue="rgb"))
+        self.addParameter(QgsProcessingParameterString(
+            self.THERMAL_NAME, "Thermal sensor name", defaultValue="thermal"))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.MIN_PAIRS, "Fewest usable pairs", type=compat.NUMBER_INTEGER, defaultValue=3,
+            minValue=1))
+        self.addParameter(QgsProcessingParameterFileDestination(
+            self.OUTPUT, "Rig (rig.json)", fileFilter="JSON (*.json)"))
+        self.addOutput(QgsProcessingOutputFolder(self.REPORT, "Report folder"))
+        self.addOutput(QgsProcessingOutputNumber(self.PAIRS_USED, "Pairs used"))
+        self.addOutput(QgsProcessingOutputNumber(self.RIG_RMS,
+                                                 "Registration error through the rig (px)"))
+        self.addOutput(QgsProcessingOutputNumber(self.HOMOGRAPHY_RMS,
+                                                 "Registration error of the homography (px)"))
+        self.addOutput(QgsProcessingOutputNumber(self.BASELINE_MM, "Baseline (mm)"))
+        self.addOutput(QgsProcessingOutputNumber(self.ROTATION_DEG, "Rotation (degrees)"))
+
+    def check_values(self, parameters: dict[str, Any], context: QgsProcessingContext) -> str | None:
+        """Both folders and every given file must exist."""
+        for name, what in [(self.RGB, "RGB board image folder"),
+                           (self.THERMAL, "thermal board image folder")]:
+            path = self.parameterAsFile(parameters, name, context)
+            if not path or not os.path.isdir(path):
+                return f"Calibrate rig: the {what} '{path}' does not exist — choose a folder"
+        for name in (self.RGB_SENSOR, self.THERMAL_SENSOR, self.CAMERAS):
+            path = self.parameterAsFile(parameters, name, context)
+            if path and not os.path.isfile(path):
+                return f"Calibrate rig: '{path}' does not exist — leave it empty or choose " \
+                       "an existing file"
+        return None
+
+    def run_step(self, parameters: dict[str, Any], context: QgsProcessingContext,
+                 feedback: QgsProcessingFeedback) -> dict[str, Any]:
+        """Call calibrate_dual_camera."""
+        out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
+        res, written = guard.thermogis("calibration.steps").calibrate_dual_camera(
+            self.parameterAsFile(parameters, self.RGB, context),
+            self.parameterAsFile(parameters, self.THERMAL, context),
+            board.board(self, parameters, context), out,
+            rgb_sensor=self.parameterAsFile(parameters, self.RGB_SENSOR, context) or None,
+            thermal_sensor=self.parameterAsFile(parameters, self.THERMAL_SENSOR, context)
+            or None,
+            rgb_name=self.parameterAsString(parameters, self.RGB_NAME, context) or "rgb",
+            thermal_name=self.parameterAsString(parameters, self.THERMAL_NAME, context)
+            or "thermal",
+            min_pairs=self.parameterAsInt(parameters, self.MIN_PAIRS, context),
+            cameras=self.parameterAsFile(parameters, self.CAMERAS, context) or None,
+            progress=self.progress(feedback))
+        self.warn(feedback, written.warnings)
+        d = res.to_dict()
+        feedback.pushInfo(f"{len(res.used)} of {len(res.pairs)} pairs, baseline "
+                          f"{1000 * d['baseline_m']:.1f} mm, rotation {d['rotation_deg']:.3f}°; "
+                          f"registration error {res.rig_rms:.3f} px (rig), "
+                          f"{res.homography_rms:.3f} px (homography) → {out}")
+        return {self.OUTPUT: out, self.REPORT: str(written.report),
+                self.PAIRS_USED: len(res.used), self.RIG_RMS: float(res.rig_rms),
+                self.HOMOGRAPHY_RMS: float(res.homography_rms),
+                self.BASELINE_MM: 1000.0 * float(d["baseline_m"]),
+                self.ROTATION_DEG: float(d["rotation_deg"])}
