@@ -19,8 +19,12 @@ from qgis.core import QgsProcessingException  # noqa: E402
 
 from conftest import run_alg  # noqa: E402
 from thermogis.calibration.boards import Board  # noqa: E402
-from thermogis.calibration.posing import read_rig_file, read_sensor_file, sensor_doc  # noqa: E402
-from thermogis.calibration.posing import write_json  # noqa: E402
+from thermogis.calibration.posing import (  # noqa: E402
+    read_rig_file,
+    read_sensor_file,
+    sensor_doc,
+    write_json,  # noqa: E402
+)
 from thermogis.calibration.render import (  # noqa: E402
     BoardRenderer,
     board_views,

@@ -48,3 +48,23 @@ def test_demo_survey_then_fuse(quick_survey, tmp_path, project):
     assert layer.pointCount() == n
     assert isinstance(layer.renderer(), QgsPointCloudAttributeByRampRenderer)
     assert "SAV" in feedback.textLog()
+
+
+def test_demo_survey_then_check_poses(quick_survey, tmp_path, project):
+    """The simulator's true poses see the simulated cloud: every image looks at the district."""
+    from thermogis.cameras import read_cameras
+
+    results, _ = run_alg("thermogis:demosurvey", {"STYLE": 0, "LOAD": False,
+                                                  "OUTPUT": str(tmp_path / "survey")})
+    check, _ = run_alg("thermogis:checkposes", {
+        "INPUT": results["CAMERAS"], "CLOUD": results["CLOUD"],
+        "POSITIONS": str(tmp_path / "cameras.gpkg")})
+    cams = read_cameras(results["CAMERAS"])
+    assert check["CHECKED"] == len(cams.images) > 0
+    assert 0.0 < check["MIN_IN_FRAME"] <= 1.0
+    (layer,) = project.mapLayersByName("checked cameras")
+    assert layer.crs().authid() == "EPSG:25832" and layer.featureCount() == len(cams.images)
+    assert layer.renderer().classAttribute() == "in_frame"
+    heights = [f.geometry().constGet().z() for f in layer.getFeatures()]
+    centres = [im.center + cams.offset for im in cams.images]
+    assert sorted(heights) == pytest.approx(sorted(c[2] for c in centres), abs=1e-6)

@@ -28,7 +28,9 @@ from thermogis_qgis.processing_provider import base  # noqa: E402
 import conftest  # noqa: E402
 from conftest import run_alg  # noqa: E402
 
-ALGORITHMS = {"thermogis:demosurvey", "thermogis:convertthermal", "thermogis:importposes",
+ALGORITHMS = {"thermogis:demosurvey", "thermogis:convertthermal", "thermogis:calibrate",
+              "thermogis:calibraterig", "thermogis:registerimages", "thermogis:sfm",
+              "thermogis:importposes", "thermogis:georef", "thermogis:checkposes",
               "thermogis:fuse",
               "thermogis:exportept",
               "thermogis:cloudinfo"}
@@ -235,6 +237,9 @@ def test_missing_package_is_explained(tmp_path, monkeypatch):
                                  "OUTPUT": str(tmp_path / "ept")}),
         ("thermogis:cloudinfo", {"INPUT": str(tmp_path / "fused.laz")}),
         ("thermogis:demosurvey", {"OUTPUT": str(tmp_path / "survey")}),
+        ("thermogis:calibrate", {"IMAGES": str(tmp_path), "OUTPUT": str(tmp_path / "s.json")}),
+        ("thermogis:sfm", {"IMAGES": str(tmp_path), "OUTPUT": str(tmp_path / "sfm")}),
+        ("thermogis:checkposes", {"INPUT": str(tmp_path / "fused.laz"), "FORMAT": 5}),
     ]:
         with pytest.raises(QgsProcessingException,
                            match="thermogis is not installed .* --system-site-packages"):
