@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import pytest
@@ -48,6 +49,17 @@ def test_demo_survey_then_fuse(quick_survey, tmp_path, project):
     assert layer.pointCount() == n
     assert isinstance(layer.renderer(), QgsPointCloudAttributeByRampRenderer)
     assert "SAV" in feedback.textLog()
+
+    # … → evaluate, against the simulation's truth
+    ev, _ = run_alg("thermogis:evaluate", {"INPUT": str(tmp_path / "fused.laz"),
+                                           "TRUTH": str(tmp_path / "survey"),
+                                           "OUTPUT": str(tmp_path / "evaluation")})
+    assert ev["POINTS"] == n
+    assert ev["SAV"] == pytest.approx(fused["SAV"], rel=1e-4)  # the same SAV as fuse reports
+    assert 0.0 < ev["RMSE"] < 3.0 and abs(ev["BIAS"]) < ev["RMSE"] + 1e-9
+    report = json.loads((tmp_path / "evaluation" / "report.json").read_text())
+    assert report["groups"]["all buildings with surroundings"]["sav"] == pytest.approx(ev["SAV"])
+    assert (tmp_path / "evaluation" / "report.md").is_file()
 
 
 def test_demo_survey_then_check_poses(quick_survey, tmp_path, project):

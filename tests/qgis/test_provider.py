@@ -31,7 +31,7 @@ from conftest import run_alg  # noqa: E402
 ALGORITHMS = {"thermogis:demosurvey", "thermogis:convertthermal", "thermogis:calibrate",
               "thermogis:calibraterig", "thermogis:registerimages", "thermogis:sfm",
               "thermogis:importposes", "thermogis:georef", "thermogis:checkposes",
-              "thermogis:fuse",
+              "thermogis:fuse", "thermogis:evaluate", "thermogis:study",
               "thermogis:exportept",
               "thermogis:cloudinfo"}
 

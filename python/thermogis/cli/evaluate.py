@@ -34,17 +34,13 @@ def evaluate_command(fused: Path, groups_field: str | None, truth: str | None, o
 
 
 def _thresholds(text: str) -> tuple[float | None, ...]:
-    out: list[float | None] = []
-    for part in text.split(","):
-        p = part.strip().lower()
-        if p in ("none", "off"):
-            out.append(None)
-            continue
-        try:
-            out.append(float(p))
-        except ValueError:
-            raise click.BadParameter(f"{part!r} is not a number of metres or 'none'") from None
-    return tuple(out)
+    from ..errors import InputError
+    from ..study.experiments import parse_thresholds
+
+    try:
+        return parse_thresholds(text)
+    except InputError as e:
+        raise click.BadParameter(e.what) from None
 
 
 @click.command("study")

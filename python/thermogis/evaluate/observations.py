@@ -20,7 +20,7 @@ from scipy.spatial import cKDTree
 
 from ..cameras import CameraSet
 from ..cloud import Cloud
-from ..fusion import _load, _selected_images
+from ..fusion import DEFAULT_SPLAT_SCALE, _load, _selected_images
 from ..progress import ProgressCallback, report
 from ..reference import _bilinear, _depth_map, _project, spacing_normals
 
@@ -66,7 +66,7 @@ def observe(cloud: Cloud, cameras: CameraSet, progress: ProgressCallback | None 
         front = z > 1e-9
         inside = front & (u >= -0.5) & (v >= -0.5) & (u < s.width - 0.5) & (v < s.height - 0.5)
         idx = np.nonzero(inside)[0]
-        depth = _depth_map(s, u, v, z, spacing, front)
+        depth = _depth_map(s, im.R, u, v, z, spacing, normals, front, DEFAULT_SPLAT_SCALE)
         zb = depth[np.floor(v[idx] + 0.5).astype(int), np.floor(u[idx] + 0.5).astype(int)]
         behind = np.maximum(z[idx] - zb, 0) * np.sqrt(1 + x[idx] ** 2 + y[idx] ** 2)
         val = _bilinear(img, u[idx], v[idx]).astype(np.float64)

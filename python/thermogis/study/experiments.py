@@ -108,3 +108,21 @@ def parse_experiment(text: str) -> Experiment:
         raise InputError(f"bad experiment {text!r}", fix="style campus|city, pattern grid|y")
     name = f"{style} {angle:g}° {pattern} {alt:g} m ({front:g}/{side:g})"
     return Experiment(name, style, angle, pattern, alt, front, side)
+
+
+def parse_thresholds(text: str) -> tuple[float | None, ...]:
+    """Comma-separated distance thresholds in metres; ``none``/``off`` = no threshold."""
+    from ..errors import InputError
+
+    out: list[float | None] = []
+    for part in text.split(","):
+        p = part.strip().lower()
+        if p in ("none", "off"):
+            out.append(None)
+            continue
+        try:
+            out.append(float(p))
+        except ValueError:
+            raise InputError(f"{part!r} is not a number of metres or 'none'",
+                             fix="write e.g. 0.1,0.3,none") from None
+    return tuple(out)

@@ -26,6 +26,8 @@ ALGORITHMS = (
     "alg_georef",
     "alg_check_poses",
     "alg_fuse",
+    "alg_evaluate",
+    "alg_study",
     "alg_export_ept",
     "alg_cloud_info",
 )

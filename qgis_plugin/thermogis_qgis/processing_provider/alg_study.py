@@ -1,0 +1,114 @@
+"""Flight-plan study: the seed's experiments on simulated districts, compared with the truth."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from typing import Any
+
+from qgis.core import (
+    QgsProcessingContext,
+    QgsProcessingFeedback,
+    QgsProcessingOutputFile,
+    QgsProcessingOutputNumber,
+    QgsProcessingOutputString,
+    QgsProcessingParameterBoolean,
+    QgsProcessingParameterFolderDestination,
+    QgsProcessingParameterNumber,
+    QgsProcessingParameterString,
+)
+
+from . import compat, guard
+from .base import ThermogisAlgorithm
+
+
+class Algorithm(ThermogisAlgorithm):
+    """thermogis.study.run_study."""
+
+    NAME = "study"
+    DISPLAY_NAME = "Flight-plan study (simulated)"
+    GROUP_ID = "evaluation"
+    HELP = (
+        "Simulates a survey per flight configuration, fuses it, and compares the "
+        "configurations: SAV and EMD over a sweep of distance thresholds, errors against the "
+        "true temperatures, coverage and flight time, and a recommendation per district. "
+        "Writes report.md, report.json, the figures and (kept) the surveys.<br><br>"
+        "<b>Experiments</b>: empty = the seed's five (campus 45°/30° grid and Y at 35/60 m, city "
+        "45° grid 60 m); else one per line (or separated by ';'), "
+        "STYLE:ANGLE:PATTERN:ALTITUDE[:FRONT:SIDE], e.g. campus:45:grid:60:0.8:0.7.<br>"
+        "<b>Thresholds</b>: metres, comma-separated; 'none' = no threshold.<br>"
+        "<b>Quick</b>: smaller surveys (minutes instead of tens of minutes).<br>"
+        "<b>Sensor drift</b>: simulate the thermal camera's drift over the flight."
+    )
+
+    EXPERIMENTS = "EXPERIMENTS"
+    THRESHOLDS = "THRESHOLDS"
+    QUICK = "QUICK"
+    SEED = "SEED"
+    DRIFT = "DRIFT"
+    OUTPUT = "OUTPUT"
+    REPORT = "REPORT"
+    COUNT = "COUNT"
+    RECOMMENDATION = "RECOMMENDATION"
+
+    def initAlgorithm(self, config: dict[str, Any] | None = None) -> None:  # noqa: N802
+        """Declare the parameters and outputs."""
+        self.addParameter(QgsProcessingParameterString(
+            self.EXPERIMENTS, "Experiments (empty = the seed's five)", multiLine=True,
+            optional=True))
+        self.addParameter(QgsProcessingParameterString(
+            self.THRESHOLDS, "Distance thresholds (m)", defaultValue="0.1,0.2,0.3,0.4,0.5,none"))
+        self.addParameter(QgsProcessingParameterBoolean(
+            self.QUICK, "Quick (smaller surveys)", defaultValue=True))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.SEED, "Seed", type=compat.NUMBER_INTEGER, defaultValue=0, minValue=0))
+        self.addParameter(QgsProcessingParameterBoolean(
+            self.DRIFT, "Simulate sensor drift", defaultValue=True))
+        self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT, "Study folder"))
+        self.addOutput(QgsProcessingOutputFile(self.REPORT, "report.md"))
+        self.addOutput(QgsProcessingOutputNumber(self.COUNT, "Experiments run"))
+        self.addOutput(QgsProcessingOutputString(self.RECOMMENDATION, "Recommendation"))
+
+    def _parse(self, parameters: dict[str, Any], context: QgsProcessingContext
+               ) -> tuple[tuple[Any, ...], tuple[float | None, ...]]:
+        study = guard.thermogis("study")
+        experiments = guard.thermogis("study.experiments")
+        text = self.parameterAsString(parameters, self.EXPERIMENTS, context) or ""
+        lines = [p.strip() for p in text.replace(";", "\n").splitlines() if p.strip()]
+        exps = tuple(study.parse_experiment(p) for p in lines) or study.SEED_EXPERIMENTS
+        return exps, experiments.parse_thresholds(
+            self.parameterAsString(parameters, self.THRESHOLDS, context))
+
+    def check_values(self, parameters: dict[str, Any], context: QgsProcessingContext) -> str | None:
+        """Experiments and thresholds must parse."""
+        errors = guard.thermogis("errors")
+        try:
+            self._parse(parameters, context)
+        except errors.ThermogisError as e:
+            return f"Study: {e.one_line()}"
+        return None
+
+    def run_step(self, parameters: dict[str, Any], context: QgsProcessingContext,
+                 feedback: QgsProcessingFeedback) -> dict[str, Any]:
+        """Call run_study."""
+        exps, thresholds = self._parse(parameters, context)
+        out = self.parameterAsString(parameters, self.OUTPUT, context)
+        existed = os.path.exists(out)
+        try:
+            doc = guard.thermogis("study").run_study(
+                out, exps, seed=self.parameterAsInt(parameters, self.SEED, context),
+                quick=self.parameterAsBool(parameters, self.QUICK, context),
+                thresholds=thresholds,
+                drift=self.parameterAsBool(parameters, self.DRIFT, context),
+                progress=self.progress(feedback))
+        except BaseException:
+            if not existed:  # a cancelled or failed run leaves no partial folder behind
+                shutil.rmtree(out, ignore_errors=True)
+            raise
+        lines = [f"{style}: lowest error {d['lowest_error']}; lowest error per flight minute "
+                 f"{d['lowest_error_per_minute']}"
+                 for style, d in doc["recommendation"]["districts"].items()]
+        for line in lines:
+            feedback.pushInfo(line)
+        return {self.OUTPUT: out, self.REPORT: os.path.join(out, "report.md"),
+                self.COUNT: len(doc["experiments"]), self.RECOMMENDATION: "; ".join(lines)}
