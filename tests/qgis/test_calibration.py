@@ -155,3 +155,23 @@ def test_rig_and_register_errors(rig_scene, tmp_path):
                                              "THERMAL": str(rig_scene / "thermal"),
                                              "METHOD": 1, "OUTPUT": str(tmp_path / "out")})
     assert not (tmp_path / "out").exists()
+
+
+def test_cancelled_calibration_writes_nothing(shared_data, tmp_path):
+    from qgis.core import QgsProcessingFeedback
+
+    feedback = QgsProcessingFeedback()
+    seen = []
+
+    def on_progress(value: float) -> None:
+        seen.append(value)
+        if value > 20:
+            feedback.cancel()
+
+    feedback.progressChanged.connect(on_progress)
+    with pytest.raises(QgsProcessingException, match="cancelled"):
+        run_alg("thermogis:calibrate", {
+            "IMAGES": str(shared_data / "calibration" / "udacity-9x6"),
+            "OUTPUT": str(tmp_path / "sensor.json")}, feedback)
+    assert 20 < max(seen) < 100  # stopped while detecting boards
+    assert list(tmp_path.iterdir()) == []

@@ -160,3 +160,30 @@ def test_check_errors(tmp_path):
     with pytest.raises(QgsProcessingException, match="Check poses: '.*nope.json' does not exist"):
         run_alg("thermogis:checkposes", {"INPUT": str(tmp_path / "nope.json"),
                                          "FORMAT": CHECK_OPENSFM})
+
+
+def test_georef_moves_a_cloud_with_the_cameras(berlin, tmp_path):
+    """A cloud made of the model-frame camera centres lands on the georeferenced centres."""
+    import laspy
+
+    run_alg("thermogis:importposes", {
+        "INPUT": str(berlin / "reconstruction_example.json"), "FORMAT": 4,
+        "IMAGES": str(berlin / "images"), "OUTPUT": str(tmp_path / "model.json")})
+    model = read_cameras(tmp_path / "model.json")
+    centres = np.array([im.center + model.offset for im in model.images])
+    header = laspy.LasHeader(point_format=7, version="1.4")
+    header.scales = np.array([1e-4, 1e-4, 1e-4])
+    header.offsets = np.floor(centres.min(axis=0))
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = centres[:, 0], centres[:, 1], centres[:, 2]
+    las.write(tmp_path / "model_cloud.las")
+    run_alg("thermogis:georef", {
+        "CAMERAS": str(tmp_path / "model.json"), "GPS_FROM": str(berlin / "images"),
+        "CLOUD": str(tmp_path / "model_cloud.las"), "CLOUD_OUT": str(tmp_path / "moved.laz"),
+        "OUTPUT": str(tmp_path / "cameras.json")})
+    cams = read_cameras(tmp_path / "cameras.json")
+    moved = laspy.read(tmp_path / "moved.laz")
+    assert moved.header.parse_crs().to_epsg() == 32633
+    got = np.column_stack([moved.x, moved.y, moved.z])
+    want = np.array([im.center + cams.offset for im in cams.images])
+    np.testing.assert_allclose(got, want, atol=2e-3)  # LAS 1 mm scale
