@@ -15,7 +15,7 @@ from qgis.core import (
     QgsProcessingParameterFileDestination,
 )
 
-from . import compat, guard
+from . import compat, guard, positions
 from .base import ThermogisAlgorithm
 
 # The suites of thermogis.poses.importers.FORMATS, in this order (the enum stores indices).
@@ -36,7 +36,8 @@ class Algorithm(ThermogisAlgorithm):
         "BlocksExchange XML, Metashape cameras XML, Bundler bundle.out, or OpenSfM "
         "reconstruction.json.<br><b>Format</b>: the suite that wrote it.<br>"
         "<b>Images folder</b>: where the images are (optional; paths are kept relative).<br>"
-        "<b>CRS</b>: projected CRS for georeferenced Metashape chunks (default: UTM)."
+        "<b>CRS</b>: projected CRS for georeferenced Metashape chunks (default: UTM).<br>"
+        + positions.HELP
     )
 
     INPUT = "INPUT"
@@ -46,6 +47,8 @@ class Algorithm(ThermogisAlgorithm):
     OUTPUT = "OUTPUT"
     IMAGES_POSED = "IMAGES_POSED"
     SKIPPED = "SKIPPED"
+
+    _positions: str | None = None
 
     def initAlgorithm(self, config: dict[str, Any] | None = None) -> None:  # noqa: N802
         """Declare the parameters and outputs."""
@@ -58,6 +61,7 @@ class Algorithm(ThermogisAlgorithm):
         self.addParameter(QgsProcessingParameterCrs(self.CRS, "CRS (Metashape)", optional=True))
         self.addParameter(QgsProcessingParameterFileDestination(
             self.OUTPUT, "cameras.json", fileFilter="thermogis cameras (*.json)"))
+        positions.add_parameter(self)
         self.addOutput(QgsProcessingOutputNumber(self.IMAGES_POSED, "Posed images"))
         self.addOutput(QgsProcessingOutputNumber(self.SKIPPED, "Unregistered images"))
 
@@ -85,5 +89,14 @@ class Algorithm(ThermogisAlgorithm):
         guard.thermogis("cameras").write_cameras(out, model.cameras)
         feedback.pushInfo(f"{out}: {len(model.cameras.images)} posed images, "
                           f"{len(model.cameras.sensors)} sensors")
+        self._positions = positions.write(self, parameters, context, feedback,
+                                          guard.thermogis("cameras").read_cameras(out), {}, None)
         return {self.OUTPUT: out, self.IMAGES_POSED: len(model.cameras.images),
-                self.SKIPPED: len(model.skipped)}
+                self.SKIPPED: len(model.skipped), positions.POSITIONS: self._positions}
+
+    def postProcessAlgorithm(  # noqa: N802 - QGIS API
+        self, context: QgsProcessingContext, feedback: QgsProcessingFeedback
+    ) -> dict[str, Any]:
+        """Add the camera positions layer."""
+        positions.add(context, feedback, self._positions, "imported cameras")
+        return {}
