@@ -187,3 +187,25 @@ def test_georef_moves_a_cloud_with_the_cameras(berlin, tmp_path):
     got = np.column_stack([moved.x, moved.y, moved.z])
     want = np.array([im.center + cams.offset for im in cams.images])
     np.testing.assert_allclose(got, want, atol=2e-3)  # LAS 1 mm scale
+
+
+def test_positions_replace_only_their_layer(berlin, tmp_path):
+    """Writing camera positions into an existing GeoPackage keeps its other layers."""
+    from qgis.core import QgsProject, QgsVectorFileWriter
+
+    other = QgsVectorLayer("Point?crs=EPSG:25833&field=note:string", "notes", "memory")
+    options = QgsVectorFileWriter.SaveVectorOptions()
+    options.driverName, options.layerName = "GPKG", "notes"
+    writer = QgsVectorFileWriter.create(str(tmp_path / "results.gpkg"), other.fields(),
+                                        other.wkbType(), other.crs(),
+                                        QgsProject.instance().transformContext(), options)
+    assert writer.hasError() == QgsVectorFileWriter.NoError
+    del writer
+    for _ in range(2):  # twice: the second run replaces the cameras layer
+        run_alg("thermogis:importposes", {
+            "INPUT": str(berlin / "reconstruction_example.json"), "FORMAT": 4,
+            "IMAGES": str(berlin / "images"), "OUTPUT": str(tmp_path / "cameras.json"),
+            "POSITIONS": str(tmp_path / "results.gpkg")})
+    cams, _ = features(tmp_path / "results.gpkg")
+    assert cams.featureCount() == 3
+    assert QgsVectorLayer(f"{tmp_path / 'results.gpkg'}|layername=notes", "n", "ogr").isValid()

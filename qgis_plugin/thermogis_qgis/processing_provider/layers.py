@@ -183,6 +183,8 @@ def write_camera_positions(path: str, cameras: Any, values: dict[str, dict[str, 
     options = QgsVectorFileWriter.SaveVectorOptions()
     options.driverName = "GPKG"
     options.layerName = CAMERA_LAYER
+    if os.path.exists(path):  # keep the file's other layers; replace only ours
+        options.actionOnExistingFile = QgsVectorFileWriter.CreateOrOverwriteLayer
     writer = QgsVectorFileWriter.create(path, fields, QgsWkbTypes.PointZ, crs,
                                         context.transformContext(), options)
     if writer.hasError() != QgsVectorFileWriter.NoError:

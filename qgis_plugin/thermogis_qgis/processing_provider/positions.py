@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from typing import Any
 
 from qgis.core import (
@@ -34,8 +33,6 @@ def write(alg: QgsProcessingAlgorithm, parameters: dict[str, Any], context: QgsP
     path = alg.parameterAsFileOutput(parameters, POSITIONS, context)
     if not path:
         return None
-    if os.path.exists(path):
-        os.remove(path)  # a fresh file: the layer and its style replace the old ones
     n = layers.write_camera_positions(path, cameras, values, context, style_field)
     feedback.pushInfo(f"{path}: {n} camera positions"
                       + ("" if cameras.crs else " (no CRS: the cameras are not georeferenced)"))
