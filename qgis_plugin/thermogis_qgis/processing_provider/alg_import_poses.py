@@ -15,22 +15,15 @@ from qgis.core import (
     QgsProcessingParameterFileDestination,
 )
 
-from . import compat, guard
+from . import compat, guard, positions
 from .base import ThermogisAlgorithm
 
-# format -> (module of thermogis.poses, its importer)
-FORMATS = {
-    "colmap": ("colmap", "import_colmap"),
-    "contextcapture": ("contextcapture", "import_contextcapture"),
-    "metashape": ("metashape", "import_metashape"),
-    "bundler": ("bundler", "import_bundler"),
-    "opensfm": ("opensfm", "import_opensfm"),
-}
-NAMES = tuple(FORMATS)
+# The suites of thermogis.poses.importers.FORMATS, in this order (the enum stores indices).
+NAMES = ("colmap", "contextcapture", "metashape", "bundler", "opensfm")
 
 
 class Algorithm(ThermogisAlgorithm):
-    """thermogis.poses.<suite>.import_<suite> + thermogis.cameras.write_cameras."""
+    """thermogis.poses.import_poses + thermogis.cameras.write_cameras."""
 
     NAME = "importposes"
     DISPLAY_NAME = "Import camera poses"
@@ -43,7 +36,8 @@ class Algorithm(ThermogisAlgorithm):
         "BlocksExchange XML, Metashape cameras XML, Bundler bundle.out, or OpenSfM "
         "reconstruction.json.<br><b>Format</b>: the suite that wrote it.<br>"
         "<b>Images folder</b>: where the images are (optional; paths are kept relative).<br>"
-        "<b>CRS</b>: projected CRS for georeferenced Metashape chunks (default: UTM)."
+        "<b>CRS</b>: projected CRS for georeferenced Metashape chunks (default: UTM).<br>"
+        + positions.HELP
     )
 
     INPUT = "INPUT"
@@ -53,6 +47,8 @@ class Algorithm(ThermogisAlgorithm):
     OUTPUT = "OUTPUT"
     IMAGES_POSED = "IMAGES_POSED"
     SKIPPED = "SKIPPED"
+
+    _positions: str | None = None
 
     def initAlgorithm(self, config: dict[str, Any] | None = None) -> None:  # noqa: N802
         """Declare the parameters and outputs."""
@@ -65,6 +61,7 @@ class Algorithm(ThermogisAlgorithm):
         self.addParameter(QgsProcessingParameterCrs(self.CRS, "CRS (Metashape)", optional=True))
         self.addParameter(QgsProcessingParameterFileDestination(
             self.OUTPUT, "cameras.json", fileFilter="thermogis cameras (*.json)"))
+        positions.add_parameter(self)
         self.addOutput(QgsProcessingOutputNumber(self.IMAGES_POSED, "Posed images"))
         self.addOutput(QgsProcessingOutputNumber(self.SKIPPED, "Unregistered images"))
 
@@ -82,22 +79,24 @@ class Algorithm(ThermogisAlgorithm):
                  feedback: QgsProcessingFeedback) -> dict[str, Any]:
         """Import with the suite's reader, then write cameras.json."""
         fmt = NAMES[self.parameterAsEnum(parameters, self.FORMAT, context)]
-        module, function = FORMATS[fmt]
-        importer = getattr(guard.thermogis(f"poses.{module}"), function)
         path = self.parameterAsFile(parameters, self.INPUT, context)
-        images = self.parameterAsFile(parameters, self.IMAGES, context) or None
         out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
-        if fmt == "metashape":
-            crs = self.parameterAsCrs(parameters, self.CRS, context)
-            crs_text = (crs.authid() or crs.toWkt()) if crs.isValid() else None
-            model = importer(path, images, crs=crs_text)
-        elif fmt == "bundler":
-            model = importer(path, None, images)
-        else:
-            model = importer(path, images)
+        crs = self.parameterAsCrs(parameters, self.CRS, context)
+        model = guard.thermogis("poses.importers").import_poses(
+            path, fmt, self.parameterAsFile(parameters, self.IMAGES, context) or None,
+            crs=(crs.authid() or crs.toWkt()) if crs.isValid() else None)
         guard.thermogis("poses.model").relative_to_json(model.cameras, out)
         guard.thermogis("cameras").write_cameras(out, model.cameras)
         feedback.pushInfo(f"{out}: {len(model.cameras.images)} posed images, "
                           f"{len(model.cameras.sensors)} sensors")
+        self._positions = positions.write(self, parameters, context, feedback,
+                                          guard.thermogis("cameras").read_cameras(out), {}, None)
         return {self.OUTPUT: out, self.IMAGES_POSED: len(model.cameras.images),
-                self.SKIPPED: len(model.skipped)}
+                self.SKIPPED: len(model.skipped), positions.POSITIONS: self._positions}
+
+    def postProcessAlgorithm(  # noqa: N802 - QGIS API
+        self, context: QgsProcessingContext, feedback: QgsProcessingFeedback
+    ) -> dict[str, Any]:
+        """Add the camera positions layer."""
+        positions.add(context, feedback, self._positions, "imported cameras")
+        return {}

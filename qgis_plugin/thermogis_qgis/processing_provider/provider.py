@@ -18,8 +18,16 @@ from .base import ICON
 ALGORITHMS = (
     "alg_demo_survey",
     "alg_convert_thermal",
+    "alg_calibrate",
+    "alg_calibrate_rig",
+    "alg_register_images",
+    "alg_sfm",
     "alg_import_poses",
+    "alg_georef",
+    "alg_check_poses",
     "alg_fuse",
+    "alg_evaluate",
+    "alg_study",
     "alg_export_ept",
     "alg_cloud_info",
 )
