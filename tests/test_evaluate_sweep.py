@@ -16,7 +16,17 @@ from thermogis.scene import make_box_scene, thermal_sensor
 @pytest.fixture(scope="module")
 def scene(tmp_path_factory):
     d = tmp_path_factory.mktemp("box")
-    return make_box_scene(d, spacing=0.3, n_cameras=8, sensor=thermal_sensor(200, 160, 340.0))
+    scene = make_box_scene(d, spacing=0.3, n_cameras=8, sensor=thermal_sensor(200, 160, 340.0))
+    # One set of normals for both implementations: on this regular grid the 12 nearest
+    # neighbours tie at the box's edges and each KD-tree would pick others (other PCA normals,
+    # other oriented splats there).
+    from scipy.spatial import cKDTree
+
+    from thermogis.reference import spacing_normals
+
+    _, normals = spacing_normals(scene.local, cKDTree(scene.local))
+    scene.cloud.normals = normals
+    return scene
 
 
 @pytest.fixture(scope="module")

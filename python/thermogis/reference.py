@@ -72,10 +72,14 @@ def _depth_map(s: Sensor, R: np.ndarray, u: np.ndarray, v: np.ndarray, z: np.nda
     w, h = s.width, s.height
     f = max(s.fx, s.fy)
     depth = np.full(h * w, np.inf)
+    # The core keeps depth, 1/depth and spacing as f32: round alike so splat sizes agree.
     zs = np.where(front, z, 1.0)
-    half = np.clip(np.floor(splat_scale * spacing * f / zs * 0.5 + 0.5), 0, MAX_HALF)
+    iz = (1.0 / zs).astype(np.float32).astype(np.float64)
+    zs = zs.astype(np.float32).astype(np.float64)
+    sp = np.asarray(spacing, np.float32).astype(np.float64)
+    half = np.clip(np.floor(splat_scale * f * 0.5 * sp * iz + 0.5), 0, MAX_HALF)
     cu, cv = np.floor(u + 0.5), np.floor(v + 0.5)
-    n_cam = normals @ R.T
+    n_cam = np.asarray(normals, np.float32).astype(np.float64) @ R.T
     a = n_cam[:, 0] * (u - s.cx) / s.fx + n_cam[:, 1] * (v - s.cy) / s.fy + n_cam[:, 2]
     reach = SURFEL_REACH * (half + 0.5) * zs / f
     for dy in range(-MAX_HALF, MAX_HALF + 1):
