@@ -43,8 +43,10 @@ from ..progress import ProgressCallback, report, scaled
 from .cloud import SampledCloud, sample_cloud
 from .district import MATERIALS, District, district
 from .flight import Flight, flight
+from .photo import crs_to_gps, write_jpeg
 from .sensor import SensorModel, duo_pro_rig, rgb_sensor, thermal_sensor
 from .temperature import TemperatureField
+from .texture import brightness
 
 CRS = "EPSG:25832"
 OFFSET = (456000.0, 5428000.0, 115.0)  # near Karlsruhe (49.0 N, 8.4 E), ground ~115 m
@@ -117,12 +119,17 @@ def _iso(t0: datetime, s: float) -> str:
     return (t0 + timedelta(seconds=float(s))).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
 
 
-def _rgb_image(d: District, face: np.ndarray, cos: np.ndarray, rng: np.random.Generator
-               ) -> np.ndarray:
-    """A shaded RGB rendering (uint8, RGB order) from per-pixel faces."""
+def _rgb_image(d: District, face: np.ndarray, cos: np.ndarray, rng: np.random.Generator,
+               points: np.ndarray | None = None) -> np.ndarray:
+    """A shaded RGB rendering (uint8, RGB order) from per-pixel faces (and hit points, which
+    give the surfaces their procedural texture)."""
     hit = face >= 0
     f = np.where(hit, face, 0)
     base = np.array([m.rgb for m in MATERIALS], float)[d.material[f]]
+    if points is not None:
+        tex = np.ones(face.shape)
+        tex[hit] = brightness(points[hit], d.material[face[hit]])
+        base = base * tex[..., None]
     n = d.normals[f]
     sun = SUN / np.linalg.norm(SUN)
     lambert = np.clip(n @ sun, 0.0, 1.0)
@@ -207,13 +214,12 @@ def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = N
             _write_tiff(tmp / "thermal" / f"{i + 1:04d}.tiff", img)
             oracle.add(img, z, Rt, tt)
             if cfg.write_rgb:
-                import cv2
+                pr, fr, cr, _ = scene.render(sensor_array(rgb), plan.R[i], plan.t[i])
+                im = _rgb_image(dist, fr, cr, r, pr)
+                write_jpeg(tmp / "rgb" / f"{i + 1:04d}.jpg", im, tuple(gps[i]))
 
-                _, fr, cr, _ = scene.render(sensor_array(rgb), plan.R[i], plan.t[i])
-                im = _rgb_image(dist, fr, cr, r)
-                cv2.imwrite(str(tmp / "rgb" / f"{i + 1:04d}.jpg"), im[..., ::-1],
-                            [cv2.IMWRITE_JPEG_QUALITY, 90])
-
+        # the photos' EXIF GPS: the reported camera centres, as the drone logged them
+        gps = crs_to_gps(np.array([-R.T @ t for R, t in rep_poses]) + offset, CRS)
         oracle = _Oracle(th, pc.true_xyz)
         step = scaled(progress, 0.1, 0.98)
         with ThreadPoolExecutor(max_workers=2) as pool:
