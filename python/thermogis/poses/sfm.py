@@ -250,25 +250,18 @@ def run_sfm(images: str | os.PathLike[str], out: str | os.PathLike[str],
 
 def write_points_las(path: Path, xyz: np.ndarray, rgb: np.ndarray | None,
                      crs: str | None) -> None:
-    """A LAS 1.4 point format 7 file of a sparse cloud (8-bit colours scaled to 16 bits).
+    """A sparse cloud as LAS 1.4 point format 7 through :func:`thermogis.cloud.write_cloud`
+    (8-bit colours scaled to 16 bits).
 
     ``xyz`` are full CRS coordinates (or model coordinates when ``crs`` is None).
     """
-    import laspy
     from pyproj import CRS
 
-    from ..atomic import atomic_path
+    from ..cloud import Cloud, write_cloud
 
     xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
-    header = laspy.LasHeader(point_format=7, version="1.4")
-    header.scales = np.array([0.001, 0.001, 0.001])
-    header.offsets = np.floor(xyz.min(0)) if len(xyz) else np.zeros(3)
-    if crs:
-        header.add_crs(CRS.from_user_input(crs))
-    las = laspy.LasData(header)
-    las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    colours = None
     if rgb is not None and len(rgb) == len(xyz):
-        c = np.asarray(rgb, dtype=np.uint16) * 257
-        las.red, las.green, las.blue = c[:, 0], c[:, 1], c[:, 2]
-    with atomic_path(path) as tmp:
-        las.write(str(tmp))
+        colours = np.asarray(rgb, dtype=np.uint16).reshape(-1, 3) * np.uint16(257)
+    cloud = Cloud(xyz=xyz, crs=CRS.from_user_input(crs) if crs else None, rgb=colours)
+    write_cloud(path, cloud, summary={"software": "thermogis sfm", "points": len(xyz)})
