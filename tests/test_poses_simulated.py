@@ -53,27 +53,28 @@ def check_survey_sfm(root: Path, out: Path, options: SfmOptions) -> dict[str, fl
     elapsed = time.perf_counter() - t0
     n = json.loads((root / "survey.json").read_text())["images"]
     assert r.total == n
-    assert r.registered == n  # every photo of a textured, overlapping survey registers
     cams = read_cameras(r.cameras_json)
-    assert cams.crs == CRS
     truth = read_cameras(root / "truth" / "cameras.json")
     dp, da = pose_errors(cams, truth)
+    g = json.loads((out / "georef.json").read_text())
+    figures = {"images": n, "registered": r.registered, "sensors": len(cams.sensors),
+               "pos_max_m": float(dp.max()), "pos_median_m": float(np.median(dp)),
+               "rot_max_deg": float(da.max()), "rot_median_deg": float(np.median(da)),
+               "georef_rms_m": g["rms_m"], "sfm_s": elapsed, **r.timings}
+    print(json.dumps(figures))
+    assert r.registered == n  # every photo of a textured, overlapping survey registers
+    assert cams.crs == CRS
     assert len(dp) == n
     assert dp.max() <= MAX_POSITION_M, np.round(dp, 3)
     assert da.max() <= MAX_ROTATION_DEG, np.round(da, 3)
     # The fit's residuals are the GPS noise (2 cm per axis) plus the model's own error.
-    g = json.loads((out / "georef.json").read_text())
     assert 0.01 < g["rms_m"] < MAX_POSITION_M
     assert g["scale"] > 0
-    # The self-calibrated camera is the simulated one (f = 300 px / tan 28° at 600 px wide).
-    (sensor,) = cams.sensors.values()
-    f_true = truth.sensors["rgb"].fx * sensor.width / truth.sensors["rgb"].width
-    assert sensor.fx == pytest.approx(f_true, rel=2e-3)
-    figures = {"images": n, "registered": r.registered, "pos_max_m": float(dp.max()),
-               "pos_median_m": float(np.median(dp)), "rot_max_deg": float(da.max()),
-               "rot_median_deg": float(np.median(da)), "georef_rms_m": g["rms_m"],
-               "sfm_s": elapsed, **r.timings}
-    print(json.dumps(figures))
+    # The self-calibrated camera is the simulated one (f = (w / 2) / tan 28°, 564.2 px at w = 600)
+    rgb = truth.sensors["rgb"]
+    for sensor in cams.sensors.values():
+        assert sensor.width == rgb.width
+        assert sensor.fx == pytest.approx(rgb.fx, rel=2e-3)
     return figures
 
 

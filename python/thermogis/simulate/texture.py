@@ -55,6 +55,7 @@ def brightness(xyz: np.ndarray, material: np.ndarray) -> np.ndarray:
     if not len(xyz):
         return np.ones(0)
     m = np.asarray(material, np.int64).reshape(-1)
-    n = sum(w * value_noise(xyz, c, m * 7 + k)
-            for k, (c, w) in enumerate(zip(CELLS_M, WEIGHTS, strict=True)))
+    n = np.zeros(len(xyz))
+    for k, (c, w) in enumerate(zip(CELLS_M, WEIGHTS, strict=True)):
+        n += w * value_noise(xyz, c, m * 7 + k)
     return 1.0 + CONTRAST * (n / sum(WEIGHTS) - 0.5) * 2.0
