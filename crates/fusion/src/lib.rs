@@ -13,7 +13,9 @@ pub mod image;
 pub mod kdtree;
 pub mod mesh;
 pub mod neighbours;
+pub mod projection;
 pub mod render;
+pub mod surfel;
 pub mod tiles;
 
 pub use accumulate::{FusedArrays, Stats};
