@@ -71,10 +71,11 @@ def check_survey_sfm(root: Path, out: Path, options: SfmOptions) -> dict[str, fl
     assert 0.01 < g["rms_m"] < MAX_POSITION_M
     assert g["scale"] > 0
     # The self-calibrated camera is the simulated one (f = (w / 2) / tan 28°, 564.2 px at w = 600)
+    # One camera for photos of one size (SfmOptions.single_camera), however many feature chunks.
+    (sensor,) = cams.sensors.values()
     rgb = truth.sensors["rgb"]
-    for sensor in cams.sensors.values():
-        assert sensor.width == rgb.width
-        assert sensor.fx == pytest.approx(rgb.fx, rel=2e-3)
+    assert (sensor.width, sensor.height) == (rgb.width, rgb.height)
+    assert sensor.fx == pytest.approx(rgb.fx, rel=2e-3)
     return figures
 
 

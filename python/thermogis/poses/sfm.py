@@ -26,6 +26,7 @@ import os
 import shutil
 import sqlite3
 import time
+from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -86,7 +87,7 @@ def _pycolmap():  # noqa: ANN202 - the module, imported lazily (an optional heav
 def _db_images_with_features(db: Path) -> set[str]:
     if not db.exists():
         return set()
-    with sqlite3.connect(db) as c:
+    with closing(sqlite3.connect(db)) as c:  # `with connect` alone never closes it
         try:
             rows = c.execute("SELECT images.name FROM images JOIN keypoints "
                              "ON images.image_id = keypoints.image_id WHERE keypoints.rows > 0")
@@ -96,7 +97,7 @@ def _db_images_with_features(db: Path) -> set[str]:
 
 
 def _first_camera_id(db: Path) -> int | None:
-    with sqlite3.connect(db) as c:
+    with closing(sqlite3.connect(db)) as c:  # `with connect` alone never closes it
         try:
             row = c.execute("SELECT MIN(camera_id) FROM cameras").fetchone()
         except sqlite3.DatabaseError:
