@@ -3,7 +3,8 @@
 Layout::
 
     survey/
-      rgb/0001.jpg …            RGB images (scaled-down Duo Pro R visible camera)
+      rgb/0001.jpg …            RGB images (scaled-down Duo Pro R visible camera), surfaces with
+                                a procedural texture (texture.py); EXIF GPS = reported centre
       thermal/0001.tiff …       float32 TIFF, °C
       cameras.json              the poses as the survey reports them (pose noise, rig error),
                                 both sensors and the rig, CRS + offset
