@@ -39,7 +39,8 @@ def swept(scene):
 def test_sweep_equals_separate_fusions(scene, swept, threshold):
     _, results = swept
     a = results[threshold]
-    r = thermogis.fuse(scene.cloud, scene.cameras, max_distance=threshold)
+    # observe() keeps every incidence: compare with the core's unfiltered fusion
+    r = thermogis.fuse(scene.cloud, scene.cameras, max_distance=threshold, max_incidence=None)
     same = r.count == a.count
     assert same.mean() > 0.999
     both = same & (r.count > 0)
@@ -86,7 +87,7 @@ def test_core_fuse_sweep_equals_the_observation_sweep(scene, swept):
     from thermogis.fusion import fuse_sweep
 
     _, results = swept
-    core = fuse_sweep(scene.cloud, scene.cameras, THRESHOLDS)
+    core = fuse_sweep(scene.cloud, scene.cameras, THRESHOLDS, max_incidence=None)
     assert list(core) == list(THRESHOLDS)
     for t in THRESHOLDS:
         a, r = results[t], core[t]

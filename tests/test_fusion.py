@@ -129,7 +129,7 @@ def random_scene(tmp_path, seed, distortion=True):
 def test_rust_core_matches_the_numpy_reference(tmp_path, method, max_distance, splat_scale, seed):
     pts, cameras = random_scene(tmp_path, seed)
     r = thermogis.fuse(Cloud(xyz=pts), cameras, method=method, max_distance=max_distance,
-                       splat_scale=splat_scale)
+                       splat_scale=splat_scale, max_incidence=None)
     ref = fuse_reference(pts, cameras, method, max_distance, splat_scale=splat_scale)
     same = r.count == ref["count"]
     assert same.mean() > 0.999

@@ -28,6 +28,10 @@ DEFAULT_BATCH = 8
 #: large splats close holes without hiding grazing surfaces; 2 measured best on the simulated
 #: campus (envelope RMSE 0.51 °C at 99.4 % coverage, vs 0.73 °C with 1).
 DEFAULT_SPLAT_SCALE = 2.0
+#: Observations seen more obliquely than this (degrees from the surface normal) are dropped:
+#: emissivity falls at grazing views (REFERENCE.md §4.5: exclude incidence above about
+#: 60–70°). On the simulated campus: envelope RMSE 0.51 → 0.40 °C, coverage 99.4 → 99.1 %.
+DEFAULT_MAX_INCIDENCE = 70.0
 
 
 @dataclass
@@ -104,7 +108,7 @@ def fuse(
     sensors: list[str] | None = None,
     batch_size: int = DEFAULT_BATCH,
     splat_scale: float = DEFAULT_SPLAT_SCALE,
-    max_incidence: float | None = None,
+    max_incidence: float | None = DEFAULT_MAX_INCIDENCE,
     max_range: float | None = None,
 ) -> FusionResult:
     """Fuse the thermal images of ``cameras`` onto ``cloud``.
@@ -123,6 +127,11 @@ def fuse(
         thermal ones; all images when there is a single sensor).
     mesh
         ``(vertices (N, 3) in CRS coordinates, triangles (M, 3))`` for the ray method.
+    splat_scale
+        Splat size in local point spacings (oriented splats; see ``DEFAULT_SPLAT_SCALE``).
+    max_incidence, max_range
+        Drop observations seen more obliquely than this many degrees from the normal (default
+        70°; ``None`` keeps all, as the seed did) or from farther than this many metres.
     """
     return _fuse(cloud, cameras, method, [_check_distance(max_distance)], progress, mesh=mesh,
                  sensors=sensors, batch_size=batch_size, splat_scale=splat_scale,
@@ -143,7 +152,7 @@ def fuse_sweep(
     sensors: list[str] | None = None,
     batch_size: int = DEFAULT_BATCH,
     splat_scale: float = DEFAULT_SPLAT_SCALE,
-    max_incidence: float | None = None,
+    max_incidence: float | None = DEFAULT_MAX_INCIDENCE,
     max_range: float | None = None,
 ) -> dict[float | None, FusionResult]:
     """Fuse once and keep the result for several ``max_distance`` thresholds (issue 7's sweep).

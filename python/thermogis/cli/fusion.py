@@ -23,6 +23,19 @@ def parse_distance(value: str) -> float | None:
     return d
 
 
+def parse_angle(value: str) -> float | None:
+    """``--max-incidence``: degrees in 0…90, or ``none`` for no limit."""
+    if value.strip().lower() in ("none", "off"):
+        return None
+    try:
+        a = float(value)
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is not an angle in degrees or 'none'") from None
+    if not 0 <= a <= 90:
+        raise click.BadParameter("must be between 0 and 90 degrees")
+    return a
+
+
 @click.command("fuse")
 @click.option("--cloud", "cloud_path", required=True, type=click.Path(path_type=Path),
               help="RGB point cloud (LAS, LAZ or PLY) in the cameras' CRS.")
@@ -36,13 +49,14 @@ def parse_distance(value: str) -> float | None:
               help="Largest point-to-surface distance in metres, or 'none'.")
 @click.option("--mesh", "mesh_path", type=click.Path(path_type=Path), default=None,
               help="Triangle mesh (PLY) for the ray method; default: the cloud itself.")
-@click.option("--max-incidence", type=click.FloatRange(0, 90), default=None,
-              help="Drop observations seen more obliquely than this (degrees from the normal).")
+@click.option("--max-incidence", default="70", show_default=True,
+              help="Drop observations seen more obliquely than this (degrees from the normal), "
+                   "or 'none'.")
 @click.option("--max-range", type=click.FloatRange(min=0, min_open=True), default=None,
               help="Drop observations from cameras farther than this (m).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: str,
-                 max_distance: str, mesh_path: Path | None, max_incidence: float | None,
+                 max_distance: str, mesh_path: Path | None, max_incidence: str,
                  max_range: float | None, quiet: bool) -> None:
     """Fuse thermal images onto a point cloud (per point: mean, SD, count, min, max)."""
     from .. import __version__
@@ -52,6 +66,7 @@ def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: s
     from ..fusion import fuse
 
     distance = parse_distance(max_distance)
+    incidence = parse_angle(max_incidence)
     refuse_overwrite(out_path, [cloud_path, cameras_path])
     cloud = read_cloud(cloud_path)
     cameras = read_cameras(cameras_path)
@@ -59,13 +74,13 @@ def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: s
     with warnings.catch_warnings(record=True) as caught, progress_bar("fusing", quiet=quiet) as cb:
         warnings.simplefilter("always")
         result = fuse(cloud, cameras, method=method, max_distance=distance, progress=cb,
-                      mesh=mesh, max_incidence=max_incidence, max_range=max_range)
+                      mesh=mesh, max_incidence=incidence, max_range=max_range)
     for w in caught:
         click.echo(f"warning: {w.message}", err=True)
     summary = {"software": f"thermogis {__version__}", "inputs": {
         "cloud": str(cloud_path), "cameras": str(cameras_path),
         "mesh": None if mesh_path is None else str(mesh_path)},
-        "max_incidence": max_incidence, "max_range": max_range, **result.summary()}
+        "max_incidence": incidence, "max_range": max_range, **result.summary()}
     write_cloud(out_path, cloud, result, summary=summary)
     s = result.summary()
     click.echo(f"{out_path}: {s['points']} points, {s['observed']} observed "

@@ -21,8 +21,9 @@ from ..progress import ProgressCallback, report, scaled
 from .evaluation import evaluate_truth
 from .survey import SurveyConfig, load_truth, simulate_survey
 
-VARIANTS: tuple[dict[str, float], ...] = ({"splat_scale": 1.0}, {"splat_scale": 3.0},
-                                         {"max_incidence": 60.0})
+VARIANTS: tuple[dict[str, float | None], ...] = (
+    {"max_incidence": None}, {"splat_scale": 1.0, "max_incidence": None}, {"splat_scale": 3.0},
+    {"max_incidence": 60.0})
 """Further fusions of the same survey the report compares (the fusion's own defaults first)."""
 
 
@@ -188,7 +189,8 @@ def _markdown(doc: dict[str, Any]) -> str:
                   "| roof coverage | facade RMSE | facade coverage | glazing RMSE |",
                   "|---|---|---|---|---|---|---|---|---|"]
         for v in doc["variants"]:
-            p = ", ".join(f"{k}={val:g}" for k, val in v["parameters"].items())
+            p = ", ".join(f"{k}={'none' if val is None else f'{val:g}'}"
+                          for k, val in v["parameters"].items())
             lines.append(
                 f"| {p} | {_fmt(v['sav'])} | {_fmt(v['building_rmse'])} | "
                 f"{_fmt(v['building_coverage'])} | {_fmt(v['roof_rmse'])} | "
