@@ -87,6 +87,16 @@ def _flir(raw: np.ndarray, info: dict[str, Any], values: dict[str, float],
     return t, params
 
 
+def _flir_record(blob: bytes, meta: dict[str, Any], path: Path) -> tuple[np.ndarray, dict]:
+    """Raw counts and camera info of a FLIR FFF blob, its fields merged into ``meta`` (the FLIR
+    GPS record goes under ``FLIRGPS``, and only when the EXIF has no GPS of its own)."""
+    raw, info = flir.read_fff(fff.parse_fff(blob, path))
+    if "GPSLatitude" in info and "GPSLatitude" not in meta:
+        meta["FLIRGPS"] = {k: info[k] for k in info if k.startswith("GPS")}
+    meta.update({k: v for k, v in info.items() if not k.startswith("GPS")})
+    return raw, info
+
+
 def _jpeg_meta(path: Path, data: bytes) -> tuple[list[jpeg.Segment], dict[str, Any]]:
     try:
         segs = jpeg.segments(data, path)
@@ -115,10 +125,7 @@ def read_info(path: str | os.PathLike[str]) -> dict[str, Any]:
     segs, meta = _jpeg_meta(path, data)
     blob = fff.flir_app1(segs)
     if blob is not None:
-        raw, info = flir.read_fff(fff.parse_fff(blob, path))
-        if "GPSLatitude" in info and "GPSLatitude" not in meta:
-            meta["FLIRGPS"] = {k: info[k] for k in info if k.startswith("GPS")}
-        meta.update({k: v for k, v in info.items() if not k.startswith("GPS")})
+        raw, info = _flir_record(blob, meta, path)
         meta.update(format="flir-rjpeg", width=raw.shape[1], height=raw.shape[0])
     elif (td := dji.thermal_data(segs)) is not None:
         raw, where = td
@@ -190,10 +197,7 @@ def _read(path: Path, suffix: str, values: dict[str, float], model: str,
     segs, meta = _jpeg_meta(path, data)
     blob = fff.flir_app1(segs)
     if blob is not None:
-        raw, info = flir.read_fff(fff.parse_fff(blob, path))
-        if "GPSLatitude" in info and "GPSLatitude" not in meta:
-            meta["FLIRGPS"] = {k: info[k] for k in info if k.startswith("GPS")}
-        meta.update({k: v for k, v in info.items() if not k.startswith("GPS")})
+        raw, info = _flir_record(blob, meta, path)
         t, params = _flir(raw, info, values, model)
         meta.update(format="flir-rjpeg", width=raw.shape[1], height=raw.shape[0])
         _finish_meta(meta)
