@@ -7,7 +7,8 @@ Scene: the analytic box scene (DESIGN-style local frame, EPSG:25832 offsets) sam
 centre (each sees nearly the whole scene). Throughput is reported as point–image pairs per
 second (N × M over the time), rays per second for ``ray`` (M × 640 × 512 over the time). The
 reference runs on the first ``--ref-images`` images only (its per-pair throughput does not
-depend on their number). Peak memory of the Rust zbuffer fusion is measured in a child
+depend on their number). The Rust zbuffer kernel runs ``--passes`` times and its median pass
+counts. Peak memory of the Rust zbuffer fusion is measured in a child
 process. Targets (issue 2): zbuffer ≥ 1e8 pairs/s, ≥ 30× the reference, peak < 1.5 GB.
 """
 
@@ -47,8 +48,12 @@ def child(out: Path) -> None:
     print(json.dumps({"seconds": dt, "peak_bytes": peak, "observed": r.n_observed}))
 
 
-def time_rust(out: Path, method: str) -> dict:
-    """Time setup (neighbours, normals) and the per-image kernel separately."""
+def time_rust(out: Path, method: str, passes: int) -> dict:
+    """Time setup (neighbours, normals) and the per-image kernel separately.
+
+    The kernel runs ``passes`` times over all images (the same fuser accumulating); its time is
+    the median pass, and every pass is reported.
+    """
     import thermogis
     from thermogis import _fusion
     from thermogis.camera import sensor_array
@@ -61,15 +66,19 @@ def time_rust(out: Path, method: str) -> dict:
     t0, c0 = time.perf_counter(), time.process_time()
     fuser = _fusion.Fuser(local, 0.3, method=method)
     setup, setup_cpu = time.perf_counter() - t0, time.process_time() - c0
-    t0, c0 = time.perf_counter(), time.process_time()
-    for k in range(0, len(images), 8):
-        batch = cams.images[k:k + 8]
-        fuser.add_frames(images[k:k + 8], [sensor_array(cams.sensor_of(im)) for im in batch],
-                         [im.R for im in batch], [im.t for im in batch])
-    kernel, kernel_cpu = time.perf_counter() - t0, time.process_time() - c0
+    walls, cpus = [], []
+    for _ in range(passes):
+        t0, c0 = time.perf_counter(), time.process_time()
+        for k in range(0, len(images), 8):
+            batch = cams.images[k:k + 8]
+            fuser.add_frames(images[k:k + 8], [sensor_array(cams.sensor_of(im)) for im in batch],
+                             [im.R for im in batch], [im.t for im in batch])
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
     count = fuser.result()["count"]
-    return {"setup": setup, "setup_cpu": setup_cpu, "kernel": kernel, "kernel_cpu": kernel_cpu,
-            "observations": int(count.sum())}
+    mid = int(np.argsort(walls)[len(walls) // 2])
+    return {"setup": setup, "setup_cpu": setup_cpu, "kernel": walls[mid], "kernel_cpu": cpus[mid],
+            "passes": walls, "observations": int(count.sum()) // passes}
 
 
 def time_reference(out: Path, method: str, n_images: int) -> dict:
@@ -91,6 +100,8 @@ def main() -> None:
     ap.add_argument("--points", type=int, default=1_000_000)
     ap.add_argument("--images", type=int, default=50)
     ap.add_argument("--ref-images", type=int, default=4)
+    ap.add_argument("--passes", type=int, default=3,
+                    help="kernel passes of the Rust zbuffer fusion (the median is reported)")
     ap.add_argument("--child", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -111,7 +122,7 @@ def main() -> None:
                                         check=True, capture_output=True, text=True).stdout)
         rows = []
         for method in ("zbuffer", "ray"):
-            rust = time_rust(out, method)
+            rust = time_rust(out, method, args.passes if method == "zbuffer" else 1)
             ref = time_reference(out, method, args.ref_images)
             rust_pairs = n * m / rust["kernel"]
             ref_pairs = n * args.ref_images / ref["seconds"]
@@ -119,7 +130,10 @@ def main() -> None:
             print(f"\n[{method}]")
             print(f"  rust setup (spacing, normals, tiles): {rust['setup']:.2f} s "
                   f"({rust['setup_cpu']:.2f} CPU-s)")
-            print(f"  rust kernel: {rust['kernel']:.2f} s for {m} images → "
+            if len(rust["passes"]) > 1:
+                print("  rust kernel passes: " + ", ".join(f"{t:.3f} s" for t in rust["passes"])
+                      + " (median below)")
+            print(f"  rust kernel: {rust['kernel']:.3f} s for {m} images → "
                   f"{rust_pairs:.3g} point-image pairs/s"
                   + (f", {m * pixels / rust['kernel']:.3g} rays/s" if method == "ray" else "")
                   + f" ({rust['observations']} observations)")

@@ -24,9 +24,10 @@ from .progress import ProgressCallback, report
 
 Method = Literal["zbuffer", "ray"]
 DEFAULT_BATCH = 8
-#: Splat size in local point spacings. Splats larger than a pixel are oriented (surfels), so
-#: large splats close holes without hiding grazing surfaces; 2 measured best on the simulated
-#: campus (envelope RMSE 0.51 °C at 99.4 % coverage, vs 0.73 °C with 1).
+#: Splat size (side of the square a point covers) in local point spacings. Splats larger than a
+#: pixel are oriented (surfels), so large splats close holes without hiding grazing surfaces; on
+#: the simulated campus 2 gives an envelope RMSE of 0.41 °C at 99.4 % coverage (with the default
+#: incidence limit), against 0.89 °C with 1 and no limit.
 DEFAULT_SPLAT_SCALE = 2.0
 #: Observations seen more obliquely than this (degrees from the surface normal) are dropped:
 #: emissivity falls at grazing views (REFERENCE.md §4.5: exclude incidence above about

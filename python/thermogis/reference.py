@@ -3,7 +3,7 @@
 Small and readable rather than fast: the tests use it as an oracle for the Rust core on random
 scenes, and ``make bench`` as the baseline. It follows the same definitions (DESIGN.md §3):
 spacing = mean distance to the 4 nearest points at other positions, PCA normals over 12
-neighbours, square splats of half-width round(scale · spacing · f / depth / 2) (≤ 6 px;
+neighbours, square splats of side scale · spacing (in pixels at the point's depth; ≤ 13 px;
 oriented along the tangent plane when larger than a pixel), the distance behind the depth buffer
 measured along the pixel ray, bilinear sampling with a nearest-pixel fallback next to no-data.
 """
@@ -16,7 +16,7 @@ from scipy.spatial import cKDTree
 from .cameras import CameraSet, Sensor
 from .fusion import DEFAULT_SPLAT_SCALE, _load, _selected_images
 
-MAX_HALF = 6
+MAX_HALF = 6.5
 SURFEL_REACH = 4.0
 
 
@@ -68,35 +68,55 @@ def _project(s: Sensor, R: np.ndarray, t: np.ndarray, p: np.ndarray):
 def _depth_map(s: Sensor, R: np.ndarray, u: np.ndarray, v: np.ndarray, z: np.ndarray,
                spacing: np.ndarray, normals: np.ndarray, front: np.ndarray,
                splat_scale: float) -> np.ndarray:
-    """Square splats; those larger than a pixel oriented along the point's tangent plane."""
+    """Square splats; those larger than a pixel oriented along the point's tangent plane.
+
+    A point covers the pixels whose centres lie in (u − h, u + h] × (v − h, v + h], h =
+    max(scale · spacing · f / depth / 2, ½) (≤ 6.5 px); the buffer holds inverse depths, which
+    are affine in the pixel offsets across an oriented splat, clamped to 1/depth · (1 ± c) with
+    c = min(4 h / f, ½). The core computes the same in f32 (from offsets to tile centres), so the
+    two agree up to rounding.
+    """
     w, h = s.width, s.height
     f = max(s.fx, s.fy)
-    depth = np.full(h * w, np.inf)
+    inv = np.zeros(h * w, np.float32)
     # The core keeps depth, 1/depth and spacing as f32: round alike so splat sizes agree.
     zs = np.where(front, z, 1.0)
-    iz = (1.0 / zs).astype(np.float32).astype(np.float64)
+    iz32 = (1.0 / zs).astype(np.float32)
+    iz = iz32.astype(np.float64)
     zs = zs.astype(np.float32).astype(np.float64)
     sp = np.asarray(spacing, np.float32).astype(np.float64)
-    half = np.clip(np.floor(splat_scale * f * 0.5 * sp * iz + 0.5), 0, MAX_HALF)
-    cu, cv = np.floor(u + 0.5), np.floor(v + 0.5)
+    raw = splat_scale * f * 0.5 * sp * iz
+    half = np.clip(raw, 0.5, MAX_HALF)
+    x0, x1 = np.floor(u - half) + 1, np.floor(u + half)
+    y0, y1 = np.floor(v - half) + 1, np.floor(v + half)
+    flat = front & (x0 == x1) & (y0 == y1)  # a one-pixel splat keeps the point's depth
+    x0, x1 = np.maximum(x0, 0), np.minimum(x1, w - 1)
+    y0, y1 = np.maximum(y0, 0), np.minimum(y1, h - 1)
     n_cam = np.asarray(normals, np.float32).astype(np.float64) @ R.T
-    a = n_cam[:, 0] * (u - s.cx) / s.fx + n_cam[:, 1] * (v - s.cy) / s.fy + n_cam[:, 2]
-    reach = SURFEL_REACH * (half + 0.5) * zs / f
-    for dy in range(-MAX_HALF, MAX_HALF + 1):
-        for dx in range(-MAX_HALF, MAX_HALF + 1):
-            m = front & (np.abs(dx) <= half) & (np.abs(dy) <= half)
-            x, y = cu[m] + dx, cv[m] + dy
-            ok = (x >= 0) & (y >= 0) & (x < w) & (y < h)
-            zm, am, rm = zs[m], a[m], reach[m]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                denom = am + n_cam[m, 0] * (x - u[m]) / s.fx + n_cam[m, 1] * (y - v[m]) / s.fy
-                plane = zm * am / denom
-            good = np.isfinite(plane) & (denom * am > 0)
-            oriented = np.where(good, np.clip(plane, zm - rm, zm + rm), zm + rm)
-            d = np.where(half[m] == 0, zm, oriented)
-            np.minimum.at(depth, (y[ok] * w + x[ok]).astype(np.int64),
-                          d[ok].astype(np.float32).astype(np.float64))
-    return depth.reshape(h, w)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ifx, ify = 1.0 / s.fx, 1.0 / s.fy
+        a = n_cam[:, 0] * ((u - s.cx) * ifx) + n_cam[:, 1] * ((v - s.cy) * ify) + n_cam[:, 2]
+        t = 1.0 / (zs * a)
+        gx, gy, q0 = n_cam[:, 0] * t * ifx, n_cam[:, 1] * t * ify, a * t
+    reach = np.minimum(SURFEL_REACH * half / f, 0.5)
+    lo, hi = iz * (1.0 - reach), iz * (1.0 + reach)
+    edge_on = ~(np.isfinite(gx) & np.isfinite(gy) & np.isfinite(q0))
+    q0 = np.where(edge_on, lo, q0)
+    gx, gy = np.where(edge_on, 0.0, gx), np.where(edge_on, 0.0, gy)
+    cu, cv = np.floor(u), np.floor(v)
+    k = int(np.ceil(half[front].max(initial=0.5)))  # x0 ≥ floor(u) − k + 1, x1 ≤ floor(u) + k
+    for dy in range(-k, k + 1):
+        for dx in range(-k, k + 1):
+            x, y = cu + dx, cv + dy
+            m = front & (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+            xm, ym = x[m], y[m]
+            q = (q0[m] + gy[m] * (ym - v[m])) + gx[m] * (xm - u[m])
+            q = np.minimum(np.maximum(q, lo[m]), hi[m]).astype(np.float32)
+            q = np.where(flat[m], iz32[m], q)
+            np.maximum.at(inv, (ym * w + xm).astype(np.int64), q)
+    with np.errstate(divide="ignore"):
+        depth = np.float32(1.0) / inv
+    return depth.astype(np.float64).reshape(h, w)
 
 
 def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -158,9 +158,38 @@ impl Columns {
 
     /// Add observation `k` (value, angle, range) to point `k` for every `k` whose distance
     /// `dist[k]` is within `limit` (NaN = no observation); returns how many were added.
-    /// Branch-free, so that it vectorises; an observation left out adds exact zeros.
-    #[inline]
+    /// Branch-free, so that it vectorises (compiled for AVX-512 or AVX2 where the CPU has them;
+    /// the same IEEE operations either way); an observation left out adds exact zeros.
     pub fn add_within(&mut self, limit: f64, dist: &[f32], value: &[f32], angle: &[f32], range: &[f32]) -> u64 {
+        #[cfg(target_arch = "x86_64")]
+        match crate::simd::level() {
+            crate::simd::Level::Avx512 => {
+                // SAFETY: the running CPU supports AVX-512 F and DQ (`simd::level` checked).
+                return unsafe { self.add_within_avx512(limit, dist, value, angle, range) };
+            }
+            crate::simd::Level::Avx2 => {
+                // SAFETY: the running CPU supports AVX2 (`simd::level` checked).
+                return unsafe { self.add_within_avx2(limit, dist, value, angle, range) };
+            }
+            crate::simd::Level::Baseline => {}
+        }
+        self.add_within_body(limit, dist, value, angle, range)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512dq")]
+    unsafe fn add_within_avx512(&mut self, limit: f64, dist: &[f32], value: &[f32], angle: &[f32], range: &[f32]) -> u64 {
+        self.add_within_body(limit, dist, value, angle, range)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn add_within_avx2(&mut self, limit: f64, dist: &[f32], value: &[f32], angle: &[f32], range: &[f32]) -> u64 {
+        self.add_within_body(limit, dist, value, angle, range)
+    }
+
+    #[inline(always)]
+    fn add_within_body(&mut self, limit: f64, dist: &[f32], value: &[f32], angle: &[f32], range: &[f32]) -> u64 {
         let n = self.count.len();
         let (dist, value, angle, range) = (&dist[..n], &value[..n], &angle[..n], &range[..n]);
         let (shift, s1, s2) = (&mut self.shift[..n], &mut self.s1[..n], &mut self.s2[..n]);

@@ -36,6 +36,21 @@ pub struct Projection {
     pub y: f64,
 }
 
+/// Brown–Conrady distortion of normalised image coordinates `(x, y)` with radial `k` and
+/// tangential `p` coefficients, as `cv2.projectPoints`; in f64 for the camera, in f32 for the
+/// depth buffers (`one` is 1 in the type).
+#[inline(always)]
+pub fn brown_conrady<T>(x: T, y: T, [k1, k2, k3]: [T; 3], [p1, p2]: [T; 2], one: T) -> (T, T)
+where
+    T: Copy + std::ops::Add<Output = T> + std::ops::Mul<Output = T>,
+{
+    let two = one + one;
+    let r2 = x * x + y * y;
+    let radial = one + r2 * (k1 + r2 * (k2 + r2 * k3));
+    let xy = x * y;
+    (x * radial + two * p1 * xy + p2 * (r2 + two * x * x), y * radial + p1 * (r2 + two * y * y) + two * p2 * xy)
+}
+
 impl Intrinsics {
     /// From the 11 numbers `width, height, fx, fy, cx, cy, k1, k2, p1, p2, k3`.
     pub fn from_slice(a: &[f64]) -> Result<Self> {
@@ -91,13 +106,7 @@ impl Intrinsics {
     /// Apply the distortion to normalised coordinates.
     #[inline]
     pub fn distort(&self, x: f64, y: f64) -> (f64, f64) {
-        let r2 = x * x + y * y;
-        let radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));
-        let xy = x * y;
-        (
-            x * radial + 2.0 * self.p1 * xy + self.p2 * (r2 + 2.0 * x * x),
-            y * radial + self.p1 * (r2 + 2.0 * y * y) + 2.0 * self.p2 * xy,
-        )
+        brown_conrady(x, y, [self.k1, self.k2, self.k3], [self.p1, self.p2], 1.0)
     }
 
     /// Invert [`Intrinsics::distort`] by Newton's method (converges to machine precision inside

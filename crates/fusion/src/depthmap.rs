@@ -1,23 +1,37 @@
 //! Per-image depth buffer from splatted points: the visible surface of the cloud.
+//!
+//! Each point covers the pixels whose centres lie in a square of side `splat_scale · spacing`
+//! (in pixels at the point's depth) around its projection: `x ∈ (u − h, u + h]`,
+//! `y ∈ (v − h, v + h]` with `h = max(side / 2, ½)` (at most [`MAX_HALF`]), so that a point
+//! always covers at least its own pixel. A splat of one pixel takes the point's depth; a larger
+//! one is oriented — each pixel takes the depth at which its ray meets the point's tangent plane
+//! (see [`crate::surfel`]). Depth along a pixel ray through a plane has an inverse that is
+//! affine in the pixel coordinates, so the buffer is filled with inverse depths (no division per
+//! pixel) and turned into depths once at the end.
+//!
+//! The buffer decides visibility only (sampled values keep f64 pixel coordinates), so splats
+//! are computed in f32 — 16 points per AVX-512 vector — from each point's offset to its tile's
+//! centre ([`SplatPoints`]; the camera is moved to the centre in f64), which keeps projected
+//! positions within about 1e-4 px of the f64 ones. Splats of half-width under one pixel
+//! (every point of a cloud denser than the image) cover at most 2×2 pixels: a vectorised pass
+//! computes, per point of a tile, the four cells and the inverse depth each gets (0 where the
+//! splat does not reach), and a scalar pass writes them without a branch. Larger splats are
+//! written pixel by pixel.
 
-use crate::camera::Camera;
+use std::ops::Range;
+
+use crate::camera::{brown_conrady, Camera};
 use crate::image::nearest_pixel;
-use crate::projection::{project, FlatCamera, PointsSoA, Projected};
-use crate::surfel::Surfel;
+use crate::projection::PointsSoA;
+use crate::surfel::{fmax, fmin, InverseSurfel};
 use crate::tiles::Tile;
 
 /// Largest splat half-width in pixels (bounds the cost of very near or very sparse points).
-pub const MAX_HALF: i64 = 6;
+pub const MAX_HALF: f32 = 6.5;
 
-/// How far (in splat radii) an oriented splat's depth may depart from its point's depth: a
-/// plane seen up to atan(4) ≈ 76° from its normal keeps its exact depth across the splat.
-pub const SURFEL_REACH: f64 = 4.0;
-
-/// The smaller of two depths (neither is NaN), branch-free.
-#[inline(always)]
-fn keep_nearer(cell: f32, d: f32) -> f32 {
-    if d < cell { d } else { cell }
-}
+/// How far (in splat half-widths) an oriented splat's depth may depart from its point's depth:
+/// a plane seen up to atan(4) ≈ 76° from its normal keeps its exact depth across the splat.
+pub const SURFEL_REACH: f32 = 4.0;
 
 /// Camera-z depth of the nearest splatted point per pixel (∞ where none).
 pub struct DepthMap {
@@ -26,72 +40,324 @@ pub struct DepthMap {
     pub z: Vec<f32>,
 }
 
+/// The cloud prepared for splatting: per point (sorted order) its offset from its tile's
+/// centre in f32 and its spacing; per tile the centre.
+#[derive(Clone, Debug, Default)]
+pub struct SplatPoints {
+    pub dx: Vec<f32>,
+    pub dy: Vec<f32>,
+    pub dz: Vec<f32>,
+    pub spacing: Vec<f32>,
+    pub centres: Vec<[f64; 3]>,
+}
+
+impl SplatPoints {
+    /// From the sorted points, their tiles and their spacing.
+    pub fn new(points: &PointsSoA, tiles: &[Tile], spacing: &[f32]) -> Self {
+        let n = points.x.len();
+        let mut out = Self {
+            dx: vec![0.0; n],
+            dy: vec![0.0; n],
+            dz: vec![0.0; n],
+            spacing: spacing.to_vec(),
+            centres: Vec::with_capacity(tiles.len()),
+        };
+        for t in tiles {
+            let c = [0, 1, 2].map(|k| 0.5 * (t.lo[k] + t.hi[k]));
+            for i in t.start..t.end {
+                out.dx[i] = (points.x[i] - c[0]) as f32;
+                out.dy[i] = (points.y[i] - c[1]) as f32;
+                out.dz[i] = (points.z[i] - c[2]) as f32;
+            }
+            out.centres.push(c);
+        }
+        out
+    }
+}
+
+/// The larger of two inverse depths (neither is NaN), branch-free.
+#[inline(always)]
+fn keep_nearer(cell: f32, q: f32) -> f32 {
+    fmax(q, cell)
+}
+
+/// A camera's numbers for splatting, in f32.
+#[derive(Clone, Copy)]
+struct SplatCamera {
+    width: usize,
+    height: usize,
+    /// `splat_scale · f / 2`: the half-width in pixels is `scale · spacing / depth`.
+    scale: f32,
+    f: f32,
+    fx: f32,
+    fy: f32,
+    /// Inverse focal lengths.
+    ifx: f32,
+    ify: f32,
+    cx: f32,
+    cy: f32,
+    k: [f32; 3],
+    p: [f32; 2],
+    pinhole: bool,
+    r: [f32; 9],
+    /// World→camera translation of points given relative to the current tile's centre.
+    t: [f32; 3],
+    /// The same in f64, as given.
+    r64: [f64; 9],
+    t64: [f64; 3],
+}
+
+impl SplatCamera {
+    fn new(cam: &Camera, splat_scale: f64) -> Self {
+        let i = &cam.intr;
+        let f = i.fx.max(i.fy);
+        let m = cam.r;
+        let r = [m[(0, 0)], m[(0, 1)], m[(0, 2)], m[(1, 0)], m[(1, 1)], m[(1, 2)], m[(2, 0)], m[(2, 1)], m[(2, 2)]];
+        Self {
+            width: i.width as usize,
+            height: i.height as usize,
+            scale: (splat_scale * f * 0.5) as f32,
+            f: f as f32,
+            fx: i.fx as f32,
+            fy: i.fy as f32,
+            ifx: (1.0 / i.fx) as f32,
+            ify: (1.0 / i.fy) as f32,
+            cx: i.cx as f32,
+            cy: i.cy as f32,
+            k: [i.k1, i.k2, i.k3].map(|x| x as f32),
+            p: [i.p1, i.p2].map(|x| x as f32),
+            pinhole: i.is_pinhole(),
+            r: r.map(|x| x as f32),
+            t: [0.0; 3],
+            r64: r,
+            t64: [cam.t.x, cam.t.y, cam.t.z],
+        }
+    }
+
+    /// Move the camera's origin to tile centre `c`: `t' = R c + t`, in f64.
+    fn at_tile(&mut self, c: [f64; 3]) {
+        let r = &self.r64;
+        self.t = [0, 1, 2].map(|i| (r[3 * i] * c[0] + r[3 * i + 1] * c[1] + r[3 * i + 2] * c[2] + self.t64[i]) as f32);
+    }
+
+    /// Pixel coordinates, depth and inverse depth of a point at offset `(x, y, z)` from the
+    /// tile's centre; `None`-like (`front` false) at or behind the camera plane.
+    #[inline(always)]
+    fn project<const DISTORT: bool>(&self, x: f32, y: f32, z: f32) -> (bool, f32, f32, f32, f32) {
+        let (r, t) = (&self.r, &self.t);
+        let qx = r[0] * x + r[1] * y + r[2] * z + t[0];
+        let qy = r[3] * x + r[4] * y + r[5] * z + t[1];
+        let qz = r[6] * x + r[7] * y + r[8] * z + t[2];
+        let iz = 1.0 / qz;
+        let (mut a, mut b) = (qx * iz, qy * iz);
+        if DISTORT {
+            (a, b) = brown_conrady(a, b, self.k, self.p, 1.0);
+        }
+        (qz > 1e-9, self.fx * a + self.cx, self.fy * b + self.cy, qz, iz)
+    }
+
+    /// Half-width in pixels of the splat of a point of `spacing` at inverse depth `iz`.
+    #[inline(always)]
+    fn half(&self, spacing: f32, iz: f32) -> f32 {
+        fmin(fmax(self.scale * spacing * iz, 0.5), MAX_HALF)
+    }
+
+    /// The splat of a point with unit normal `n` (at `(u, v)`, depth `z`, inverse depth `iz`,
+    /// half-width `half`) as an oriented surfel.
+    #[inline(always)]
+    fn surfel(&self, n: [f32; 3], (u, v): (f32, f32), z: f32, iz: f32, half: f32) -> InverseSurfel {
+        let r = &self.r;
+        let n_cam = [
+            r[0] * n[0] + r[1] * n[1] + r[2] * n[2],
+            r[3] * n[0] + r[4] * n[1] + r[5] * n[2],
+            r[6] * n[0] + r[7] * n[1] + r[8] * n[2],
+        ];
+        let reach = fmin(SURFEL_REACH * half / self.f, 0.5);
+        let xy = [(u - self.cx) * self.ifx, (v - self.cy) * self.ify];
+        InverseSurfel::new(n_cam, xy, [self.ifx, self.ify], z, iz, reach)
+    }
+}
+
+/// Per point of a tile: where the two rows of its splat start in the padded buffer (see
+/// [`DepthMap::splat`]) and the inverse depth each of the four cells gets (top-left, top-right,
+/// bottom-left, bottom-right; 0 = none), and whether the splat is larger than 2×2 pixels (then
+/// written by [`splat_large`] instead).
+#[derive(Default)]
+struct Quads {
+    rows: [Vec<u32>; 2],
+    val: [Vec<f32>; 4],
+    large: Vec<bool>,
+}
+
+impl Quads {
+    fn resize(&mut self, n: usize) {
+        for v in &mut self.rows {
+            v.resize(n, 0);
+        }
+        for v in &mut self.val {
+            v.resize(n, 0.0);
+        }
+        self.large.resize(n, false);
+    }
+}
+
+/// Project the points `idx` (of the tile `cam` is moved to) and fill `out` (see [`Quads`]);
+/// returns whether any splat is larger than 2×2 pixels.
+fn quads(cam: &SplatCamera, pts: &SplatPoints, normals: &PointsSoA, idx: Range<usize>, out: &mut Quads) -> bool {
+    out.resize(idx.len());
+    #[cfg(target_arch = "x86_64")]
+    match crate::simd::level() {
+        crate::simd::Level::Avx512 => {
+            // SAFETY: the running CPU supports AVX-512 F and DQ (`simd::level` checked).
+            return unsafe { quads_avx512(cam, pts, normals, idx, out) };
+        }
+        crate::simd::Level::Avx2 => {
+            // SAFETY: the running CPU supports AVX2 (`simd::level` checked).
+            return unsafe { quads_avx2(cam, pts, normals, idx, out) };
+        }
+        crate::simd::Level::Baseline => {}
+    }
+    quads_any(cam, pts, normals, idx, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq")]
+unsafe fn quads_avx512(cam: &SplatCamera, pts: &SplatPoints, normals: &PointsSoA, idx: Range<usize>, out: &mut Quads) -> bool {
+    quads_any(cam, pts, normals, idx, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn quads_avx2(cam: &SplatCamera, pts: &SplatPoints, normals: &PointsSoA, idx: Range<usize>, out: &mut Quads) -> bool {
+    quads_any(cam, pts, normals, idx, out)
+}
+
+#[inline(always)]
+fn quads_any(cam: &SplatCamera, pts: &SplatPoints, normals: &PointsSoA, idx: Range<usize>, out: &mut Quads) -> bool {
+    if cam.pinhole {
+        quads_body::<false>(cam, pts, normals, idx, out)
+    } else {
+        quads_body::<true>(cam, pts, normals, idx, out)
+    }
+}
+
+/// Branch-free (so that it vectorises): every case is computed and the right one selected.
+#[inline(always)]
+fn quads_body<const DISTORT: bool>(cam: &SplatCamera, pts: &SplatPoints, normals: &PointsSoA, idx: Range<usize>, out: &mut Quads) -> bool {
+    let n = idx.len();
+    let (nx, ny, nz) = (&normals.nx[idx.clone()], &normals.ny[idx.clone()], &normals.nz[idx.clone()]);
+    let (px, py, pz) = (&pts.dx[idx.clone()], &pts.dy[idx.clone()], &pts.dz[idx.clone()]);
+    let sp = &pts.spacing[idx];
+    let [ra, rb] = &mut out.rows;
+    let (ra, rb) = (&mut ra[..n], &mut rb[..n]);
+    let [v0, v1, v2, v3] = &mut out.val;
+    let (v0, v1, v2, v3) = (&mut v0[..n], &mut v1[..n], &mut v2[..n], &mut v3[..n]);
+    let large = &mut out.large[..n];
+    let (wf, hf) = (cam.width as f32, cam.height as f32);
+    let w = cam.width as u32;
+    let mut any_large = false;
+    for k in 0..n {
+        let (front, u, v, z, iz) = cam.project::<DISTORT>(px[k], py[k], pz[k]);
+        // off-image stand-ins keep the arithmetic finite behind the camera
+        let (u, v) = if front { (u, v) } else { (-1e3, -1e3) };
+        let half = cam.half(sp[k], iz);
+        let big = front && half >= 1.0;
+        // footprint (u − h, u + h]: first pixel and whether a second one follows
+        let (xa, ya) = ((u - half).floor() + 1.0, (v - half).floor() + 1.0);
+        let (two_x, two_y) = ((u + half).floor() > xa, (v + half).floor() > ya);
+        let single = !two_x && !two_y;
+        let small = front && !big;
+        let xb_ok = two_x && xa + 1.0 >= 0.0 && xa + 1.0 < wf;
+        let yb_ok = two_y && ya + 1.0 >= 0.0 && ya + 1.0 < hf;
+        let (xa_ok, ya_ok) = (xa >= 0.0 && xa < wf, ya >= 0.0 && ya < hf);
+        let s = cam.surfel([nx[k], ny[k], nz[k]], (u, v), z, iz, half);
+        let (row_a, row_b) = (s.row(ya - v), s.row(ya + 1.0 - v));
+        let (dxa, dxb) = (xa - u, xa + 1.0 - u);
+        v0[k] = if small && xa_ok && ya_ok { if single { iz } else { s.at(row_a, dxa) } } else { 0.0 };
+        v1[k] = if small && xb_ok && ya_ok { s.at(row_a, dxb) } else { 0.0 };
+        v2[k] = if small && xa_ok && yb_ok { s.at(row_b, dxa) } else { 0.0 };
+        v3[k] = if small && xb_ok && yb_ok { s.at(row_b, dxb) } else { 0.0 };
+        // Pixel (x, y) is cell 1 + y·w + x of the padded buffer; clamping x to [−1, w − 1] and
+        // y to the image keeps both cells of a row inside it (a cell written with 0 is
+        // unchanged, even where a row's pair runs into the next row).
+        // SAFETY: the values are finite and within [0, w] and [0, h − 1] after the clamps.
+        let (xc, yc0, yc1) = unsafe {
+            (
+                fmin(fmax(xa + 1.0, 0.0), wf).to_int_unchecked::<u32>(),
+                fmin(fmax(ya, 0.0), hf - 1.0).to_int_unchecked::<u32>(),
+                fmin(fmax(ya + 1.0, 0.0), hf - 1.0).to_int_unchecked::<u32>(),
+            )
+        };
+        (ra[k], rb[k]) = (yc0 * w + xc, yc1 * w + xc);
+        large[k] = big;
+        any_large |= big;
+    }
+    any_large
+}
+
+/// Write a splat of half-width ≥ 1 pixel, pixel by pixel, clipped to the image.
+#[inline(never)]
+fn splat_large(q: &mut [f32], cam: &SplatCamera, s: &InverseSurfel, (u, v): (f32, f32), half: f32) {
+    let (w, h) = (cam.width as f32, cam.height as f32);
+    let (x0, x1) = (fmax((u - half).floor() + 1.0, 0.0), fmin((u + half).floor(), w - 1.0));
+    let (y0, y1) = (fmax((v - half).floor() + 1.0, 0.0), fmin((v + half).floor(), h - 1.0));
+    if x0 > x1 || y0 > y1 {
+        return; // off the image
+    }
+    let (x0, x1, y0, y1) = (x0 as usize, x1 as usize, y0 as usize, y1 as usize);
+    for y in y0..=y1 {
+        let row_q = s.row(y as f32 - v);
+        let row = &mut q[1 + y * cam.width + x0..=1 + y * cam.width + x1];
+        for (x, cell) in (x0..=x1).zip(row.iter_mut()) {
+            *cell = keep_nearer(*cell, s.at(row_q, x as f32 - u));
+        }
+    }
+}
+
 impl DepthMap {
-    /// Splat every point of the visible tiles as a square of half-width
-    /// `round(splat_scale · spacing · f / depth / 2)` pixels (at least the point's own pixel).
-    /// A splat larger than one pixel is oriented: each pixel takes the depth at which its ray
-    /// meets the point's tangent plane (see [`crate::surfel`]).
-    /// `points` and `spacing` are in sorted (tile) order.
+    /// Splat every point of the visible tiles (see the module documentation); `normals` holds
+    /// the points' unit normals (sorted order, like `points` and `tiles`).
     pub fn splat(
         cam: &Camera,
-        points: &PointsSoA,
-        spacing: &[f32],
+        points: &SplatPoints,
+        normals: &PointsSoA,
         tiles: &[Tile],
         visible: &[bool],
         splat_scale: f64,
     ) -> Self {
-        let (w, h) = (cam.intr.width as usize, cam.intr.height as usize);
-        let mut z = vec![f32::INFINITY; w * h];
-        let f = cam.intr.fx.max(cam.intr.fy);
-        let scale = splat_scale * f * 0.5;
-        let (fx, fy, cx, cy) = (cam.intr.fx, cam.intr.fy, cam.intr.cx, cam.intr.cy);
-        let m = cam.r;
-        let r = [m[(0, 0)], m[(0, 1)], m[(0, 2)], m[(1, 0)], m[(1, 1)], m[(1, 2)], m[(2, 0)], m[(2, 1)], m[(2, 2)]];
-        let mut pr = Projected::default();
-        let flat = FlatCamera::new(cam);
-        for (tile, _) in tiles.iter().zip(visible).filter(|(_, &v)| v) {
-            project(&flat, points, tile.start..tile.end, &mut pr, false);
-            for (k, &sp) in spacing[tile.start..tile.end].iter().enumerate() {
-                let (u, v, d) = (pr.u[k], pr.v[k], pr.depth[k]);
-                if u.is_nan() {
-                    continue; // behind the camera
-                }
-                // half-width rounded half-up: round(x) = 0 ⟺ x + 0.5 < 1
-                let half_up = scale * f64::from(sp) * f64::from(pr.iz[k]) + 0.5;
-                if half_up < 1.0 && pr.pix[k] != u32::MAX {
-                    // the common case: the one pixel containing the point
-                    let cell = &mut z[pr.pix[k] as usize];
-                    *cell = keep_nearer(*cell, d);
-                    continue;
-                }
-                let half = (half_up as i64).clamp(0, MAX_HALF);
-                let (cu, cv) = (nearest_pixel(u), nearest_pixel(v));
-                if cu + half < 0 || cv + half < 0 || cu - half >= w as i64 || cv - half >= h as i64 {
-                    continue;
-                }
-                let (y0, y1) = ((cv - half).max(0) as usize, ((cv + half) as usize).min(h - 1));
-                let (x0, x1) = ((cu - half).max(0) as usize, ((cu + half) as usize).min(w - 1));
-                // Oriented splat: each pixel gets the depth of the point's tangent plane.
-                let i = tile.start + k;
-                let n = [f64::from(points.nx[i]), f64::from(points.ny[i]), f64::from(points.nz[i])];
-                let n_cam = [
-                    r[0] * n[0] + r[1] * n[1] + r[2] * n[2],
-                    r[3] * n[0] + r[4] * n[1] + r[5] * n[2],
-                    r[6] * n[0] + r[7] * n[1] + r[8] * n[2],
-                ];
-                let depth = f64::from(d);
-                let reach = SURFEL_REACH * (half as f64 + 0.5) * depth / f;
-                let surfel = Surfel::new(n_cam, (u - cx) / fx, (v - cy) / fy, depth, reach);
-                for y in y0..=y1 {
-                    let dy = (y as f64 - v) / fy;
-                    for x in x0..=x1 {
-                        let dz = surfel.depth_at((x as f64 - u) / fx, dy) as f32;
-                        let cell = &mut z[y * w + x];
-                        *cell = keep_nearer(*cell, dz);
-                    }
-                }
+        let mut sc = SplatCamera::new(cam, splat_scale);
+        let (w, h) = (sc.width, sc.height);
+        // inverse depth; 0 = nothing splatted. Pixel (x, y) is cell 1 + y·w + x: one cell of
+        // padding either side lets a splat's row of two cells start one cell off the image.
+        let mut q = vec![0f32; w * h + 2];
+        let mut qd = Quads::default();
+        for ((tile, _), &centre) in tiles.iter().zip(visible).zip(&points.centres).filter(|((_, &v), _)| v) {
+            let n = tile.end - tile.start;
+            sc.at_tile(centre);
+            let any_large = quads(&sc, points, normals, tile.start..tile.end, &mut qd);
+            for k in 0..n {
+                let [a, b] = [qd.rows[0][k] as usize, qd.rows[1][k] as usize];
+                q[a] = keep_nearer(q[a], qd.val[0][k]);
+                q[a + 1] = keep_nearer(q[a + 1], qd.val[1][k]);
+                q[b] = keep_nearer(q[b], qd.val[2][k]);
+                q[b + 1] = keep_nearer(q[b + 1], qd.val[3][k]);
+            }
+            if !any_large {
+                continue;
+            }
+            for i in (tile.start..tile.end).filter(|&i| qd.large[i - tile.start]) {
+                let (_, u, v, z, iz) = if sc.pinhole {
+                    sc.project::<false>(points.dx[i], points.dy[i], points.dz[i])
+                } else {
+                    sc.project::<true>(points.dx[i], points.dy[i], points.dz[i])
+                };
+                let half = sc.half(points.spacing[i], iz);
+                let s = sc.surfel([normals.nx[i], normals.ny[i], normals.nz[i]], (u, v), z, iz, half);
+                splat_large(&mut q, &sc, &s, (u, v), half);
             }
         }
+        // 1 / 0 = ∞ where nothing was splatted
+        let z = q[1..=w * h].iter().map(|&q| 1.0 / q).collect();
         Self { width: w, height: h, z }
     }
 
@@ -103,5 +369,106 @@ impl DepthMap {
             return f32::INFINITY;
         }
         self.z[y as usize * self.width + x as usize]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Intrinsics;
+    use crate::tiles::make_tiles;
+    use nalgebra::{Matrix3, Vector3};
+
+    /// A pinhole camera at the origin looking down +z (f = 100 px, 64×48, centre (31.5, 23.5)).
+    fn camera() -> Camera {
+        Camera::new(Intrinsics::pinhole(64, 48, 100.0), Matrix3::identity(), Vector3::zeros()).unwrap()
+    }
+
+    fn splat(points: &[[f64; 3]], normals: &[Vector3<f64>], spacing: f32, scale: f64) -> DepthMap {
+        let soa = PointsSoA::new(points, normals);
+        let tiles = make_tiles(points);
+        let sp = SplatPoints::new(&soa, &tiles, &vec![spacing; points.len()]);
+        DepthMap::splat(&camera(), &sp, &soa, &tiles, &vec![true; tiles.len()], scale)
+    }
+
+    fn covered(d: &DepthMap) -> Vec<(usize, usize)> {
+        (0..d.z.len()).filter(|&i| d.z[i].is_finite()).map(|i| (i % d.width, i / d.width)).collect()
+    }
+
+    #[test]
+    fn a_small_splat_covers_the_pixel_centres_of_its_footprint() {
+        // At depth 10 a spacing of 0.1 m is 1 px; scale 1.5 gives h = 0.75 px. The point
+        // projects to u = 31.5 + 100 · 0.073 / 10 = 32.23, v = 23.5 + 100 · (−0.021) / 10 = 23.29:
+        // columns in (31.48, 32.98] = {32}, rows in (22.54, 24.04] = {23, 24}.
+        let d = splat(&[[0.073, -0.021, 10.0]], &[Vector3::new(0.0, 0.0, -1.0)], 0.1, 1.5);
+        assert_eq!(covered(&d), vec![(32, 23), (32, 24)]);
+        // a fronto-parallel plane: the depth of the point in both pixels
+        assert!((d.z[23 * 64 + 32] - 10.0).abs() < 1e-5 && (d.z[24 * 64 + 32] - 10.0).abs() < 1e-5);
+        // Below half a pixel, only the pixel containing the point (at its own depth).
+        let d = splat(&[[0.073, -0.021, 10.0]], &[Vector3::new(0.3, 0.0, -1.0).normalize()], 0.1, 0.5);
+        assert_eq!(covered(&d), vec![(32, 23)]);
+        assert!((d.z[23 * 64 + 32] - 10.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn oriented_splats_follow_the_tangent_plane() {
+        // The point (0, 0, 10) on the plane z = x + 10 (normal (1, 0, −1)/√2), at u = 31.5,
+        // v = 23.5: each covered pixel's depth must be where its ray meets that plane,
+        // z = 10 / (1 − (x − cx) / f). Scale 1.8 gives h = 0.9 px (2×2 cells), 5 gives 2.5 px
+        // (columns and rows in (c − 2.5, c + 2.5]: 5×5).
+        let p = [0.0, 0.0, 10.0];
+        let n = Vector3::new(1.0, 0.0, -1.0).normalize();
+        for (scale, want_cells) in [(1.8, 4), (5.0, 25)] {
+            let d = splat(&[p], &[n], 0.1, scale);
+            let cells = covered(&d);
+            assert_eq!(cells.len(), want_cells, "scale {scale}: {cells:?}");
+            for (x, y) in cells {
+                let ray_x = (x as f64 - 31.5) / 100.0;
+                let want = 10.0 / (1.0 - ray_x);
+                let got = f64::from(d.z[y * 64 + x]);
+                assert!((got - want).abs() < 2e-4 * want, "({x}, {y}): {got} vs {want}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_nearer_surface_wins_and_the_far_bound_limits_grazing_planes() {
+        // Two points on one ray: the nearer one's depth is kept.
+        let pts = [[0.0, 0.0, 20.0], [0.0, 0.0, 10.0]];
+        let d = splat(&pts, &[Vector3::new(0.0, 0.0, -1.0); 2], 0.05, 2.0);
+        assert!((d.at(31.5, 23.5) - 10.0).abs() < 1e-5);
+        // A plane seen almost edge-on: depths stay within z · (1 ± 4 h / f).
+        let n = Vector3::new(1.0, 0.0, -0.01).normalize();
+        let d = splat(&[[0.0, 0.0, 10.0]], &[n], 0.3, 2.0);
+        let h = 2.0 * 100.0 * 0.5 * 0.3 / 10.0; // 3 px
+        let reach = 4.0 * h / 100.0;
+        for z in d.z.iter().filter(|z| z.is_finite()) {
+            let z = f64::from(*z);
+            assert!(z >= 10.0 / (1.0 + reach) - 1e-4 && z <= 10.0 / (1.0 - reach) + 1e-4, "{z}");
+        }
+    }
+
+    #[test]
+    fn tile_offsets_keep_far_coordinates_precise() {
+        // Points 5 km from the frame origin (a UTM-sized local frame) seen from 60 m: the f32
+        // splat lands in the pixel the f64 projection gives.
+        let c = Vector3::new(5000.0123, -3000.0456, 260.0);
+        let r = Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0); // looking down
+        let cam = Camera::new(Intrinsics::pinhole(640, 512, 1000.0), r, -(r * c)).unwrap();
+        let pts: Vec<[f64; 3]> = (0..3000)
+            .map(|i| {
+                let f = f64::from(i);
+                [5000.0 + (f * 0.37).sin() * 15.0, -3000.0 + (f * 0.11).cos() * 12.0, 200.0]
+            })
+            .collect();
+        let normals = vec![Vector3::z(); pts.len()];
+        let soa = PointsSoA::new(&pts, &normals);
+        let tiles = make_tiles(&pts);
+        let sp = SplatPoints::new(&soa, &tiles, &vec![0.001; pts.len()]);
+        let d = DepthMap::splat(&cam, &sp, &soa, &tiles, &vec![true; tiles.len()], 1.0);
+        for p in &pts {
+            let pr = cam.project(&nalgebra::Point3::from(*p)).unwrap();
+            assert!((f64::from(d.at(pr.u, pr.v)) - pr.depth).abs() < 1e-4, "{:?}", (pr.u, pr.v));
+        }
     }
 }

@@ -12,11 +12,13 @@
 //! observation's distance is compared with every limit, and it counts for each limit ≥ it.
 //!
 //! Points are held in Morton order, cut into tiles; images arrive in batches
-//! ([`Fuser::add_frames`]) so that memory stays O(points + batch). The z-buffer kernel runs
-//! tile by tile over the frames that may see the tile: a vectorised projection pass
-//! ([`crate::projection`]), the depth test and bilinear sample per point, and a vectorised
-//! accumulation into the tile's column statistics ([`crate::accumulate::Columns`]); the next
-//! frame's pixels are prefetched while one frame is sampled.
+//! ([`Fuser::add_frames`]) so that memory stays O(points + batch). The z-buffer kernel first
+//! splats each frame of the batch into its depth buffer ([`crate::depthmap`], in parallel over
+//! the frames), then runs tile by tile over the frames that may see the tile: a vectorised
+//! projection pass ([`crate::projection`]), the depth test and bilinear sample
+//! ([`crate::sampling`]) and the accumulation into the tile's column statistics
+//! ([`crate::accumulate::Columns`]), each a branch-free loop compiled for AVX-512 or AVX2 where
+//! the CPU has them; the next frame's pixels are prefetched while one frame is sampled.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -25,12 +27,13 @@ use rayon::prelude::*;
 
 use crate::accumulate::{Columns, FusedArrays, Stats};
 use crate::camera::Camera;
-use crate::depthmap::DepthMap;
+use crate::depthmap::{DepthMap, SplatPoints};
 use crate::error::{FusionError, Result};
 use crate::image::{prefetch_region, ImageView};
 use crate::mesh::MeshScene;
 use crate::neighbours::{spacing_and_normals, Neighbours};
 use crate::projection::{project, FlatCamera, PointsSoA, Projected};
+use crate::sampling::{sample_tile, SampleLimits};
 use crate::tiles::{make_tiles, morton_order, Tile, TILE};
 
 /// Largest pixel box of a tile that is prefetched before sampling (larger ones are oblique views
@@ -100,8 +103,9 @@ pub struct Fuser {
     points: Vec<[f64; 3]>,
     /// The same points (and normals) as structure-of-arrays, for the z-buffer kernel.
     soa: PointsSoA,
+    /// The same points in f32 relative to their tiles' centres, for the depth buffers.
+    splat_points: SplatPoints,
     normals: Vec<Vector3<f64>>,
-    spacing: Vec<f32>,
     tiles: Vec<Tile>,
     neighbours: Neighbours,
     mesh: Option<MeshScene>,
@@ -188,6 +192,7 @@ impl Fuser {
         };
         let tiles = make_tiles(&sorted);
         let soa = PointsSoA::new(&sorted, &normals);
+        let splat_points = SplatPoints::new(&soa, &tiles, &spacing);
         Ok(Self {
             opts,
             stats: tiles.iter().map(|t| vec![Columns::new(t.end - t.start); limits.len()]).collect(),
@@ -195,8 +200,8 @@ impl Fuser {
             order,
             points: sorted,
             soa,
+            splat_points,
             normals,
-            spacing,
             tiles,
             neighbours,
             mesh,
@@ -215,7 +220,7 @@ impl Fuser {
 
     /// Local point spacing per point, in input order.
     pub fn spacing(&self) -> Vec<f32> {
-        self.unsort(&self.spacing)
+        self.unsort(&self.splat_points.spacing)
     }
 
     /// Unit normals per point (given or estimated), in input order.
@@ -278,7 +283,7 @@ impl Fuser {
             .par_iter()
             .zip(vis)
             .map(|(f, v)| {
-                DepthMap::splat(&f.camera, &self.soa, &self.spacing, &self.tiles, v, self.opts.splat_scale)
+                DepthMap::splat(&f.camera, &self.splat_points, &self.soa, &self.tiles, v, self.opts.splat_scale)
             })
             .collect()
     }
@@ -303,6 +308,11 @@ impl Fuser {
         let nl = self.limits.len();
         let counts: Vec<AtomicU64> = (0..frames.len() * nl).map(|_| AtomicU64::new(0)).collect();
         let mut stats = std::mem::take(&mut self.stats);
+        let limits = SampleLimits::new(
+            self.widest(),
+            self.opts.max_incidence.unwrap_or(f64::INFINITY),
+            self.opts.max_range.unwrap_or(f64::INFINITY),
+        );
         stats.par_iter_mut().zip(self.tiles.par_iter()).enumerate().for_each(|(ti, (st, tile))| {
             let seen: Vec<usize> = (0..frames.len()).filter(|&fi| vis[fi][ti]).collect();
             // Project (and prefetch the pixels of) the next frame while sampling this one.
@@ -315,7 +325,7 @@ impl Fuser {
                 if let Some(&after) = seen.get(s + 1) {
                     self.prepare(tile, &frames[after], &depth[after], &mut next);
                 }
-                self.sample_tile(&frames[fi], &depth[fi], &cur, &mut obs);
+                sample_tile(&frames[fi].image, &depth[fi].z, &cur, limits, &mut obs.dist, &mut obs.value);
                 for (j, (cols, &limit)) in st.iter_mut().zip(&self.limits).enumerate() {
                     let added = cols.add_within(limit, &obs.dist, &obs.value, &cur.angle, &cur.range);
                     counts[fi * nl + j].fetch_add(added, Ordering::Relaxed);
@@ -333,34 +343,6 @@ impl Fuser {
         if let Some(b) = pr.pixel_box(f.image.width, f.image.height, PREFETCH_PIXELS) {
             prefetch_region(&depth.z, depth.width, b);
             prefetch_region(f.image.data, f.image.width, b);
-        }
-    }
-
-    /// Z-buffer test and sampling of one tile's projections `pr` in frame `f`: per point, the
-    /// observed value and how far the point lies behind the visible surface along its ray (NaN
-    /// where there is no observation).
-    fn sample_tile(&self, f: &Frame, depth: &DepthMap, pr: &Projected, obs: &mut Observed) {
-        let n = pr.pix.len();
-        obs.dist.resize(n, 0.0);
-        obs.value.resize(n, 0.0);
-        let widest = self.widest();
-        let max_angle = self.opts.max_incidence.unwrap_or(f64::INFINITY);
-        let max_range = self.opts.max_range.unwrap_or(f64::INFINITY);
-        for k in 0..n {
-            obs.dist[k] = f32::NAN;
-            let pix = pr.pix[k];
-            if pix == u32::MAX {
-                continue; // off the image or behind the camera
-            }
-            let behind = (pr.depth[k] - depth.z[pix as usize]).max(0.0) * pr.range[k] * pr.iz[k];
-            if f64::from(behind) > widest {
-                continue;
-            }
-            let value = f.image.sample(pr.taps(k));
-            if value.is_finite() && f64::from(pr.angle[k]) <= max_angle && f64::from(pr.range[k]) <= max_range {
-                obs.dist[k] = behind;
-                obs.value[k] = value;
-            }
         }
     }
 
@@ -577,6 +559,48 @@ mod tests {
             // Tighter limits keep fewer observations, and the sweep does cut some.
             assert!(totals[3] <= totals[0] && totals[0] <= totals[1] && totals[1] <= totals[4]);
             assert!(totals[4] <= totals[2] && totals[3] < totals[2], "{method:?} {totals:?}");
+        }
+    }
+
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        // Small, 2×2 and large splats (scales 0.8, 2, 6), lens distortion, no-data pixels and
+        // an incidence limit: the AVX-512, AVX2 and baseline copies of the kernels must agree
+        // bit for bit (each level up to what this CPU has).
+        let (pts, cams, mut images) = step_scene();
+        for (k, img) in images.iter_mut().enumerate() {
+            for i in (k * 7..img.len()).step_by(97) {
+                img[i] = f32::NAN;
+            }
+        }
+        let cams: Vec<Camera> = cams
+            .iter()
+            .map(|c| Camera::new(Intrinsics { k1: -0.12, k2: 0.03, p1: 1e-3, p2: -5e-4, ..c.intr }, c.r, c.t).unwrap())
+            .collect();
+        let frames: Vec<Frame> = cams
+            .iter()
+            .zip(&images)
+            .map(|(c, d)| Frame { camera: *c, image: ImageView { width: 64, height: 48, data: d } })
+            .collect();
+        let run = |method, splat_scale, level| {
+            crate::simd::limit(Some(level));
+            let opts = FusionOptions { method, splat_scale, max_incidence: Some(60.0), ..Default::default() };
+            let mut fu = Fuser::new(&pts, None, None, opts).unwrap();
+            fu.add_frames(&frames).unwrap();
+            crate::simd::limit(None);
+            let r = fu.result();
+            let bits = |v: &Vec<f32>| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            (r.count.clone(), [&r.mean, &r.sd, &r.min, &r.max, &r.angle, &r.range].map(bits))
+        };
+        use crate::simd::Level;
+        for method in [Method::ZBuffer, Method::Ray] {
+            for scale in [0.8, 2.0, 6.0] {
+                let base = run(method, scale, Level::Baseline);
+                assert!(base.0.iter().filter(|&&c| c > 0).count() > 1000, "{method:?} {scale}");
+                for level in [Level::Avx2, Level::Avx512] {
+                    assert!(run(method, scale, level) == base, "{method:?} {scale} {level:?}");
+                }
+            }
         }
     }
 

@@ -15,6 +15,8 @@ pub mod mesh;
 pub mod neighbours;
 pub mod projection;
 pub mod render;
+pub mod sampling;
+pub mod simd;
 pub mod surfel;
 pub mod tiles;
 

@@ -2,17 +2,17 @@
 //! fusion.
 //!
 //! Points are stored as structure-of-arrays (f64 coordinates, f32 unit normals) and each loop
-//! is branch-free so that the compiler vectorises it; on x86-64 CPUs with AVX2 a copy compiled
-//! for AVX2 is chosen at run time (the same IEEE operations in both copies, in the same order:
-//! results do not depend on the CPU). Pixel coordinates stay f64 — a discontinuity in the image
+//! is branch-free so that the compiler vectorises it; copies compiled for AVX-512 and AVX2 are
+//! chosen at run time ([`crate::simd`]: the same IEEE operations in every copy, in the same
+//! order, so results do not depend on the CPU). Pixel coordinates stay f64 — a discontinuity in the image
 //! (a roof edge) turns any rounding of them into a temperature error.
 
 use std::ops::Range;
 
 use nalgebra::Vector3;
 
-use crate::camera::Camera;
-use crate::image::{nearest_pixel, Taps};
+use crate::camera::{brown_conrady, Camera};
+use crate::image::Taps;
 
 /// The cloud as structure-of-arrays, in sorted order.
 #[derive(Clone, Debug, Default)]
@@ -101,6 +101,10 @@ pub struct Projected {
     pub range: Vec<f32>,
     /// Incidence angle between the view ray and the normal (either side), degrees.
     pub angle: Vec<f32>,
+    /// The pixels containing points on the image span columns `cols[0]..=cols[1]` and rows
+    /// `rows[0]..=rows[1]` (`cols[0] > cols[1]` when there is none).
+    pub cols: [u32; 2],
+    pub rows: [u32; 2],
 }
 
 impl Projected {
@@ -110,25 +114,16 @@ impl Projected {
         Taps { x0: self.x0[k], y0: self.y0[k], fx: self.fx[k], fy: self.fy[k] }
     }
 
-    /// The pixels the projected points fall on (inclusive `[x0, y0, x1, y1]`, widened by one
+    /// The pixels the points on the image fall on (inclusive `[x0, y0, x1, y1]`, widened by one
     /// pixel for bilinear sampling and clipped to a `w`×`h` image); `None` when no point lands
     /// on the image or the box exceeds `max_pixels`.
     pub fn pixel_box(&self, w: usize, h: usize, max_pixels: usize) -> Option<[usize; 4]> {
-        let (mut u0, mut u1, mut v0, mut v1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-        for (&u, &v) in self.u.iter().zip(&self.v) {
-            // min/max ignore NaN (points behind the camera)
-            (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
-        }
-        if u0 > u1 {
-            return None; // every point behind the camera
-        }
-        let (wi, hi) = (w as i64 - 1, h as i64 - 1);
-        let (x0, x1) = (nearest_pixel(u0).saturating_sub(1), nearest_pixel(u1).saturating_add(1));
-        let (y0, y1) = (nearest_pixel(v0).saturating_sub(1), nearest_pixel(v1).saturating_add(1));
-        if x1 < 0 || y1 < 0 || x0 > wi || y0 > hi {
+        if self.cols[0] > self.cols[1] {
             return None;
         }
-        let b = [x0.clamp(0, wi), y0.clamp(0, hi), x1.clamp(0, wi), y1.clamp(0, hi)].map(|c| c as usize);
+        let [x0, x1] = self.cols.map(|c| c as usize);
+        let [y0, y1] = self.rows.map(|r| r as usize);
+        let b = [x0.saturating_sub(1), y0.saturating_sub(1), (x1 + 1).min(w - 1), (y1 + 1).min(h - 1)];
         ((b[2] - b[0] + 1) * (b[3] - b[1] + 1) <= max_pixels).then_some(b)
     }
 }
@@ -147,17 +142,18 @@ pub fn project(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut P
         v.resize(n, 0.0);
     }
     #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512dq") {
-            // SAFETY: the running CPU supports these features (checked just above).
+    match crate::simd::level() {
+        crate::simd::Level::Avx512 => {
+            // SAFETY: the running CPU supports AVX-512 F and DQ (`simd::level` checked).
             unsafe { project_avx512(cam, pts, idx, out, geometry) };
             return;
         }
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the running CPU supports AVX2 (checked just above).
+        crate::simd::Level::Avx2 => {
+            // SAFETY: the running CPU supports AVX2 (`simd::level` checked).
             unsafe { project_avx2(cam, pts, idx, out, geometry) };
             return;
         }
+        crate::simd::Level::Baseline => {}
     }
     project_body(cam, pts, idx, out, geometry);
 }
@@ -187,19 +183,19 @@ fn project_body(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut 
 }
 
 /// Pixel coordinates and depth (Brown–Conrady distortion as in `Intrinsics::distort` when
-/// `DISTORT`).
+/// `DISTORT`), and the bilinear taps.
 #[inline(always)]
 fn pixels<const DISTORT: bool>(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut Projected) {
     let n = idx.len();
     let (xs, ys, zs) = (&pts.x[idx.clone()], &pts.y[idx.clone()], &pts.z[idx]);
     let (us, vs, ds, izs) = (&mut out.u[..n], &mut out.v[..n], &mut out.depth[..n], &mut out.iz[..n]);
-    let (pix, x0s, y0s) = (&mut out.pix[..n], &mut out.x0[..n], &mut out.y0[..n]);
-    let (fxs, fys) = (&mut out.fx[..n], &mut out.fy[..n]);
+    let pix = &mut out.pix[..n];
+    let (x0s, y0s, fxs, fys) = (&mut out.x0[..n], &mut out.y0[..n], &mut out.fx[..n], &mut out.fy[..n]);
     let (w, h) = (cam.width, cam.height);
     let (wlim, hlim) = (w as f64 - 0.5, h as f64 - 0.5);
     let r = cam.r;
-    let [k1, k2, k3] = cam.k;
-    let [p1, p2] = cam.p;
+    let (k, p) = (cam.k, cam.p);
+    let (mut c0, mut c1, mut r0, mut r1) = (u32::MAX, 0, u32::MAX, 0);
     for i in 0..n {
         let (x, y, z) = (xs[i], ys[i], zs[i]);
         let qx = r[0] * x + r[1] * y + r[2] * z + cam.t[0];
@@ -208,12 +204,7 @@ fn pixels<const DISTORT: bool>(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usi
         let iz = 1.0 / qz;
         let (mut a, mut b) = (qx * iz, qy * iz);
         if DISTORT {
-            let r2 = a * a + b * b;
-            let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-            let ab = a * b;
-            let da = a * radial + 2.0 * p1 * ab + p2 * (r2 + 2.0 * a * a);
-            let db = b * radial + p1 * (r2 + 2.0 * b * b) + 2.0 * p2 * ab;
-            (a, b) = (da, db);
+            (a, b) = brown_conrady(a, b, k, p, 1.0);
         }
         let front = qz > 1e-9;
         let u = if front { cam.fx * a + cam.cx } else { f64::NAN };
@@ -223,10 +214,14 @@ fn pixels<const DISTORT: bool>(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usi
         let (px, py) = t.nearest();
         let inside = u >= -0.5 && v >= -0.5 && u < wlim && v < hlim; // false for NaN
         pix[i] = if inside { py * w as u32 + px } else { u32::MAX };
-        (us[i], vs[i], x0s[i], y0s[i], fxs[i], fys[i]) = (u, v, t.x0, t.y0, t.fx, t.fy);
+        (c0, c1) = (if inside { c0.min(px) } else { c0 }, if inside { c1.max(px) } else { c1 });
+        (r0, r1) = (if inside { r0.min(py) } else { r0 }, if inside { r1.max(py) } else { r1 });
+        (us[i], vs[i]) = (u, v);
         ds[i] = qz as f32;
         izs[i] = iz as f32;
+        (x0s[i], y0s[i], fxs[i], fys[i]) = (t.x0, t.y0, t.fx, t.fy);
     }
+    (out.cols, out.rows) = ([c0, c1], [r0, r1]);
 }
 
 /// Range and incidence angle (acos by Abramowitz & Stegun 4.4.46, as `fusion::acos_deg`).
@@ -260,6 +255,7 @@ mod tests {
     use super::*;
     use crate::camera::Intrinsics;
     use crate::fusion::acos_deg;
+    use crate::image::nearest_pixel;
     use crate::tiles::make_tiles;
     use nalgebra::{Point3, Rotation3};
 

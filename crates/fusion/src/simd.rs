@@ -1,0 +1,54 @@
+//! Which vector instruction set the kernels run with.
+//!
+//! Every vectorised loop is one `#[inline(always)]` body compiled three times — for AVX-512,
+//! for AVX2 and for the baseline — and [`level`] picks the copy at run time. The copies perform
+//! the same IEEE operations in the same order, so results do not depend on the CPU;
+//! [`limit`] lets tests and benchmarks run the lower copies on a CPU that has the higher ones.
+
+use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::OnceLock;
+
+/// A set of vector instructions, in increasing order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Level {
+    Baseline = 1,
+    Avx2 = 2,
+    Avx512 = 3,
+}
+
+/// The highest level allowed by [`limit`] (0 = no limit).
+static LIMIT: AtomicU8 = AtomicU8::new(0);
+
+/// The best level this CPU supports.
+pub fn detected() -> Level {
+    static DETECTED: OnceLock<Level> = OnceLock::new();
+    *DETECTED.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512dq") {
+                return Level::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return Level::Avx2;
+            }
+        }
+        Level::Baseline
+    })
+}
+
+/// The level the kernels use now: the detected one, or lower under [`limit`].
+#[inline]
+pub fn level() -> Level {
+    let best = detected();
+    match LIMIT.load(Ordering::Relaxed) {
+        1 => Level::Baseline.min(best),
+        2 => Level::Avx2.min(best),
+        _ => best,
+    }
+}
+
+/// Run the kernels with at most `level` (never more than the CPU has); `None` lifts the limit.
+/// Process-wide.
+pub fn limit(level: Option<Level>) {
+    LIMIT.store(level.map_or(0, |l| l as u8), Ordering::Relaxed);
+}
