@@ -196,9 +196,11 @@ impl Columns {
         let (min, max) = (&mut self.min[..n], &mut self.max[..n]);
         let (asum, rsum) = (&mut self.angle_sum[..n], &mut self.range_sum[..n]);
         let count = &mut self.count[..n];
+        // the f32 bound equivalent to the f64 limit (an f32 compare per element)
+        let limit = crate::sampling::f32_at_most(limit);
         let mut added = 0u64;
         for k in 0..n {
-            let m = f64::from(dist[k]) <= limit; // false for NaN
+            let m = dist[k] <= limit; // false for NaN
             let x = value[k];
             shift[k] = if m && count[k] == 0 { x } else { shift[k] };
             count[k] += u32::from(m);

@@ -88,7 +88,8 @@ struct SplatCamera {
     height: usize,
     /// `splat_scale · f / 2`: the half-width in pixels is `scale · spacing / depth`.
     scale: f32,
-    f: f32,
+    /// `SURFEL_REACH / f`: the relative reach of a splat per pixel of half-width.
+    reach_per_px: f32,
     fx: f32,
     fy: f32,
     /// Inverse focal lengths.
@@ -117,7 +118,7 @@ impl SplatCamera {
             width: i.width as usize,
             height: i.height as usize,
             scale: (splat_scale * f * 0.5) as f32,
-            f: f as f32,
+            reach_per_px: (f64::from(SURFEL_REACH) / f) as f32,
             fx: i.fx as f32,
             fy: i.fy as f32,
             ifx: (1.0 / i.fx) as f32,
@@ -172,7 +173,7 @@ impl SplatCamera {
             r[3] * n[0] + r[4] * n[1] + r[5] * n[2],
             r[6] * n[0] + r[7] * n[1] + r[8] * n[2],
         ];
-        let reach = fmin(SURFEL_REACH * half / self.f, 0.5);
+        let reach = fmin(half * self.reach_per_px, 0.5);
         let xy = [(u - self.cx) * self.ifx, (v - self.cy) * self.ify];
         InverseSurfel::new(n_cam, xy, [self.ifx, self.ify], z, iz, reach)
     }
