@@ -3,7 +3,8 @@
 //! A ground plane of about 1 M points (4.25 cm spacing, jittered) with a box on it, seen by 50
 //! 640×512 cameras on a ring 20 m out and 60 m up looking at its centre (the scene of
 //! `benchmarks/bench_fusion.py`, simplified). Prints the best of five runs of the whole kernel
-//! and of the splatting pass alone, in point–image pairs per second.
+//! (point–image pairs per second) and of the splatting pass alone on one thread (ns per point);
+//! `KERNEL_ONLY=1` skips the latter (for profiling), `RAYON_NUM_THREADS` sets the threads.
 
 use std::time::Instant;
 
@@ -63,14 +64,8 @@ fn main() {
     for _ in 0..5 {
         let t = Instant::now();
         observed = 0;
-        let mut per: Vec<u64> = Vec::new();
         for batch in frames.chunks(8) {
-            let c = fuser.add_frames(batch).unwrap();
-            observed += c[0].iter().sum::<u64>();
-            per.extend(&c[0]);
-        }
-        if std::env::var("SHOW").is_ok() {
-            println!("{per:?}");
+            observed += fuser.add_frames(batch).unwrap()[0].iter().sum::<u64>();
         }
         best = best.min(t.elapsed().as_secs_f64());
     }
