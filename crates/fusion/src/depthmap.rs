@@ -141,8 +141,8 @@ impl SplatCamera {
         self.t = [0, 1, 2].map(|i| (r[3 * i] * c[0] + r[3 * i + 1] * c[1] + r[3 * i + 2] * c[2] + self.t64[i]) as f32);
     }
 
-    /// Pixel coordinates, depth and inverse depth of a point at offset `(x, y, z)` from the
-    /// tile's centre; `None`-like (`front` false) at or behind the camera plane.
+    /// `(front, u, v, depth, 1 / depth)` of a point at offset `(x, y, z)` from the tile's centre;
+    /// `front` is false at or behind the camera plane.
     #[inline(always)]
     fn project<const DISTORT: bool>(&self, x: f32, y: f32, z: f32) -> (bool, f32, f32, f32, f32) {
         let (r, t) = (&self.r, &self.t);
