@@ -85,8 +85,7 @@ def _depth_map(s: Sensor, R: np.ndarray, u: np.ndarray, v: np.ndarray, z: np.nda
     iz = iz32.astype(np.float64)
     zs = zs.astype(np.float32).astype(np.float64)
     sp = np.asarray(spacing, np.float32).astype(np.float64)
-    raw = splat_scale * f * 0.5 * sp * iz
-    half = np.clip(raw, 0.5, MAX_HALF)
+    half = np.clip(splat_scale * f * 0.5 * sp * iz, 0.5, MAX_HALF)
     x0, x1 = np.floor(u - half) + 1, np.floor(u + half)
     y0, y1 = np.floor(v - half) + 1, np.floor(v + half)
     flat = front & (x0 == x1) & (y0 == y1)  # a one-pixel splat keeps the point's depth

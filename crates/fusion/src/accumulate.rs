@@ -6,6 +6,8 @@
 //! data's spread, and free of Welford's division per observation. Merging follows Chan et al.
 //! (1979) after moving one side to the other's shift.
 
+use crate::simd::multiversion;
+
 /// Running statistics of one point's observations.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stats {
@@ -161,31 +163,7 @@ impl Columns {
     /// Branch-free, so that it vectorises (compiled for AVX-512 or AVX2 where the CPU has them;
     /// the same IEEE operations either way); an observation left out adds exact zeros.
     pub fn add_within(&mut self, limit: f64, dist: &[f32], value: &[f32], angle: &[f32], range: &[f32]) -> u64 {
-        #[cfg(target_arch = "x86_64")]
-        match crate::simd::level() {
-            crate::simd::Level::Avx512 => {
-                // SAFETY: the running CPU supports AVX-512 F and DQ (`simd::level` checked).
-                return unsafe { self.add_within_avx512(limit, dist, value, angle, range) };
-            }
-            crate::simd::Level::Avx2 => {
-                // SAFETY: the running CPU supports AVX2 (`simd::level` checked).
-                return unsafe { self.add_within_avx2(limit, dist, value, angle, range) };
-            }
-            crate::simd::Level::Baseline => {}
-        }
-        self.add_within_body(limit, dist, value, angle, range)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512dq")]
-    unsafe fn add_within_avx512(&mut self, limit: f64, dist: &[f32], value: &[f32], angle: &[f32], range: &[f32]) -> u64 {
-        self.add_within_body(limit, dist, value, angle, range)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn add_within_avx2(&mut self, limit: f64, dist: &[f32], value: &[f32], angle: &[f32], range: &[f32]) -> u64 {
-        self.add_within_body(limit, dist, value, angle, range)
+        add_within_simd(self, limit, dist, value, angle, range)
     }
 
     #[inline(always)]
@@ -197,7 +175,7 @@ impl Columns {
         let (asum, rsum) = (&mut self.angle_sum[..n], &mut self.range_sum[..n]);
         let count = &mut self.count[..n];
         // the f32 bound equivalent to the f64 limit (an f32 compare per element)
-        let limit = crate::sampling::f32_at_most(limit);
+        let limit = crate::simd::f32_at_most(limit);
         let mut added = 0u64;
         for k in 0..n {
             let m = dist[k] <= limit; // false for NaN
@@ -215,6 +193,10 @@ impl Columns {
         }
         added
     }
+}
+
+multiversion! {
+    fn add_within_simd(cols: &mut Columns, limit: f64, dist: &[f32], value: &[f32], angle: &[f32], range: &[f32]) -> u64 = Columns::add_within_body;
 }
 
 /// Finalised per-point arrays (NaN where a point was never observed).

@@ -20,10 +20,11 @@
 
 use std::ops::Range;
 
-use crate::camera::{brown_conrady, Camera};
+use crate::camera::Camera;
 use crate::image::nearest_pixel;
-use crate::projection::PointsSoA;
-use crate::surfel::{fmax, fmin, InverseSurfel};
+use crate::projection::{FlatCamera, Lens, PointsSoA};
+use crate::simd::{fmax, fmin, multiversion};
+use crate::surfel::InverseSurfel;
 use crate::tiles::Tile;
 
 /// Largest splat half-width in pixels (bounds the cost of very near or very sparse points).
@@ -84,77 +85,44 @@ fn keep_nearer(cell: f32, q: f32) -> f32 {
 /// A camera's numbers for splatting, in f32.
 #[derive(Clone, Copy)]
 struct SplatCamera {
-    width: usize,
-    height: usize,
+    /// The camera as given (f64), for moving the f32 lens to each tile's centre.
+    flat: FlatCamera,
+    /// The lens in f32, its translation that of the current tile's centre.
+    lens: Lens<f32>,
     /// `splat_scale · f / 2`: the half-width in pixels is `scale · spacing / depth`.
     scale: f32,
     /// `SURFEL_REACH / f`: the relative reach of a splat per pixel of half-width.
     reach_per_px: f32,
-    fx: f32,
-    fy: f32,
     /// Inverse focal lengths.
     ifx: f32,
     ify: f32,
-    cx: f32,
-    cy: f32,
-    k: [f32; 3],
-    p: [f32; 2],
-    pinhole: bool,
-    r: [f32; 9],
-    /// World→camera translation of points given relative to the current tile's centre.
-    t: [f32; 3],
-    /// The same in f64, as given.
-    r64: [f64; 9],
-    t64: [f64; 3],
 }
 
 impl SplatCamera {
     fn new(cam: &Camera, splat_scale: f64) -> Self {
-        let i = &cam.intr;
-        let f = i.fx.max(i.fy);
-        let m = cam.r;
-        let r = [m[(0, 0)], m[(0, 1)], m[(0, 2)], m[(1, 0)], m[(1, 1)], m[(1, 2)], m[(2, 0)], m[(2, 1)], m[(2, 2)]];
+        let flat = FlatCamera::new(cam);
+        let f = flat.lens.fx.max(flat.lens.fy);
         Self {
-            width: i.width as usize,
-            height: i.height as usize,
+            flat,
+            lens: flat.lens.to_f32(),
             scale: (splat_scale * f * 0.5) as f32,
             reach_per_px: (f64::from(SURFEL_REACH) / f) as f32,
-            fx: i.fx as f32,
-            fy: i.fy as f32,
-            ifx: (1.0 / i.fx) as f32,
-            ify: (1.0 / i.fy) as f32,
-            cx: i.cx as f32,
-            cy: i.cy as f32,
-            k: [i.k1, i.k2, i.k3].map(|x| x as f32),
-            p: [i.p1, i.p2].map(|x| x as f32),
-            pinhole: i.is_pinhole(),
-            r: r.map(|x| x as f32),
-            t: [0.0; 3],
-            r64: r,
-            t64: [cam.t.x, cam.t.y, cam.t.z],
+            ifx: (1.0 / flat.lens.fx) as f32,
+            ify: (1.0 / flat.lens.fy) as f32,
         }
     }
 
-    /// Move the camera's origin to tile centre `c`: `t' = R c + t`, in f64.
+    /// Move the camera's origin to tile centre `c` (in f64).
     fn at_tile(&mut self, c: [f64; 3]) {
-        let r = &self.r64;
-        self.t = [0, 1, 2].map(|i| (r[3 * i] * c[0] + r[3 * i + 1] * c[1] + r[3 * i + 2] * c[2] + self.t64[i]) as f32);
+        self.lens.t = self.flat.lens.at_origin(c).map(|x| x as f32);
     }
 
     /// `(front, u, v, depth, 1 / depth)` of a point at offset `(x, y, z)` from the tile's centre;
     /// `front` is false at or behind the camera plane.
     #[inline(always)]
     fn project<const DISTORT: bool>(&self, x: f32, y: f32, z: f32) -> (bool, f32, f32, f32, f32) {
-        let (r, t) = (&self.r, &self.t);
-        let qx = r[0] * x + r[1] * y + r[2] * z + t[0];
-        let qy = r[3] * x + r[4] * y + r[5] * z + t[1];
-        let qz = r[6] * x + r[7] * y + r[8] * z + t[2];
-        let iz = 1.0 / qz;
-        let (mut a, mut b) = (qx * iz, qy * iz);
-        if DISTORT {
-            (a, b) = brown_conrady(a, b, self.k, self.p, 1.0);
-        }
-        (qz > 1e-9, self.fx * a + self.cx, self.fy * b + self.cy, qz, iz)
+        let (u, v, qz, iz) = self.lens.project::<DISTORT>(x, y, z);
+        (qz > 1e-9, u, v, qz, iz)
     }
 
     /// Half-width in pixels of the splat of a point of `spacing` at inverse depth `iz`.
@@ -167,14 +135,14 @@ impl SplatCamera {
     /// half-width `half`) as an oriented surfel.
     #[inline(always)]
     fn surfel(&self, n: [f32; 3], (u, v): (f32, f32), z: f32, iz: f32, half: f32) -> InverseSurfel {
-        let r = &self.r;
+        let r = &self.lens.r;
         let n_cam = [
             r[0] * n[0] + r[1] * n[1] + r[2] * n[2],
             r[3] * n[0] + r[4] * n[1] + r[5] * n[2],
             r[6] * n[0] + r[7] * n[1] + r[8] * n[2],
         ];
         let reach = fmin(half * self.reach_per_px, 0.5);
-        let xy = [(u - self.cx) * self.ifx, (v - self.cy) * self.ify];
+        let xy = [(u - self.lens.cx) * self.ifx, (v - self.lens.cy) * self.ify];
         InverseSurfel::new(n_cam, xy, [self.ifx, self.ify], z, iz, reach)
     }
 }
@@ -206,36 +174,16 @@ impl Quads {
 /// returns whether any splat is larger than 2×2 pixels.
 fn quads(cam: &SplatCamera, pts: &SplatPoints, normals: &PointsSoA, idx: Range<usize>, out: &mut Quads) -> bool {
     out.resize(idx.len());
-    #[cfg(target_arch = "x86_64")]
-    match crate::simd::level() {
-        crate::simd::Level::Avx512 => {
-            // SAFETY: the running CPU supports AVX-512 F and DQ (`simd::level` checked).
-            return unsafe { quads_avx512(cam, pts, normals, idx, out) };
-        }
-        crate::simd::Level::Avx2 => {
-            // SAFETY: the running CPU supports AVX2 (`simd::level` checked).
-            return unsafe { quads_avx2(cam, pts, normals, idx, out) };
-        }
-        crate::simd::Level::Baseline => {}
-    }
-    quads_any(cam, pts, normals, idx, out)
+    quads_simd(cam, pts, normals, idx, out)
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq")]
-unsafe fn quads_avx512(cam: &SplatCamera, pts: &SplatPoints, normals: &PointsSoA, idx: Range<usize>, out: &mut Quads) -> bool {
-    quads_any(cam, pts, normals, idx, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn quads_avx2(cam: &SplatCamera, pts: &SplatPoints, normals: &PointsSoA, idx: Range<usize>, out: &mut Quads) -> bool {
-    quads_any(cam, pts, normals, idx, out)
+multiversion! {
+    fn quads_simd(cam: &SplatCamera, pts: &SplatPoints, normals: &PointsSoA, idx: Range<usize>, out: &mut Quads) -> bool = quads_any;
 }
 
 #[inline(always)]
 fn quads_any(cam: &SplatCamera, pts: &SplatPoints, normals: &PointsSoA, idx: Range<usize>, out: &mut Quads) -> bool {
-    if cam.pinhole {
+    if cam.flat.pinhole {
         quads_body::<false>(cam, pts, normals, idx, out)
     } else {
         quads_body::<true>(cam, pts, normals, idx, out)
@@ -254,8 +202,8 @@ fn quads_body<const DISTORT: bool>(cam: &SplatCamera, pts: &SplatPoints, normals
     let [v0, v1, v2, v3] = &mut out.val;
     let (v0, v1, v2, v3) = (&mut v0[..n], &mut v1[..n], &mut v2[..n], &mut v3[..n]);
     let large = &mut out.large[..n];
-    let (wf, hf) = (cam.width as f32, cam.height as f32);
-    let w = cam.width as u32;
+    let (wf, hf) = (cam.flat.width as f32, cam.flat.height as f32);
+    let w = cam.flat.width as u32;
     let mut any_large = false;
     for k in 0..n {
         let (front, u, v, z, iz) = cam.project::<DISTORT>(px[k], py[k], pz[k]);
@@ -299,7 +247,7 @@ fn quads_body<const DISTORT: bool>(cam: &SplatCamera, pts: &SplatPoints, normals
 /// Write a splat of half-width ≥ 1 pixel, pixel by pixel, clipped to the image.
 #[inline(never)]
 fn splat_large(q: &mut [f32], cam: &SplatCamera, s: &InverseSurfel, (u, v): (f32, f32), half: f32) {
-    let (w, h) = (cam.width as f32, cam.height as f32);
+    let (w, h) = (cam.flat.width as f32, cam.flat.height as f32);
     let (x0, x1) = (fmax((u - half).floor() + 1.0, 0.0), fmin((u + half).floor(), w - 1.0));
     let (y0, y1) = (fmax((v - half).floor() + 1.0, 0.0), fmin((v + half).floor(), h - 1.0));
     if x0 > x1 || y0 > y1 {
@@ -308,7 +256,8 @@ fn splat_large(q: &mut [f32], cam: &SplatCamera, s: &InverseSurfel, (u, v): (f32
     let (x0, x1, y0, y1) = (x0 as usize, x1 as usize, y0 as usize, y1 as usize);
     for y in y0..=y1 {
         let row_q = s.row(y as f32 - v);
-        let row = &mut q[1 + y * cam.width + x0..=1 + y * cam.width + x1];
+        let w = cam.flat.width;
+        let row = &mut q[1 + y * w + x0..=1 + y * w + x1];
         for (x, cell) in (x0..=x1).zip(row.iter_mut()) {
             *cell = keep_nearer(*cell, s.at(row_q, x as f32 - u));
         }
@@ -327,7 +276,7 @@ impl DepthMap {
         splat_scale: f64,
     ) -> Self {
         let mut sc = SplatCamera::new(cam, splat_scale);
-        let (w, h) = (sc.width, sc.height);
+        let (w, h) = (sc.flat.width, sc.flat.height);
         // inverse depth; 0 = nothing splatted. Pixel (x, y) is cell 1 + y·w + x: one cell of
         // padding either side lets a splat's row of two cells start one cell off the image.
         let mut q = vec![0f32; w * h + 2];
@@ -347,7 +296,7 @@ impl DepthMap {
                 continue;
             }
             for i in (tile.start..tile.end).filter(|&i| qd.large[i - tile.start]) {
-                let (_, u, v, z, iz) = if sc.pinhole {
+                let (_, u, v, z, iz) = if sc.flat.pinhole {
                     sc.project::<false>(points.dx[i], points.dy[i], points.dz[i])
                 } else {
                     sc.project::<true>(points.dx[i], points.dy[i], points.dz[i])

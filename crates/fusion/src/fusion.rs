@@ -76,8 +76,9 @@ impl Default for FusionOptions {
     }
 }
 
-/// `acos(x)` in degrees for 0 ≤ x ≤ 1, by Abramowitz & Stegun 4.4.46 (|error| ≤ 2e-8 rad).
-#[inline]
+/// `acos(x)` in degrees for 0 ≤ x ≤ 1, by Abramowitz & Stegun 4.4.46 (|error| ≤ 2e-8 rad);
+/// inlined into the vectorised projection.
+#[inline(always)]
 pub fn acos_deg(x: f64) -> f64 {
     const A: [f64; 8] = [
         1.570_796_305_0, -0.214_598_801_3, 0.088_978_987_4, -0.050_174_304_3,

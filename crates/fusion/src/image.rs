@@ -61,19 +61,23 @@ impl<'a> ImageView<'a> {
     /// The bilinear sample at precomputed taps (see [`ImageView::bilinear`]).
     #[inline]
     pub fn sample(&self, t: Taps) -> f32 {
-        let (x0, y0) = (t.x0 as usize, t.y0 as usize);
-        let x1 = (x0 + 1).min(self.width - 1);
-        let y1 = (y0 + 1).min(self.height - 1);
-        let (fx, fy) = (t.fx, t.fy);
-        let (a, b, c, d) = (self.at(x0, y0), self.at(x1, y0), self.at(x0, y1), self.at(x1, y1));
-        let val = (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy;
-        if val.is_finite() {
-            val
-        } else {
-            let (x, y) = t.nearest();
-            self.at(x as usize, y as usize)
-        }
+        bilinear_taps(t, self.width as u32, self.height as u32, |x, y| self.at(x as usize, y as usize))
     }
+}
+
+/// The bilinear sample at taps `t` on a `w`×`h` image whose texels `at(x, y)` reads; where a
+/// neighbour is no-data, the nearest texel (NaN when that too is). Branch-free, for
+/// [`ImageView::sample`] and the vectorised sampler alike.
+#[inline(always)]
+pub fn bilinear_taps(t: Taps, w: u32, h: u32, at: impl Fn(u32, u32) -> f32) -> f32 {
+    let x1 = if t.x0 + 1 < w { t.x0 + 1 } else { w - 1 };
+    let y1 = if t.y0 + 1 < h { t.y0 + 1 } else { h - 1 };
+    let (fx, fy) = (t.fx, t.fy);
+    let (a, b, c, d) = (at(t.x0, t.y0), at(x1, t.y0), at(t.x0, y1), at(x1, y1));
+    let val = (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy;
+    let (nx, ny) = t.nearest();
+    let nearest = at(nx, ny);
+    if val.is_finite() { val } else { nearest }
 }
 
 /// Where a bilinear sample reads: the top-left texel and the weights towards the next ones.

@@ -7,12 +7,14 @@
 //! order, so results do not depend on the CPU). Pixel coordinates stay f64 — a discontinuity in the image
 //! (a roof edge) turns any rounding of them into a temperature error.
 
-use std::ops::Range;
+use std::ops::{Add, Div, Mul, Range};
 
 use nalgebra::Vector3;
 
 use crate::camera::{brown_conrady, Camera};
+use crate::fusion::acos_deg;
 use crate::image::Taps;
+use crate::simd::multiversion;
 
 /// The cloud as structure-of-arrays, in sorted order.
 #[derive(Clone, Debug, Default)]
@@ -39,41 +41,102 @@ impl PointsSoA {
     }
 }
 
-/// A camera unpacked into plain numbers for the vectorised loops.
+/// The arithmetic a [`Lens`] projects in: f64 for sampled values, f32 for depth buffers.
+pub trait Real: Copy + Add<Output = Self> + Mul<Output = Self> + Div<Output = Self> + From<f32> {}
+impl Real for f32 {}
+impl Real for f64 {}
+
+/// A camera's pose and lens (pinhole + Brown–Conrady) as plain numbers of type `T`.
 #[derive(Clone, Copy, Debug)]
-pub struct FlatCamera {
-    r: [f64; 9],
-    t: [f64; 3],
-    centre: [f64; 3],
-    fx: f64,
-    fy: f64,
-    cx: f64,
-    cy: f64,
-    k: [f64; 3],
-    p: [f64; 2],
-    pinhole: bool,
-    width: usize,
-    height: usize,
+pub struct Lens<T> {
+    /// World→camera rotation (row-major) and translation.
+    pub r: [T; 9],
+    pub t: [T; 3],
+    pub fx: T,
+    pub fy: T,
+    pub cx: T,
+    pub cy: T,
+    pub k: [T; 3],
+    pub p: [T; 2],
 }
 
-impl FlatCamera {
+impl Lens<f64> {
     pub fn new(cam: &Camera) -> Self {
-        let r = cam.r;
-        let c = cam.center();
-        let i = &cam.intr;
+        let (r, i) = (cam.r, &cam.intr);
         Self {
             r: [r[(0, 0)], r[(0, 1)], r[(0, 2)], r[(1, 0)], r[(1, 1)], r[(1, 2)], r[(2, 0)], r[(2, 1)], r[(2, 2)]],
             t: [cam.t.x, cam.t.y, cam.t.z],
-            centre: [c.x, c.y, c.z],
             fx: i.fx,
             fy: i.fy,
             cx: i.cx,
             cy: i.cy,
             k: [i.k1, i.k2, i.k3],
             p: [i.p1, i.p2],
-            pinhole: i.is_pinhole(),
-            width: i.width as usize,
-            height: i.height as usize,
+        }
+    }
+
+    /// The same lens rounded to f32 (the translation is usually replaced, see
+    /// [`Lens::at_origin`]).
+    pub fn to_f32(&self) -> Lens<f32> {
+        let f = |x: f64| x as f32;
+        Lens {
+            r: self.r.map(f),
+            t: self.t.map(f),
+            fx: f(self.fx),
+            fy: f(self.fy),
+            cx: f(self.cx),
+            cy: f(self.cy),
+            k: self.k.map(f),
+            p: self.p.map(f),
+        }
+    }
+
+    /// The translation that takes points given relative to `o` into the camera frame, `R o + t`.
+    pub fn at_origin(&self, o: [f64; 3]) -> [f64; 3] {
+        let r = &self.r;
+        [0, 1, 2].map(|i| r[3 * i] * o[0] + r[3 * i + 1] * o[1] + r[3 * i + 2] * o[2] + self.t[i])
+    }
+}
+
+impl<T: Real> Lens<T> {
+    /// `(u, v, z, 1 / z)` of a point: pixel coordinates (meaningless unless the camera-frame
+    /// depth `z` is positive), depth and inverse depth (Brown–Conrady as in
+    /// `Intrinsics::distort` when `DISTORT`).
+    #[inline(always)]
+    pub fn project<const DISTORT: bool>(&self, x: T, y: T, z: T) -> (T, T, T, T) {
+        let (r, t) = (&self.r, &self.t);
+        let qx = r[0] * x + r[1] * y + r[2] * z + t[0];
+        let qy = r[3] * x + r[4] * y + r[5] * z + t[1];
+        let qz = r[6] * x + r[7] * y + r[8] * z + t[2];
+        let one = T::from(1.0);
+        let iz = one / qz;
+        let (mut a, mut b) = (qx * iz, qy * iz);
+        if DISTORT {
+            (a, b) = brown_conrady(a, b, self.k, self.p, one);
+        }
+        (self.fx * a + self.cx, self.fy * b + self.cy, qz, iz)
+    }
+}
+
+/// A camera unpacked into plain numbers for the vectorised loops.
+#[derive(Clone, Copy, Debug)]
+pub struct FlatCamera {
+    pub(crate) lens: Lens<f64>,
+    pub(crate) centre: [f64; 3],
+    pub(crate) pinhole: bool,
+    pub(crate) width: usize,
+    pub(crate) height: usize,
+}
+
+impl FlatCamera {
+    pub fn new(cam: &Camera) -> Self {
+        let c = cam.center();
+        Self {
+            lens: Lens::new(cam),
+            centre: [c.x, c.y, c.z],
+            pinhole: cam.intr.is_pinhole(),
+            width: cam.intr.width as usize,
+            height: cam.intr.height as usize,
         }
     }
 }
@@ -141,33 +204,11 @@ pub fn project(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut P
     for v in [&mut out.fx, &mut out.fy, &mut out.depth, &mut out.iz, &mut out.range, &mut out.angle] {
         v.resize(n, 0.0);
     }
-    #[cfg(target_arch = "x86_64")]
-    match crate::simd::level() {
-        crate::simd::Level::Avx512 => {
-            // SAFETY: the running CPU supports AVX-512 F and DQ (`simd::level` checked).
-            unsafe { project_avx512(cam, pts, idx, out, geometry) };
-            return;
-        }
-        crate::simd::Level::Avx2 => {
-            // SAFETY: the running CPU supports AVX2 (`simd::level` checked).
-            unsafe { project_avx2(cam, pts, idx, out, geometry) };
-            return;
-        }
-        crate::simd::Level::Baseline => {}
-    }
-    project_body(cam, pts, idx, out, geometry);
+    project_simd(cam, pts, idx, out, geometry);
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq")]
-unsafe fn project_avx512(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut Projected, geometry: bool) {
-    project_body(cam, pts, idx, out, geometry);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn project_avx2(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut Projected, geometry: bool) {
-    project_body(cam, pts, idx, out, geometry);
+multiversion! {
+    fn project_simd(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut Projected, geometry: bool) = project_body;
 }
 
 #[inline(always)]
@@ -193,22 +234,12 @@ fn pixels<const DISTORT: bool>(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usi
     let (x0s, y0s, fxs, fys) = (&mut out.x0[..n], &mut out.y0[..n], &mut out.fx[..n], &mut out.fy[..n]);
     let (w, h) = (cam.width, cam.height);
     let (wlim, hlim) = (w as f64 - 0.5, h as f64 - 0.5);
-    let r = cam.r;
-    let (k, p) = (cam.k, cam.p);
+    let lens = cam.lens;
     let (mut c0, mut c1, mut r0, mut r1) = (u32::MAX, 0, u32::MAX, 0);
     for i in 0..n {
-        let (x, y, z) = (xs[i], ys[i], zs[i]);
-        let qx = r[0] * x + r[1] * y + r[2] * z + cam.t[0];
-        let qy = r[3] * x + r[4] * y + r[5] * z + cam.t[1];
-        let qz = r[6] * x + r[7] * y + r[8] * z + cam.t[2];
-        let iz = 1.0 / qz;
-        let (mut a, mut b) = (qx * iz, qy * iz);
-        if DISTORT {
-            (a, b) = brown_conrady(a, b, k, p, 1.0);
-        }
+        let (u, v, qz, iz) = lens.project::<DISTORT>(xs[i], ys[i], zs[i]);
         let front = qz > 1e-9;
-        let u = if front { cam.fx * a + cam.cx } else { f64::NAN };
-        let v = if front { cam.fy * b + cam.cy } else { f64::NAN };
+        let (u, v) = if front { (u, v) } else { (f64::NAN, f64::NAN) };
         let t = Taps::new(u, v, w, h);
         // On the image, the taps' nearest pixel is the one containing (u, v).
         let (px, py) = t.nearest();
@@ -224,13 +255,9 @@ fn pixels<const DISTORT: bool>(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usi
     (out.cols, out.rows) = ([c0, c1], [r0, r1]);
 }
 
-/// Range and incidence angle (acos by Abramowitz & Stegun 4.4.46, as `fusion::acos_deg`).
+/// Range and incidence angle ([`acos_deg`]).
 #[inline(always)]
 fn viewing(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut Projected) {
-    const A: [f64; 8] = [
-        1.570_796_305_0, -0.214_598_801_3, 0.088_978_987_4, -0.050_174_304_3,
-        0.030_891_881_0, -0.017_088_125_6, 0.006_670_090_1, -0.001_262_491_1,
-    ];
     let n = idx.len();
     let (xs, ys, zs) = (&pts.x[idx.clone()], &pts.y[idx.clone()], &pts.z[idx.clone()]);
     let (nx, ny, nz) = (&pts.nx[idx.clone()], &pts.ny[idx.clone()], &pts.nz[idx]);
@@ -240,13 +267,8 @@ fn viewing(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut Proje
         let (dx, dy, dz) = (c[0] - xs[i], c[1] - ys[i], c[2] - zs[i]);
         let range = (dx * dx + dy * dy + dz * dz).sqrt();
         let dot = f64::from(nx[i]) * dx + f64::from(ny[i]) * dy + f64::from(nz[i]) * dz;
-        let cos = (dot / range).abs().min(1.0);
-        let mut p = A[7];
-        for &a in A[..7].iter().rev() {
-            p = p * cos + a;
-        }
         rs[i] = range as f32;
-        angles[i] = ((1.0 - cos).max(0.0).sqrt() * p).to_degrees() as f32;
+        angles[i] = acos_deg((dot / range).abs().min(1.0)) as f32;
     }
 }
 
@@ -254,7 +276,6 @@ fn viewing(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usize>, out: &mut Proje
 mod tests {
     use super::*;
     use crate::camera::Intrinsics;
-    use crate::fusion::acos_deg;
     use crate::image::nearest_pixel;
     use crate::tiles::make_tiles;
     use nalgebra::{Point3, Rotation3};

@@ -4,18 +4,9 @@
 //! off the image a clamped stand-in), so that it vectorises with gathers; compiled for AVX-512
 //! or AVX2 where the CPU has them (the same IEEE operations in every copy).
 
-use crate::image::ImageView;
+use crate::image::{bilinear_taps, ImageView, Taps};
 use crate::projection::Projected;
-use crate::surfel::fmax;
-
-/// The largest f32 that is ≤ `limit`: for every f32 `x`, `x ≤ f32_at_most(m)` ⟺ `x as f64 ≤ m`.
-pub fn f32_at_most(limit: f64) -> f32 {
-    if limit.is_nan() {
-        return f32::NAN;
-    }
-    let c = limit as f32;
-    if f64::from(c) > limit { c.next_down() } else { c }
-}
+use crate::simd::{f32_at_most, fmax, multiversion};
 
 /// Which observations count: how far behind the visible surface (m), the incidence angle (°)
 /// and the range (m) may be, as f32 bounds equivalent to the f64 limits.
@@ -44,33 +35,11 @@ pub fn sample_tile(image: &ImageView, depth: &[f32], pr: &Projected, lim: Sample
     assert!(image.width > 0 && image.height > 0);
     assert_eq!(image.data.len(), image.width * image.height);
     assert_eq!(depth.len(), image.data.len());
-    #[cfg(target_arch = "x86_64")]
-    match crate::simd::level() {
-        crate::simd::Level::Avx512 => {
-            // SAFETY: the running CPU supports AVX-512 F and DQ (`simd::level` checked).
-            unsafe { sample_avx512(image, depth, pr, lim, dist, value) };
-            return;
-        }
-        crate::simd::Level::Avx2 => {
-            // SAFETY: the running CPU supports AVX2 (`simd::level` checked).
-            unsafe { sample_avx2(image, depth, pr, lim, dist, value) };
-            return;
-        }
-        crate::simd::Level::Baseline => {}
-    }
-    sample_body(image, depth, pr, lim, dist, value);
+    sample_simd(image, depth, pr, lim, dist, value);
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq")]
-unsafe fn sample_avx512(image: &ImageView, depth: &[f32], pr: &Projected, lim: SampleLimits, dist: &mut [f32], value: &mut [f32]) {
-    sample_body(image, depth, pr, lim, dist, value);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn sample_avx2(image: &ImageView, depth: &[f32], pr: &Projected, lim: SampleLimits, dist: &mut [f32], value: &mut [f32]) {
-    sample_body(image, depth, pr, lim, dist, value);
+multiversion! {
+    fn sample_simd(image: &ImageView, depth: &[f32], pr: &Projected, lim: SampleLimits, dist: &mut [f32], value: &mut [f32]) = sample_body;
 }
 
 /// Callers guarantee `image.data.len() == depth.len() == width · height > 0`.
@@ -90,15 +59,8 @@ fn sample_body(image: &ImageView, depth: &[f32], pr: &Projected, lim: SampleLimi
         // index is < width · height = the length of `depth` and `data`.
         let zb = unsafe { *depth.get_unchecked(p as usize) };
         let behind = fmax(ds[k] - zb, 0.0) * rs[k] * izs[k];
-        let (x0, y0, fx, fy) = (x0s[k], y0s[k], fxs[k], fys[k]);
-        let x1 = if x0 + 1 < w { x0 + 1 } else { w - 1 };
-        let y1 = if y0 + 1 < h { y0 + 1 } else { h - 1 };
-        let at = |x: u32, y: u32| unsafe { *data.get_unchecked((y * w + x) as usize) };
-        let (a, b, c, d) = (at(x0, y0), at(x1, y0), at(x0, y1), at(x1, y1));
-        let bilinear = (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy;
-        // next to no-data, the nearest texel (NaN when that too is no-data)
-        let nearest = at(x0 + u32::from(fx >= 0.5), y0 + u32::from(fy >= 0.5));
-        let val = if bilinear.is_finite() { bilinear } else { nearest };
+        let taps = Taps { x0: x0s[k], y0: y0s[k], fx: fxs[k], fy: fys[k] };
+        let val = bilinear_taps(taps, w, h, |x, y| unsafe { *data.get_unchecked((y * w + x) as usize) });
         let ok = valid && behind <= lim.behind && val.is_finite() && angles[k] <= lim.angle && rs[k] <= lim.range;
         dist[k] = if ok { behind } else { f32::NAN };
         value[k] = if ok { val } else { 0.0 };
@@ -108,7 +70,6 @@ fn sample_body(image: &ImageView, depth: &[f32], pr: &Projected, lim: SampleLimi
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::image::Taps;
 
     #[test]
     fn f32_bounds_are_equivalent_to_the_f64_limits() {

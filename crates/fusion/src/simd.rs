@@ -52,3 +52,56 @@ pub fn level() -> Level {
 pub fn limit(level: Option<Level>) {
     LIMIT.store(level.map_or(0, |l| l as u8), Ordering::Relaxed);
 }
+
+/// Define `fn $name(args)` that runs `$body(args)` — an `#[inline(always)]` function — compiled
+/// for the best [`level`]: one copy each for AVX-512, AVX2 and the baseline.
+macro_rules! multiversion {
+    ($(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? = $body:path;) => {
+        $(#[$meta])*
+        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx512dq")]
+                unsafe fn avx512($($arg: $ty),*) $(-> $ret)? {
+                    $body($($arg),*)
+                }
+                #[target_feature(enable = "avx2")]
+                unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
+                    $body($($arg),*)
+                }
+                match $crate::simd::level() {
+                    // SAFETY: `level` reports only instruction sets the running CPU supports.
+                    $crate::simd::Level::Avx512 => return unsafe { avx512($($arg),*) },
+                    // SAFETY: as above.
+                    $crate::simd::Level::Avx2 => return unsafe { avx2($($arg),*) },
+                    $crate::simd::Level::Baseline => {}
+                }
+            }
+            $body($($arg),*)
+        }
+    };
+}
+pub(crate) use multiversion;
+
+/// The larger of two numbers, neither NaN: one comparison (`f32::max` also handles NaN, which
+/// costs the vectorised loops extra instructions).
+#[inline(always)]
+pub fn fmax(a: f32, b: f32) -> f32 {
+    if a > b { a } else { b }
+}
+
+/// The smaller of two numbers, neither NaN.
+#[inline(always)]
+pub fn fmin(a: f32, b: f32) -> f32 {
+    if a < b { a } else { b }
+}
+
+/// The largest f32 that is ≤ `limit`: for every f32 `x`, `x ≤ f32_at_most(m)` ⟺ `x as f64 ≤ m`,
+/// so that loops over f32 data compare in f32.
+pub fn f32_at_most(limit: f64) -> f32 {
+    if limit.is_nan() {
+        return f32::NAN;
+    }
+    let c = limit as f32;
+    if f64::from(c) > limit { c.next_down() } else { c }
+}

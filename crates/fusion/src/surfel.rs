@@ -11,17 +11,7 @@
 //! `a = n·(x, y, 1)`: the inverse depth `1/s = 1/z + nₓ δx/(z a) + n_y δy/(z a)` is affine in
 //! the pixel offsets, so a splat is filled with two multiply-adds per pixel.
 
-/// The larger of two numbers, neither NaN (one comparison; `f32::max` also handles NaN).
-#[inline(always)]
-pub fn fmax(a: f32, b: f32) -> f32 {
-    if a > b { a } else { b }
-}
-
-/// The smaller of two numbers, neither NaN.
-#[inline(always)]
-pub fn fmin(a: f32, b: f32) -> f32 {
-    if a < b { a } else { b }
-}
+use crate::simd::{fmax, fmin};
 
 /// A point prepared for splatting in one camera, in inverse depth per pixel offset (f32: the
 /// depth buffer decides visibility, not values).

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -20,6 +21,13 @@ def _plt():  # type: ignore[no-untyped-def]
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def _save(fig: Any, path: str | os.PathLike[str]) -> None:
+    """Lay out, write (110 dpi) and close a matplotlib figure."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
 
 
 def _multi(sd: np.ndarray, count: np.ndarray) -> np.ndarray:
@@ -39,9 +47,7 @@ def stacked_histogram(path: str | os.PathLike[str], sd: np.ndarray, count: np.nd
     ax.set_ylabel("points per 0.01 K")
     ax.set_title(title)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def density_with_sav(path: str | os.PathLike[str], sd: np.ndarray, count: np.ndarray,
@@ -61,9 +67,7 @@ def density_with_sav(path: str | os.PathLike[str], sd: np.ndarray, count: np.nda
     ax.set_ylabel("density")
     ax.set_title(title)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def threshold_curves(path: str | os.PathLike[str],
@@ -82,9 +86,7 @@ def threshold_curves(path: str | os.PathLike[str],
             ax.set_ylabel(("SAV", "EMD")[i] + " (K)")
     axes[0].legend(fontsize=7)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def cloud_by_sd(path: str | os.PathLike[str], xyz: np.ndarray, sd: np.ndarray,
@@ -110,6 +112,4 @@ def cloud_by_sd(path: str | os.PathLike[str], xyz: np.ndarray, sd: np.ndarray,
     ax.set_aspect("equal")
     ax.set_axis_off()
     ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
