@@ -247,16 +247,16 @@ fn quads_body<const DISTORT: bool>(cam: &SplatCamera, pts: &SplatPoints, normals
 /// Write a splat of half-width ≥ 1 pixel, pixel by pixel, clipped to the image.
 #[inline(never)]
 fn splat_large(q: &mut [f32], cam: &SplatCamera, s: &InverseSurfel, (u, v): (f32, f32), half: f32) {
-    let (w, h) = (cam.flat.width as f32, cam.flat.height as f32);
-    let (x0, x1) = (fmax((u - half).floor() + 1.0, 0.0), fmin((u + half).floor(), w - 1.0));
-    let (y0, y1) = (fmax((v - half).floor() + 1.0, 0.0), fmin((v + half).floor(), h - 1.0));
+    let w = cam.flat.width;
+    let (wf, hf) = (w as f32, cam.flat.height as f32);
+    let (x0, x1) = (fmax((u - half).floor() + 1.0, 0.0), fmin((u + half).floor(), wf - 1.0));
+    let (y0, y1) = (fmax((v - half).floor() + 1.0, 0.0), fmin((v + half).floor(), hf - 1.0));
     if x0 > x1 || y0 > y1 {
         return; // off the image
     }
     let (x0, x1, y0, y1) = (x0 as usize, x1 as usize, y0 as usize, y1 as usize);
     for y in y0..=y1 {
         let row_q = s.row(y as f32 - v);
-        let w = cam.flat.width;
         let row = &mut q[1 + y * w + x0..=1 + y * w + x1];
         for (x, cell) in (x0..=x1).zip(row.iter_mut()) {
             *cell = keep_nearer(*cell, s.at(row_q, x as f32 - u));
