@@ -144,9 +144,10 @@ def test_cli_calibrate(folder, tmp_path):
 def test_cli_no_board_is_one_line_error(tmp_path):
     from thermogis.cli import main
 
+    (tmp_path / "blank").mkdir()
     for i in range(3):
-        cv2.imwrite(str(tmp_path / f"blank{i}.png"), np.full((60, 80), 128, np.uint8))
-    r = CliRunner().invoke(main, ["calibrate", "--images", str(tmp_path), "--cols", "9",
+        cv2.imwrite(str(tmp_path / "blank" / f"blank{i}.png"), np.full((60, 80), 128, np.uint8))
+    r = CliRunner().invoke(main, ["calibrate", "--images", str(tmp_path / "blank"), "--cols", "9",
                                   "--rows", "6", "--square", "0.04", "--out",
                                   str(tmp_path / "s.json"), "--quiet"])
     assert r.exit_code == 2

@@ -369,9 +369,9 @@ def test_cli_rig_poses_and_register(scene, detected, intrinsics, tmp_path):
     write_cameras(root / "cameras.json", cset)
     r = run(main, ["rig-poses", "--cameras", str(root / "cameras.json"), "--rig",
                    str(tmp_path / "rig.json"), "--thermal", str(root / "thermal"), "--out",
-                   str(root / "cameras.json")])
+                   str(root / "cameras_thermal.json")])
     assert r.exit_code == 0, r.output
-    new = read_cameras(root / "cameras.json")
+    new = read_cameras(root / "cameras_thermal.json")
     assert set(new.sensors) == {"rgb", "thermal"} and "thermal" in new.rig
     th = {im.id: im for im in new.images if im.sensor == "thermal"}
     _, _, rvec, tvec = truth["0003"]

@@ -63,7 +63,7 @@ def test_ray_with_no_threshold(scene_dir, tmp_path):
 @pytest.mark.parametrize("args, message", [
     (["--cloud", "{d}/missing.laz"], "missing.laz: no such file — check the --cloud path"),
     (["--cameras", "{d}/missing.json"], "missing.json: no such file"),
-    (["--out", "{d}/cloud.laz"], "overwrite an input"),
+    (["--out", "{d}/cloud.laz"], "the output is an input"),
     (["--out", "{d}/nodir/x.laz"], "output folder does not exist"),
 ])
 def test_user_errors_are_one_line_with_exit_2(scene_dir, tmp_path, args, message):

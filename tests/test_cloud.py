@@ -83,7 +83,7 @@ def test_refuses_to_overwrite_the_input_and_writes_nothing_partial(shared_data, 
     shutil.copy(shared_data / "las" / "autzen_trim.laz", src)
     before = src.read_bytes()
     cloud = read_cloud(src)
-    with pytest.raises(OutputError, match="overwrite an input"):
+    with pytest.raises(OutputError, match="the output is an input"):
         write_cloud(src, cloud)
     assert src.read_bytes() == before
     with pytest.raises(ValueError):

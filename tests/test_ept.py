@@ -213,11 +213,21 @@ def test_user_errors(tmp_path: Path):
     keep.mkdir()
     (keep / "important.txt").write_text("x")
     _thermal_las(tmp_path / "fused.laz", 100)
-    with pytest.raises(OutputError, match="not an EPT dataset"):
+    with pytest.raises(OutputError, match="already holds important.txt"):
         write_ept(tmp_path / "fused.laz", keep)
+    assert [p.name for p in keep.iterdir()] == ["important.txt"]
     assert (keep / "important.txt").read_text() == "x"
-    # An existing EPT dataset is replaced.
+
+
+def test_write_ept_into_an_earlier_ept_replaces_nothing(tmp_path: Path):
+    _thermal_las(tmp_path / "fused.laz", 100)
     write_ept(tmp_path / "fused.laz", tmp_path / "ept")
+    before = {p: p.read_bytes() for p in (tmp_path / "ept").rglob("*") if p.is_file()}
     _thermal_las(tmp_path / "fused2.laz", 250, seed=1)
-    assert write_ept(tmp_path / "fused2.laz", tmp_path / "ept").points == 250
-    assert read_ept(tmp_path / "ept").dims["X"].size == 250
+    with pytest.raises(OutputError, match="already holds"):
+        write_ept(tmp_path / "fused2.laz", tmp_path / "ept")
+    after = {p: p.read_bytes() for p in (tmp_path / "ept").rglob("*") if p.is_file()}
+    assert after == before and read_ept(tmp_path / "ept").dims["X"].size == 100
+    (tmp_path / "empty").mkdir()  # an empty folder receives the dataset
+    assert write_ept(tmp_path / "fused2.laz", tmp_path / "empty").points == 250
+    assert read_ept(tmp_path / "empty").dims["X"].size == 250

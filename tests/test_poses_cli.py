@@ -48,9 +48,10 @@ def test_import_opensfm_export_colmap_and_check(shared_data, tmp_path):
 
 
 def test_import_bad_model_is_a_format_error(tmp_path):
-    (tmp_path / "cameras.txt").write_text("1 FOV 100 100 50 50 50 50 0.1\n")
-    (tmp_path / "images.txt").write_text("1 1 0 0 0 0 0 0 1 a.jpg\n\n")
-    r = CliRunner().invoke(main, ["poses", "import", str(tmp_path), "--format", "colmap",
+    (tmp_path / "model").mkdir()
+    (tmp_path / "model" / "cameras.txt").write_text("1 FOV 100 100 50 50 50 50 0.1\n")
+    (tmp_path / "model" / "images.txt").write_text("1 1 0 0 0 0 0 0 1 a.jpg\n\n")
+    r = CliRunner().invoke(main, ["poses", "import", str(tmp_path / "model"), "--format", "colmap",
                                   "--out", str(tmp_path / "c.json")])
     assert r.exit_code == 2
     assert "error:" in r.output and "FOV" in r.output and "Traceback" not in r.output

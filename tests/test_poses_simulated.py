@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import thermogis._fusion  # noqa: F401 - a broken build must fail here, not skip
 from thermogis.cameras import CameraSet, read_cameras, rotation_angle_deg
 from thermogis.poses.exif import read_exif
 from thermogis.simulate import SurveyConfig, simulate_survey
 from thermogis.simulate.photo import crs_to_gps
 from thermogis.simulate.texture import brightness
 
-pytest.importorskip("thermogis._fusion")
 pycolmap = pytest.importorskip("pycolmap")
 
 from thermogis.poses.sfm import SfmOptions, run_sfm  # noqa: E402

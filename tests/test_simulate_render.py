@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-import pytest
 
+from thermogis import _fusion
 from thermogis.camera import sensor_array
 from thermogis.cameras import Sensor
 from thermogis.simulate.flight import camera_rotation
 from thermogis.simulate.sensor import thermal_sensor
-
-_fusion = pytest.importorskip("thermogis._fusion")
 
 GROUND = np.array([[-500.0, -500.0, 0.0], [500.0, -500.0, 0.0], [500.0, 500.0, 0.0],
                    [-500.0, 500.0, 0.0]])

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from thermogis import _fusion
 from thermogis.camera import sensor_array
 from thermogis.cameras import rotation_angle_deg
 from thermogis.simulate.flight import camera_rotation
@@ -16,8 +17,6 @@ from thermogis.simulate.sensor import (
     rgb_sensor,
     thermal_sensor,
 )
-
-_fusion = pytest.importorskip("thermogis._fusion")
 
 PLANE = np.array([[-500.0, -500.0, 0.0], [500.0, -500.0, 0.0], [500.0, 500.0, 0.0],
                   [-500.0, 500.0, 0.0]])

@@ -14,14 +14,13 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+import thermogis._fusion  # noqa: F401 - a broken build must fail here, not skip
 from thermogis.cameras import read_cameras
 from thermogis.cli.demo import demo_command
 from thermogis.cloud import read_cloud, read_mesh
 from thermogis.images import read_temperature
 from thermogis.simulate.district import district
 from thermogis.simulate.survey import load_truth
-
-pytest.importorskip("thermogis._fusion")
 
 
 @pytest.fixture(scope="module")

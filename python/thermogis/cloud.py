@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .atomic import atomic_path, refuse_overwrite
+from .atomic import atomic_path, check_file
 from .errors import FormatError, InputError, OutputError
 
 if TYPE_CHECKING:
@@ -268,14 +268,13 @@ def write_cloud(
 ) -> None:
     """Write ``cloud`` (and a fusion ``result``) as LAS 1.4 / LAZ (by suffix), atomically.
 
-    Refuses to overwrite the cloud's own input file.
+    Refuses an existing file and the cloud's own input file (:func:`thermogis.atomic.check_file`).
     """
     path = Path(path)
     if path.suffix.lower() not in (".las", ".laz"):
         raise OutputError(f"unknown output format {path.suffix!r}", path=path,
                           fix="write .las or .laz")
-    if cloud.path is not None:
-        refuse_overwrite(path, [cloud.path])
+    check_file(path, [cloud.path] if cloud.path is not None else [], suffixes=(".las", ".laz"))
     if result is not None and len(result.mean) != len(cloud):
         raise ValueError("the fusion result does not belong to this cloud (sizes differ)")
     las = _base_las(cloud)

@@ -15,15 +15,14 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .atomic import atomic_dir
-from .errors import FormatError, InputError, OutputError
+from .atomic import atomic_dir, check_folder
+from .errors import FormatError, InputError
 from .progress import ProgressCallback, report, scaled
 
 EPT_VERSION = "1.0.0"
@@ -264,18 +263,12 @@ def _srs(crs: Any) -> dict[str, str]:
 
 # --------------------------------------------------------------------------- writing
 
-def _check_target(out_dir: Path, inputs: Iterable[Any]) -> None:
-    if out_dir.exists():
-        if not out_dir.is_dir():
-            raise OutputError("the EPT output exists and is not a folder", path=out_dir,
-                              fix="choose a new folder name")
-        if any(out_dir.iterdir()) and not (out_dir / "ept.json").is_file():
-            raise OutputError("the folder exists and is not an EPT dataset; it would be replaced",
-                              path=out_dir, fix="choose a new or empty folder")
-    for p in inputs:
-        if isinstance(p, (str, os.PathLike)) and out_dir.resolve() in Path(p).resolve().parents:
-            raise OutputError("the EPT folder would contain the input", path=out_dir,
-                              fix="choose a folder beside the input")
+def _source_paths(source: Any) -> list[Path]:
+    """The input file behind ``source`` (a path, or a Cloud read from one)."""
+    if isinstance(source, (str, os.PathLike)):
+        return [Path(source)]
+    path = getattr(source, "path", None)
+    return [Path(path)] if isinstance(path, (str, os.PathLike)) else []
 
 
 def write_ept(
@@ -293,7 +286,7 @@ def write_ept(
     source
         A LAS/LAZ path, a laspy ``LasData`` or a :class:`thermogis.cloud.Cloud`.
     out_dir
-        The EPT folder to create (replaced atomically if it already holds an EPT dataset).
+        The EPT folder to create: new or empty (built beside it, then moved in).
     max_points
         Largest number of points per octree node (tile).
     span
@@ -313,7 +306,7 @@ def write_ept(
         raise InputError(f"max_points must be at least 1, got {max_points}")
     if span < 1 or span & (span - 1):
         raise InputError(f"span must be a power of two, got {span}")
-    _check_target(out_dir, [source])
+    check_folder(out_dir, _source_paths(source))
     report(progress, 0.0, "reading the cloud")
     dims, crs = _read_source(source)
     n = int(dims[0].values.size)

@@ -168,17 +168,21 @@ def make_box_scene(
     ``cloud.laz`` under ``out_dir``."""
     import tifffile
 
+    from .atomic import atomic_path, ensure_folder
+
     out = Path(out_dir)
     sensor = sensor or thermal_sensor()
     local, part = sample_cloud(spacing)
     truth = temperature(local, part)
     images = []
-    (out / "thermal").mkdir(parents=True, exist_ok=True)
+    if write_files:
+        ensure_folder(ensure_folder(out) / "thermal")
     for k, (R, t) in enumerate(ring_poses(n_cameras, radius, height)):
         img, _ = render(sensor, R, t)
         name = f"thermal/{k:04d}.tiff"
         if write_files:
-            tifffile.imwrite(out / name, img)
+            with atomic_path(out / name) as tmp:
+                tifffile.imwrite(tmp, img)
         images.append(ImageEntry(id=f"{k:04d}", sensor="thermal", path=name, R=R, t=t))
     cameras = CameraSet(sensors={"thermal": sensor}, images=images, crs=CRS, offset=OFFSET.copy(),
                         root=out.resolve())

@@ -20,7 +20,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..atomic import atomic_path
+from ..atomic import atomic_path, ensure_folder, output_run
 from ..cameras import RigEntry, Sensor
 from ..errors import InputError
 from ..progress import ProgressCallback, report
@@ -147,8 +147,6 @@ def register_pairs(
     ``thermal`` are folders or lists of files. Returns the files written and warnings (images
     without a partner, sizes that do not match the sensors).
     """
-    import tifffile
-
     rgb_paths = list_images(rgb) if isinstance(rgb, (str, os.PathLike)) else list(rgb)
     th_paths = list_images(thermal) if isinstance(thermal, (str, os.PathLike)) else list(thermal)
     pairs, lone_rgb, lone_th = pair_images(rgb_paths, th_paths)
@@ -156,8 +154,18 @@ def register_pairs(
         raise InputError("no RGB / thermal image pairs (they pair by name)", path=out_dir,
                          fix="name pairs alike (e.g. 0001_W.jpg / 0001_T.jpg)")
     warnings = [f"no partner, skipped: {p.name}" for p in lone_rgb + lone_th]
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    with output_run():
+        return _register(pairs, Path(out_dir), rgb_sensor, thermal_sensor, rig, distance,
+                         homography, write_overlay, warnings, progress)
+
+
+def _register(pairs: list[tuple[str, Path, Path]], out_dir: Path, rgb_sensor: Sensor,
+              thermal_sensor: Sensor, rig: RigEntry | None, distance: float | None,
+              homography: np.ndarray | None, write_overlay: bool, warnings: list[str],
+              progress: ProgressCallback | None) -> tuple[list[Path], list[str]]:
+    import tifffile
+
+    ensure_folder(out_dir)
     maps = registration_maps(rgb_sensor, thermal_sensor, rig=rig, distance=distance,
                              homography=homography)
     written = []

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import refuse_overwrite
+from ..atomic import check_file, check_folder, output_run
 from ..errors import FormatError
 from ..progress import ProgressCallback
 from .boards import Board
@@ -52,14 +52,27 @@ def calibrate_camera(images: PathLike, board: Board, out: PathLike, *, name: str
 
     out = Path(out)
     name = name or ("thermal" if thermal else "rgb")
-    res = calibrate_folder(images, board, thermal=thermal, min_views=min_views, fix_k3=fix_k3,
-                           size=size, progress=progress)
-    write_json(out, sensor_doc(name, res.sensor))
-    rep = write_intrinsics_report(report_dir or out.with_suffix(".report"), res,
-                                  thermal=bool(thermal))
-    if cameras is not None:
-        _update_cameras(cameras, {name: res.sensor}, [])
+    with output_run():
+        report_dir = _declare(out, report_dir, cameras, [images])
+        res = calibrate_folder(images, board, thermal=thermal, min_views=min_views,
+                               fix_k3=fix_k3, size=size, progress=progress)
+        write_json(out, sensor_doc(name, res.sensor))
+        rep = write_intrinsics_report(report_dir, res, thermal=bool(thermal))
+        if cameras is not None:
+            _update_cameras(cameras, {name: res.sensor}, [])
     return res, StepOutput(out, Path(rep), list(res.warnings))
+
+
+def _declare(out: Path, report_dir: PathLike | None, cameras: PathLike | None,
+             inputs: list[PathLike]) -> Path:
+    """Check a calibration's outputs before it starts; returns the report folder."""
+    rep = Path(report_dir) if report_dir is not None else out.with_suffix(".report")
+    inputs = [Path(p) for p in inputs] + ([Path(cameras)] if cameras is not None else [])
+    check_file(out, inputs, suffixes=(".json",))
+    check_folder(rep, inputs)
+    if cameras is not None:
+        check_file(cameras, suffixes=(".json",), update=True)
+    return rep
 
 
 def calibrate_dual_camera(rgb: PathLike, thermal: PathLike, board: Board, out: PathLike, *,
@@ -79,15 +92,18 @@ def calibrate_dual_camera(rgb: PathLike, thermal: PathLike, board: Board, out: P
     from .rig import calibrate_rig
 
     out = Path(out)
-    rs = read_sensor_file(rgb_sensor)[1] if rgb_sensor else None
-    ts = read_sensor_file(thermal_sensor)[1] if thermal_sensor else None
-    res = calibrate_rig(rgb, thermal, board, rgb_sensor=rs, thermal_sensor=ts,
-                        rgb_name=rgb_name, thermal_name=thermal_name, min_pairs=min_pairs,
-                        progress=progress)
-    write_json(out, res.to_cameras_doc())
-    rep = write_rig_report(report_dir or out.with_suffix(".report"), res)
-    if cameras is not None:
-        _update_cameras(cameras, {rgb_name: res.rgb, thermal_name: res.thermal}, [res.rig])
+    with output_run():
+        report_dir = _declare(out, report_dir, cameras,
+                              [p for p in (rgb, thermal, rgb_sensor, thermal_sensor) if p])
+        rs = read_sensor_file(rgb_sensor)[1] if rgb_sensor else None
+        ts = read_sensor_file(thermal_sensor)[1] if thermal_sensor else None
+        res = calibrate_rig(rgb, thermal, board, rgb_sensor=rs, thermal_sensor=ts,
+                            rgb_name=rgb_name, thermal_name=thermal_name, min_pairs=min_pairs,
+                            progress=progress)
+        write_json(out, res.to_cameras_doc())
+        rep = write_rig_report(report_dir, res)
+        if cameras is not None:
+            _update_cameras(cameras, {rgb_name: res.rgb, thermal_name: res.thermal}, [res.rig])
     return res, StepOutput(out, Path(rep), list(res.warnings))
 
 
@@ -100,10 +116,14 @@ def register_images(rig_path: PathLike, rgb: PathLike, thermal: PathLike, out: P
     field) or ``homography`` (the rig.json's board-distance homography). Returns the files
     written and the warnings.
     """
+    from .boards import list_images
     from .posing import read_rig_file, the_rig
     from .register import register_pairs
 
     rgb, thermal = Path(rgb), Path(thermal)
+    rgb_files = [rgb] if rgb.is_file() else list_images(rgb)
+    names = [f"{p.stem}.{kind}" for p in rgb_files for kind in ("rgbt.tif", "overlay.png")]
+    check_folder(out, [rgb, thermal, rig_path], names=names)
     cams, reg = read_rig_file(rig_path)
     rig = the_rig(cams, rig_path)
     H = None
@@ -111,7 +131,6 @@ def register_images(rig_path: PathLike, rgb: PathLike, thermal: PathLike, out: P
         if "homography" not in reg:
             raise FormatError("has no homography", path=rig_path, fix="use --method rig")
         H = np.asarray(reg["homography"], dtype=np.float64)
-    refuse_overwrite(out, [rgb, thermal])
     return register_pairs(
         [rgb] if rgb.is_file() else rgb, [thermal] if thermal.is_file() else thermal, out,
         cams.sensors[rig.from_sensor], cams.sensors[rig.sensor],

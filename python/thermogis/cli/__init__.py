@@ -3,7 +3,9 @@
 Each step lives in its own module here and exposes ``commands`` (a list of click commands);
 modules are listed in ``_COMMAND_MODULES``. Commands only parse parameters, call the API and
 show progress. A :class:`~thermogis.errors.ThermogisError` becomes one line on stderr,
-``error: <file>: <what> — <how to fix>``, and exit status 2.
+``error: <file>: <what> — <how to fix>``, and exit status 2. Each command runs inside one
+output run (:func:`thermogis.atomic.output_run`): when it fails or is interrupted, every file
+it wrote is removed again and nothing else is touched.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from typing import Any
 
 import click
 
+from ..atomic import output_run
 from ..errors import ThermogisError
 
 _COMMAND_MODULES = (
@@ -31,7 +34,8 @@ _COMMAND_MODULES = (
 class _Group(click.Group):
     def invoke(self, ctx: click.Context) -> Any:
         try:
-            return super().invoke(ctx)
+            with output_run():
+                return super().invoke(ctx)
         except ThermogisError as e:
             click.echo(f"error: {e.one_line()}", err=True)
             sys.exit(2)

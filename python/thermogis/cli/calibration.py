@@ -45,7 +45,7 @@ def _echo_warnings(warnings: list[str]) -> None:
               help="Image size to calibrate for; images of other sizes are left out "
                    "[the most common size].")
 @click.option("--report", "report_dir", type=click.Path(path_type=Path), default=None,
-              help="Report folder [<out>.report beside --out].")
+              help="Report folder, new or empty [<out>.report beside --out].")
 @click.option("--cameras", type=click.Path(path_type=Path), default=None,
               help="Also write the sensor into this cameras.json (updated in place).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
@@ -98,7 +98,7 @@ def _parse_size(text: str) -> tuple[int, int]:
 @click.option("--out", type=click.Path(path_type=Path), required=True,
               help="rig.json to write (both sensors, the rig, the homography).")
 @click.option("--report", "report_dir", type=click.Path(path_type=Path), default=None,
-              help="Report folder [<out>.report beside --out].")
+              help="Report folder, new or empty [<out>.report beside --out].")
 @click.option("--cameras", type=click.Path(path_type=Path), default=None,
               help="Also write sensors and rig into this cameras.json (updated in place).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
@@ -160,9 +160,10 @@ def register_images_cmd(rig_path: Path, rgb: Path, thermal: Path, out: Path, met
 @click.option("--thermal", type=click.Path(path_type=Path), default=None,
               help="Folder of thermal images to add [only re-pose listed ones].")
 @click.option("--out", type=click.Path(path_type=Path), required=True,
-              help="cameras.json to write (may be --cameras).")
+              help="cameras.json to write (a new file beside --cameras).")
 def rig_poses_cmd(cameras: Path, rig_path: Path, thermal: Path | None, out: Path) -> None:
     """Derive every thermal image's pose from its RGB image's pose and the rig."""
+    from ..atomic import check_file
     from ..calibration.boards import list_images
     from ..calibration.posing import derive_rig_poses, read_rig_file, the_rig, update_cameras
     from ..cameras import read_cameras, write_cameras
@@ -172,6 +173,8 @@ def rig_poses_cmd(cameras: Path, rig_path: Path, thermal: Path | None, out: Path
         raise InputError("the output must lie in the folder of --cameras", path=out,
                          fix="image paths are relative to the json file: write it beside "
                              "the input")
+    check_file(out, [p for p in (cameras, rig_path, thermal) if p is not None],
+               suffixes=(".json",))
     rc, _ = read_rig_file(rig_path)
     rig = the_rig(rc, rig_path)
     cams = read_cameras(cameras)

@@ -11,7 +11,8 @@ from .progressbar import progress_bar
 
 @click.command("demo")
 @click.option("--out", "out_dir", type=click.Path(path_type=Path), default=Path("demo_out"),
-              show_default=True, help="Folder for the survey, fused.laz, report and plots.")
+              show_default=True,
+              help="New or empty folder for the survey, fused.laz, report and plots.")
 @click.option("--style", type=click.Choice(["campus", "city"]), default="campus",
               show_default=True, help="campus: detached flat-roofed buildings; city: terraces "
               "with pitched roofs.")

@@ -13,7 +13,7 @@ from .progressbar import progress_bar
 @click.command("export-ept")
 @click.argument("cloud", type=click.Path(path_type=Path))
 @click.option("--out", "out", required=True, type=click.Path(path_type=Path),
-              help="EPT folder to write (holds ept.json).")
+              help="EPT folder to write (new or empty; will hold ept.json).")
 @click.option("--max-points", default=DEFAULT_MAX_POINTS, show_default=True, type=int,
               help="Largest number of points per octree node (tile).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")

@@ -18,7 +18,8 @@ from .progressbar import progress_bar
               help="Simulated survey folder, its truth/points.npz, or a true-temperature field "
                    "of the cloud: adds bias, MAE, RMSE, error percentiles and coverage.")
 @click.option("--out", "out_dir", required=True, type=click.Path(path_type=Path),
-              help="Folder for report.md, report.json and the figures.")
+              help="Folder for report.md, report.json and the figures (new, or one holding "
+                   "none of them).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def evaluate_command(fused: Path, groups_field: str | None, truth: str | None, out_dir: Path,
                      quiet: bool) -> None:
@@ -45,7 +46,8 @@ def _thresholds(text: str) -> tuple[float | None, ...]:
 
 @click.command("study")
 @click.option("--out", "out_dir", required=True, type=click.Path(path_type=Path),
-              help="Folder for the surveys, report.md, report.json and the figures.")
+              help="New or empty folder for the surveys, report.md, report.json and the "
+                   "figures.")
 @click.option("--quick", is_flag=True, help="Smaller surveys (the tests' setting).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Layout and noise seed.")
 @click.option("--experiment", "experiments", multiple=True,

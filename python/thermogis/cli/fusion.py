@@ -42,7 +42,7 @@ def parse_angle(value: str) -> float | None:
 @click.option("--cameras", "cameras_path", required=True, type=click.Path(path_type=Path),
               help="cameras.json with the posed thermal images.")
 @click.option("--out", "out_path", required=True, type=click.Path(path_type=Path),
-              help="Output LAS/LAZ (LAS 1.4 with thermal_* extra bytes).")
+              help="Output LAS/LAZ to create (LAS 1.4 with thermal_* extra bytes).")
 @click.option("--method", type=click.Choice(["zbuffer", "ray"]), default="zbuffer",
               show_default=True, help="zbuffer: project points; ray: the seed's pixel rays.")
 @click.option("--max-distance", default="0.3", show_default=True,
@@ -60,16 +60,18 @@ def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: s
                  max_range: float | None, quiet: bool) -> None:
     """Fuse thermal images onto a point cloud (per point: mean, SD, count, min, max)."""
     from .. import __version__
-    from ..atomic import refuse_overwrite
+    from ..atomic import check_file
     from ..cameras import read_cameras
     from ..cloud import read_cloud, read_mesh, write_cloud
     from ..fusion import fuse
 
     distance = parse_distance(max_distance)
     incidence = parse_angle(max_incidence)
-    refuse_overwrite(out_path, [cloud_path, cameras_path])
-    cloud = read_cloud(cloud_path)
+    inputs = [p for p in (cloud_path, cameras_path, mesh_path) if p is not None]
+    check_file(out_path, inputs, suffixes=(".las", ".laz"))  # before the work: fail fast
     cameras = read_cameras(cameras_path)
+    check_file(out_path, [cameras.image_path(im) for im in cameras.images])
+    cloud = read_cloud(cloud_path)
     mesh = read_mesh(mesh_path) if mesh_path is not None else None
     with warnings.catch_warnings(record=True) as caught, progress_bar("fusing", quiet=quiet) as cb:
         warnings.simplefilter("always")

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from ..atomic import refuse_overwrite
+from ..atomic import check_file, check_folder
 from ..cameras import read_cameras, write_cameras
 from ..errors import InputError
 from ..poses.importers import FORMATS
@@ -47,7 +47,10 @@ def import_cmd(path: Path, fmt: str, images: Path | None, list_file: Path | None
     from ..poses.model import relative_to_json
     from ..poses.sfm import write_points_las
 
-    refuse_overwrite(out, [path])
+    inputs = [p for p in (path, images, list_file, tracks) if p is not None]
+    check_file(out, inputs, suffixes=(".json",))
+    if points is not None:
+        check_file(points, inputs, suffixes=(".las", ".laz"))
     model = _import(path, fmt, images, list_file, tracks, crs)
     relative_to_json(model.cameras, out)
     write_cameras(out, model.cameras)
@@ -75,6 +78,13 @@ def export_cmd(cameras: Path, fmt: str, out: Path) -> None:
     from ..poses import bundler, colmap, contextcapture
     from ..poses.model import PoseModel
 
+    if fmt == "colmap":
+        check_folder(out, [cameras], names=colmap.TEXT_FILES)
+    elif fmt == "contextcapture":
+        check_file(out, [cameras], suffixes=(".xml",))
+    else:
+        check_file(out, [cameras], suffixes=(".out",))
+        check_file(out.with_name("list.txt"), [cameras])
     cams = read_cameras(cameras)
     model = PoseModel(cams)
     if fmt == "colmap":
@@ -104,6 +114,9 @@ def check_cmd(path: Path, fmt: str, cloud: Path | None, images: Path | None,
     if fmt == "cameras" and cloud is None:
         raise InputError("cameras.json holds no observations", path=path,
                          fix="give --cloud, or check the suite's model with --format")
+    if csv_out is not None:
+        check_file(csv_out, [p for p in (path, cloud, images, list_file, tracks) if p],
+                   suffixes=(".csv",))
     with progress_bar("checking") as cb:
         result = check.check_poses(path, fmt, cloud=cloud, images=images,
                                    list_file=list_file, tracks=tracks, progress=cb)
@@ -138,6 +151,7 @@ def thermal_cmd(cameras: Path, sensor: str, pairs: Path | None, thermal_images: 
     from ..poses.exif import list_images
     from ..poses.thermal import thermal_from_rig
 
+    check_file(out, [p for p in (cameras, pairs, thermal_images) if p], suffixes=(".json",))
     cams = read_cameras(cameras)
     rgb = [im for im in cams.images if sensor not in cams.rig or
            im.sensor == cams.rig[sensor].from_sensor]
@@ -175,7 +189,8 @@ def thermal_cmd(cameras: Path, sensor: str, pairs: Path | None, thermal_images: 
 @click.option("--images", type=click.Path(path_type=Path), required=True,
               help="Folder of RGB images.")
 @click.option("--out", type=click.Path(path_type=Path), required=True,
-              help="Output folder (database.db, sparse/, cameras.json, sparse.las).")
+              help="New or empty output folder (database.db, sparse/, cameras.json, "
+                   "sparse.las).")
 @click.option("--matcher", type=click.Choice(("auto", "exhaustive", "sequential", "spatial")),
               default="auto", show_default=True)
 @click.option("--camera-model", default="SIMPLE_RADIAL", show_default=True,
@@ -190,6 +205,7 @@ def sfm_cmd(images: Path, out: Path, matcher: str, camera_model: str, max_image_
     """Compute camera poses and a sparse cloud from RGB images (pycolmap, CPU)."""
     from ..poses.sfm import SfmOptions, run_sfm
 
+    check_folder(out, [images])  # before the progress bar: the error stays one line
     opts = SfmOptions(matcher=matcher, camera_model=camera_model, max_image_size=max_image_size,
                       max_features=max_features)
     with progress_bar("sfm") as cb:
@@ -217,6 +233,12 @@ def georef_cmd(cameras: Path, gps_from: Path | None, gcp: Path | None, crs: str 
     """Move poses (and a cloud) into a projected CRS by a robust similarity."""
     from ..poses import georef
 
+    inputs = [p for p in (cameras, gps_from, gcp, cloud) if p is not None]
+    check_file(out, inputs, suffixes=(".json",))
+    if cloud_out is not None:
+        check_file(cloud_out, inputs, suffixes=(".las", ".laz"))
+    if residuals is not None:
+        check_file(residuals, inputs, suffixes=(".csv",))
     cams = read_cameras(cameras)
     if gcp is not None and crs is None:
         raise InputError("control points need --crs", fix="give e.g. --crs EPSG:25832")

@@ -58,8 +58,9 @@ def info(files: tuple[str, ...], as_json: bool) -> None:
 
 @thermal.command("convert")
 @click.argument("inputs", nargs=-1, required=True, type=click.Path(dir_okay=False))
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
-              help="Output folder for <stem>.tiff (float32 °C) and <stem>.json.")
+@click.option("--out", "out_dir", required=True, type=click.Path(),
+              help="Output folder for <stem>.tiff (float32 °C) and <stem>.json (new, or one "
+                   "holding none of them).")
 @click.option("--emissivity", type=float, help="Object emissivity (0–1).")
 @click.option("--distance", type=float, help="Object distance in m.")
 @click.option("--reflected-temperature", type=float, help="Reflected apparent temperature, °C.")

@@ -25,9 +25,14 @@ def _plt():  # type: ignore[no-untyped-def]
 
 def _save(fig: Any, path: str | os.PathLike[str]) -> None:
     """Lay out, write (110 dpi) and close a matplotlib figure."""
+    from ..atomic import atomic_path
+
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    _plt().close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, format="png")
+    finally:
+        _plt().close(fig)
 
 
 def _multi(sd: np.ndarray, count: np.ndarray) -> np.ndarray:

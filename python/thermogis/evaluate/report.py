@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..atomic import atomic_path
+from ..atomic import atomic_path, check_folder, ensure_folder, output_run
 from ..errors import InputError
 from ..progress import ProgressCallback, report
 from . import figures
@@ -94,8 +94,23 @@ def component_groups(classification: np.ndarray | None, n: int) -> dict[str, np.
 def evaluate(fused_path: str | os.PathLike[str], out: str | os.PathLike[str],
              groups_field: str | None = None, truth: str | os.PathLike[str] | None = None,
              progress: ProgressCallback | None = None) -> dict[str, Any]:
-    """Evaluate a fused cloud; write report.json, report.md and the figures into ``out``."""
-    out = Path(out)
+    """Evaluate a fused cloud; write report.json, report.md and the figures into ``out``.
+
+    ``out`` may be an existing folder that holds none of :data:`OUTPUTS`.
+    """
+    with output_run():
+        return _evaluate(fused_path, Path(out), groups_field, truth, progress)
+
+
+OUTPUTS = ("report.json", "report.md", "sd_histogram.png", "sd_density.png", "cloud_sd.png")
+"""The files :func:`evaluate` adds to its folder."""
+
+
+def _evaluate(fused_path: str | os.PathLike[str], out: Path, groups_field: str | None,
+              truth: str | os.PathLike[str] | None,
+              progress: ProgressCallback | None) -> dict[str, Any]:
+    inputs = [fused_path] + ([truth] if truth is not None and Path(truth).exists() else [])
+    check_folder(out, inputs, names=OUTPUTS)
     report(progress, 0.0, "reading the fused cloud")
     fused = load_fused(fused_path)
     building = None
@@ -111,7 +126,7 @@ def evaluate(fused_path: str | os.PathLike[str], out: str | os.PathLike[str],
     doc.update(evaluate_fused(fused["sd"], fused["count"], mean=fused["mean"], building=building,
                               classification=fused["classification"],
                               truth=None if t is None else t["temperature"]))
-    out.mkdir(parents=True, exist_ok=True)
+    ensure_folder(out)
     report(progress, 0.6, "figures")
     comps = component_groups(fused["classification"], len(fused["count"]))
     figures.stacked_histogram(out / "sd_histogram.png", fused["sd"], fused["count"], comps,

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_path
+from ..atomic import atomic_path, output_run
 from ..camera import conventions as cv
 from ..cameras import CameraSet, ImageEntry, Sensor
 from ..errors import FormatError, InputError
@@ -133,7 +133,8 @@ def write_bundler(path: str | os.PathLike[str], list_path: str | os.PathLike[str
             x, y = float(u - (s.width - 1) / 2.0), float((s.height - 1) / 2.0 - v)
             vs.append(f"{i} {r} {x!r} {y!r}")
         lines.append(" ".join([str(len(vs))] + vs))
-    with atomic_path(path) as tmp:
-        tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    with atomic_path(list_path) as tmp:
-        tmp.write_text("\n".join(im.path for im in cams.images) + "\n", encoding="utf-8")
+    with output_run():  # both files or neither
+        with atomic_path(path) as tmp:
+            tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        with atomic_path(list_path) as tmp:
+            tmp.write_text("\n".join(im.path for im in cams.images) + "\n", encoding="utf-8")

@@ -16,7 +16,7 @@ from typing import BinaryIO
 
 import numpy as np
 
-from ..atomic import atomic_path
+from ..atomic import atomic_path, check_folder, ensure_folder, output_run
 from ..camera import conventions as cv
 from ..cameras import CameraSet, ImageEntry, Sensor
 from ..errors import FormatError, InputError
@@ -311,8 +311,16 @@ def write_text(folder: str | os.PathLike[str], model: PoseModel) -> None:
     Sensors become cameras 1…n (the simplest exact COLMAP model each), images 1…m in order;
     observations become POINTS2D with their point ids, so COLMAP reads the tracks back.
     """
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    with output_run():
+        folder = ensure_folder(check_folder(folder, names=TEXT_FILES))
+        _write_text(folder, model)
+
+
+TEXT_FILES = ("cameras.txt", "images.txt", "points3D.txt")
+"""The files :func:`write_text` adds to its folder."""
+
+
+def _write_text(folder: Path, model: PoseModel) -> None:
     cams = model.cameras
     cam_ids = {name: k + 1 for k, name in enumerate(cams.sensors)}
     lines = ["# Camera list with one line of data per camera:",

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import sqlite3
 import time
 from contextlib import closing
@@ -111,8 +110,20 @@ def run_sfm(images: str | os.PathLike[str], out: str | os.PathLike[str],
     """Run SfM on a folder of images; write ``cameras.json``, ``sparse/`` and ``sparse.las``.
 
     With ``georeference`` and GPS in at least 3 registered images, the model is moved into a
-    projected CRS (``crs`` or the automatic UTM zone) by :mod:`.georef`.
+    projected CRS (``crs`` or the automatic UTM zone) by :mod:`.georef`. ``out`` must be new or
+    empty; a failed or cancelled run removes what it wrote.
     """
+    from ..atomic import check_folder, output_run
+
+    check_folder(out, [images])
+    with output_run():
+        return _run_sfm(Path(images), Path(out), options, georeference, crs, progress)
+
+
+def _run_sfm(images: Path, out: Path, options: SfmOptions | None, georeference: bool,
+             crs: str | None, progress: ProgressCallback | None) -> SfmResult:
+    from ..atomic import claim_folder, discard
+
     pycolmap = _pycolmap()
     o = options or SfmOptions()
     if o.matcher not in MATCHERS:
@@ -122,8 +133,7 @@ def run_sfm(images: str | os.PathLike[str], out: str | os.PathLike[str],
                          fix=f"use one of {', '.join(CAMERA_MODELS)}")
     img_dir = Path(images).resolve()
     names = list_images(img_dir)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    claim_folder(out, [img_dir])
     db = out / "database.db"
     timings: dict[str, float] = {}
 
@@ -208,7 +218,6 @@ def run_sfm(images: str | os.PathLike[str], out: str | os.PathLike[str],
                f"registered {state['n']}/{len(names)}")
 
     maps = out / "models"
-    shutil.rmtree(maps, ignore_errors=True)
     maps.mkdir()
     recs = pycolmap.incremental_mapping(db, img_dir, maps, options=mp,
                                         next_image_callback=next_image)
@@ -220,10 +229,9 @@ def run_sfm(images: str | os.PathLike[str], out: str | os.PathLike[str],
                          fix="check that the images overlap (60 % or more) and are sharp")
     best = max(recs.values(), key=lambda r: (r.num_reg_images(), r.num_points3D()))
     sparse = out / "sparse"
-    shutil.rmtree(sparse, ignore_errors=True)
     sparse.mkdir()
     best.write_text(str(sparse))
-    shutil.rmtree(maps, ignore_errors=True)
+    discard(maps)
 
     model = colmap.import_colmap(sparse, img_dir)
     result = SfmResult(model=model, registered=len(model.cameras.images), total=len(names),

@@ -31,13 +31,24 @@ def run_demo(out: str | os.PathLike[str], style: str = "campus", seed: int = 0,
              config: SurveyConfig | None = None, method: str = "zbuffer",
              max_distance: float | None = 0.3,
              progress: ProgressCallback | None = None) -> dict[str, Any]:
-    """Run the demo into folder ``out``; returns the report (as written to report.json)."""
+    """Run the demo into folder ``out``; returns the report (as written to report.json).
+
+    ``out`` must be new or empty; a failed or cancelled run removes what it wrote and nothing
+    else.
+    """
+    from ..atomic import claim_folder, output_run
+
+    with output_run():
+        out = claim_folder(out)
+        return _run_demo(out, style, seed, config, method, max_distance, progress)
+
+
+def _run_demo(out: Path, style: str, seed: int, config: SurveyConfig | None, method: str,
+              max_distance: float | None, progress: ProgressCallback | None) -> dict[str, Any]:
     import thermogis
 
     from ..atomic import atomic_path
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     cfg = config or SurveyConfig(style=style, seed=seed)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()

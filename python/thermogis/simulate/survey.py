@@ -142,7 +142,7 @@ def _rgb_image(d: District, face: np.ndarray, cos: np.ndarray, rng: np.random.Ge
 
 def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = None,
                     progress: ProgressCallback | None = None) -> Survey:
-    """Simulate a survey and write its folder ``out`` (created or replaced atomically).
+    """Simulate a survey into folder ``out`` (new or empty; built beside it, then moved in).
 
     Parameters
     ----------
@@ -151,10 +151,10 @@ def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = N
     progress : progress callback (fraction, message)
     """
     from .. import _fusion
-    from ..atomic import atomic_dir
+    from ..atomic import atomic_dir, check_folder
 
     cfg = config or SurveyConfig()
-    out = Path(out)
+    out = check_folder(out)
     report(progress, 0.0, "building the district")
     dist = district(cfg.style, cfg.seed)
     fld = TemperatureField(dist, drift=cfg.drift, seed=cfg.seed)

@@ -95,15 +95,14 @@ def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = Fals
                    keep_survey: bool = True,
                    progress: ProgressCallback | None = None) -> dict[str, Any]:
     """Simulate, observe, sweep and evaluate one experiment; figures into ``out``."""
-    import shutil
-
+    from ..atomic import discard, ensure_folder
     from ..cameras import read_cameras
     from ..cloud import read_cloud
     from ..simulate.survey import load_truth, simulate_survey
 
     t0 = time.perf_counter()
     slug = exp.name.split(" ")[0] if exp.name[:1] == "E" else "exp"
-    survey_dir = out / "surveys" / slug
+    survey_dir = ensure_folder(out / "surveys") / slug
     cfg = exp.survey_config(seed, quick, drift)
     with thermal_resolution(QUICK_THERMAL_SCALE if quick else 1.0):
         survey = simulate_survey(survey_dir, cfg, scaled(progress, 0.0, 0.6))
@@ -150,7 +149,7 @@ def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = Fals
     doc["figures"] = [f"{slug}_sd_histogram.png", f"{slug}_sd_density.png",
                       f"{slug}_cloud_sd.png"]
     if not keep_survey:
-        shutil.rmtree(survey_dir, ignore_errors=True)
+        discard(survey_dir)
     doc["timings_s"] = {"simulate": t_sim, "observe": t_obs,
                         "total": time.perf_counter() - t0}
     report(progress, 1.0, f"{exp.name} done")
@@ -185,9 +184,21 @@ def run_study(out: str | os.PathLike[str], experiments: Sequence[Experiment] = S
               thresholds: Sequence[float | None] = THRESHOLDS, drift: bool = True,
               keep_surveys: bool = True,
               progress: ProgressCallback | None = None) -> dict[str, Any]:
-    """Run every experiment into ``out``; write report.json, report.md and the figures."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    """Run every experiment into ``out``; write report.json, report.md and the figures.
+
+    ``out`` must be new or empty; a failed or cancelled study removes what it wrote.
+    """
+    from ..atomic import check_folder, ensure_folder, output_run
+
+    with output_run():
+        out = ensure_folder(check_folder(out))
+        return _run_study(out, experiments, seed, quick, thresholds, drift, keep_surveys,
+                          progress)
+
+
+def _run_study(out: Path, experiments: Sequence[Experiment], seed: int, quick: bool,
+               thresholds: Sequence[float | None], drift: bool, keep_surveys: bool,
+               progress: ProgressCallback | None) -> dict[str, Any]:
     t0 = time.perf_counter()
     docs = []
     for i, exp in enumerate(experiments):

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ..atomic import atomic_path, refuse_overwrite
+from ..atomic import atomic_path, check_folder, ensure_folder, output_run
 from ..errors import InputError, OutputError
 from ..progress import ProgressCallback, report
 from .overrides import Overrides, load_overrides
@@ -75,17 +75,26 @@ def convert(inputs: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike
     """Convert each input to ``out_dir/<stem>.tiff`` (float32 °C) and ``<stem>.json``.
 
     ``params`` is a CSV/JSON table of per-survey and per-image values (see
-    :mod:`thermogis.thermal.overrides`). Returns the TIFF paths written.
+    :mod:`thermogis.thermal.overrides`). Returns the TIFF paths written. ``out_dir`` may be an
+    existing folder that holds none of these files; a failed or cancelled run removes the files
+    it wrote and nothing else.
     """
+    with output_run():
+        return _convert(inputs, Path(out_dir), params, call={
+            "emissivity": emissivity, "distance": distance,
+            "reflected_temperature": reflected_temperature, "air_temperature": air_temperature,
+            "humidity": humidity}, model=model, tiff_scale=tiff_scale, tiff_offset=tiff_offset,
+            progress=progress)
+
+
+def _convert(inputs: Sequence[str | os.PathLike[str]], out: Path,
+             params: str | os.PathLike[str] | Overrides | None, *, call: dict[str, Any],
+             model: str, tiff_scale: float | None, tiff_offset: float | None,
+             progress: ProgressCallback | None) -> list[Path]:
     from . import read_thermal
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     table = load_overrides(params) if isinstance(params, (str, os.PathLike)) else \
         params or Overrides()
-    call = {"emissivity": emissivity, "distance": distance,
-            "reflected_temperature": reflected_temperature,
-            "air_temperature": air_temperature, "humidity": humidity}
     paths = [Path(p) for p in inputs]
     if not paths:
         raise InputError("no input images given", fix="name one or more thermal images")
@@ -96,11 +105,14 @@ def convert(inputs: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike
             raise OutputError(f"two inputs would both write {p.stem}.tiff", path=p,
                               fix=f"convert {stems[key]} and {p} into different --out folders")
         stems[key] = p
+    names = [f"{p.stem}{ext}" for p in paths for ext in (".tiff", ".json")]
+    check_folder(out, [*paths, *([params] if isinstance(params, (str, os.PathLike)) else [])],
+                 names=names)
+    ensure_folder(out)
     written = []
     for i, p in enumerate(paths):
         report(progress, i / len(paths), p.name)
         target = out / f"{p.stem}.tiff"
-        refuse_overwrite(target, paths)
         values = table.for_image(p, call)
         image = read_thermal(p, model=model, tiff_scale=tiff_scale, tiff_offset=tiff_offset,
                              **values)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
 from typing import Any
 
 from qgis.core import (
@@ -93,21 +92,15 @@ class Algorithm(ThermogisAlgorithm):
         convert = guard.thermogis("thermal.convert")
         out = self.parameterAsString(parameters, self.OUTPUT, context)
         params = self.parameterAsFile(parameters, self.PARAMS, context) or None
-        existed = os.path.exists(out)
-        try:
-            written = convert.convert(
-                self.parameterAsFileList(parameters, self.INPUTS, context), out,
-                emissivity=self.optional_double(parameters, self.EMISSIVITY, context),
-                distance=self.optional_double(parameters, self.DISTANCE, context),
-                reflected_temperature=self.optional_double(parameters, self.REFLECTED, context),
-                air_temperature=self.optional_double(parameters, self.AIR, context),
-                humidity=self.optional_double(parameters, self.HUMIDITY, context),
-                params=params,
-                model=MODELS[self.parameterAsEnum(parameters, self.MODEL, context)],
-                progress=self.progress(feedback))
-        except BaseException:
-            if not existed:  # a cancelled or failed run leaves no partial folder behind
-                shutil.rmtree(out, ignore_errors=True)
-            raise
+        written = convert.convert(
+            self.parameterAsFileList(parameters, self.INPUTS, context), out,
+            emissivity=self.optional_double(parameters, self.EMISSIVITY, context),
+            distance=self.optional_double(parameters, self.DISTANCE, context),
+            reflected_temperature=self.optional_double(parameters, self.REFLECTED, context),
+            air_temperature=self.optional_double(parameters, self.AIR, context),
+            humidity=self.optional_double(parameters, self.HUMIDITY, context),
+            params=params,
+            model=MODELS[self.parameterAsEnum(parameters, self.MODEL, context)],
+            progress=self.progress(feedback))
         feedback.pushInfo(f"wrote {len(written)} image(s) to {out}")
         return {self.OUTPUT: out, self.COUNT: len(written)}

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
 from typing import Any
 
 from qgis.core import (
@@ -63,7 +62,6 @@ class Algorithm(ThermogisAlgorithm):
         style = STYLES[self.parameterAsEnum(parameters, self.STYLE, context)]
         load = self.parameterAsBool(parameters, self.LOAD, context)
         callback = progress.scaled(self.progress(feedback), 0.0, 0.9 if load else 1.0)
-        existed = os.path.exists(out)
         feedback.pushInfo(f"simulating a {style} survey into {out}")
         survey.simulate_survey(out, survey.SurveyConfig(style=style), progress=callback)
         cloud = os.path.join(out, "cloud.laz")
@@ -72,14 +70,9 @@ class Algorithm(ThermogisAlgorithm):
             if layers.has_pdal():
                 self._load = cloud
             else:
-                try:
-                    ept = guard.thermogis("ept").write_ept(
-                        cloud, os.path.join(out, "cloud_ept"),
-                        progress=progress.scaled(self.progress(feedback), 0.9, 1.0))
-                except BaseException:
-                    if not existed:  # a cancelled run leaves no partial survey behind
-                        shutil.rmtree(out, ignore_errors=True)
-                    raise
+                ept = guard.thermogis("ept").write_ept(
+                    cloud, os.path.join(out, "cloud_ept"),
+                    progress=progress.scaled(self.progress(feedback), 0.9, 1.0))
                 self._load = str(ept.path)
         return {self.OUTPUT: out, self.CLOUD: cloud, self.CAMERAS: cameras}
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
 from typing import Any
 
 from qgis.core import (
@@ -88,17 +87,11 @@ class Algorithm(ThermogisAlgorithm):
                  feedback: QgsProcessingFeedback) -> dict[str, Any]:
         """Call evaluate."""
         out = self.parameterAsString(parameters, self.OUTPUT, context)
-        existed = os.path.exists(out)
-        try:
-            doc = guard.thermogis("evaluate").evaluate(
-                self.parameterAsFile(parameters, self.INPUT, context), out,
-                groups_field=self.parameterAsString(parameters, self.GROUPS, context) or None,
-                truth=self.parameterAsFile(parameters, self.TRUTH, context) or None,
-                progress=self.progress(feedback))
-        except BaseException:
-            if not existed:  # a cancelled or failed run leaves no partial folder behind
-                shutil.rmtree(out, ignore_errors=True)
-            raise
+        doc = guard.thermogis("evaluate").evaluate(
+            self.parameterAsFile(parameters, self.INPUT, context), out,
+            groups_field=self.parameterAsString(parameters, self.GROUPS, context) or None,
+            truth=self.parameterAsFile(parameters, self.TRUTH, context) or None,
+            progress=self.progress(feedback))
         g = doc["groups"][ALL]
         truth = g.get("truth") or {}
         feedback.pushInfo(f"{g['points']} points, {g['multi']} seen at least twice, SAV "

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 from typing import Any
@@ -118,6 +117,7 @@ class Algorithm(ThermogisAlgorithm):
             feedback: QgsProcessingFeedback) -> dict[str, Any]:
         """read_cloud → fuse → write_cloud (→ write_ept)."""
         tg = guard.thermogis()
+        atomic = guard.thermogis("atomic")
         progress = guard.thermogis("progress")
         ept_api = guard.thermogis("ept")
         callback = self.progress(feedback)
@@ -135,23 +135,23 @@ class Algorithm(ThermogisAlgorithm):
         feedback.pushInfo(f"fusing {cloud_path} ({method}, max_distance={max_distance})")
         crs = self.parameterAsCrs(parameters, self.CRS, context)
         crs_text = (crs.authid() or crs.toWkt()) if crs.isValid() else None
+        cameras_path = self.parameterAsFile(parameters, self.CAMERAS, context)
+        cameras = tg.read_cameras(cameras_path)
+        inputs = [cloud_path, cameras_path] + [cameras.image_path(im) for im in cameras.images]
+        atomic.check_file(out, inputs, suffixes=(".las", ".laz"))  # before the work: fail fast
+        if not ept_dir and load and not layers.has_pdal():
+            ept_dir = os.path.splitext(out)[0] + "_ept"
+        if ept_dir:
+            atomic.check_folder(ept_dir, inputs)
         cloud = tg.read_cloud(cloud_path, crs=crs_text)
-        cameras = tg.read_cameras(self.parameterAsFile(parameters, self.CAMERAS, context))
         result = tg.fuse(cloud, cameras, method=method, max_distance=max_distance,
                          progress=progress.scaled(callback, 0.0, 0.8))
         callback(0.8, "writing the fused cloud")
         if feedback.isCanceled():
             raise guard.thermogis("errors").Cancelled()
         tg.write_cloud(out, cloud, result)
-        if not ept_dir and load and not layers.has_pdal():
-            ept_dir = os.path.splitext(out)[0] + "_ept"
-        try:
-            if ept_dir:
-                ept_api.write_ept(out, ept_dir, progress=progress.scaled(callback, 0.85, 1.0))
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.remove(out)  # a cancelled or failed run leaves no partial output
-            raise
+        if ept_dir:  # on failure the output run removes the fused cloud too
+            ept_api.write_ept(out, ept_dir, progress=progress.scaled(callback, 0.85, 1.0))
         observed = int((result.count > 0).sum())
         feedback.pushInfo(f"{observed} of {result.count.size} points observed; "
                           f"SAV {result.sav:.3f} K, EMD {result.emd:.3f}")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
 from typing import Any
 
 from qgis.core import (
@@ -83,20 +82,14 @@ class Algorithm(ThermogisAlgorithm):
                  feedback: QgsProcessingFeedback) -> dict[str, Any]:
         """Call register_images."""
         out = self.parameterAsString(parameters, self.OUTPUT, context)
-        existed = os.path.exists(out)
-        try:
-            written, warnings = guard.thermogis("calibration.steps").register_images(
-                self.parameterAsFile(parameters, self.RIG, context),
-                self.parameterAsFile(parameters, self.RGB, context),
-                self.parameterAsFile(parameters, self.THERMAL, context), out,
-                method=METHODS[self.parameterAsEnum(parameters, self.METHOD, context)],
-                distance=self.optional_double(parameters, self.DISTANCE, context),
-                overlay=self.parameterAsBool(parameters, self.OVERLAY, context),
-                progress=self.progress(feedback))
-        except BaseException:
-            if not existed:  # a cancelled or failed run leaves no partial folder behind
-                shutil.rmtree(out, ignore_errors=True)
-            raise
+        written, warnings = guard.thermogis("calibration.steps").register_images(
+            self.parameterAsFile(parameters, self.RIG, context),
+            self.parameterAsFile(parameters, self.RGB, context),
+            self.parameterAsFile(parameters, self.THERMAL, context), out,
+            method=METHODS[self.parameterAsEnum(parameters, self.METHOD, context)],
+            distance=self.optional_double(parameters, self.DISTANCE, context),
+            overlay=self.parameterAsBool(parameters, self.OVERLAY, context),
+            progress=self.progress(feedback))
         self.warn(feedback, warnings)
         feedback.pushInfo(f"{len(written)} file(s) written to {out}")
         return {self.OUTPUT: out, self.COUNT: len(written)}

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
 from typing import Any
 
 from qgis.core import (
@@ -93,18 +92,12 @@ class Algorithm(ThermogisAlgorithm):
         """Call run_study."""
         exps, thresholds = self._parse(parameters, context)
         out = self.parameterAsString(parameters, self.OUTPUT, context)
-        existed = os.path.exists(out)
-        try:
-            doc = guard.thermogis("study").run_study(
-                out, exps, seed=self.parameterAsInt(parameters, self.SEED, context),
-                quick=self.parameterAsBool(parameters, self.QUICK, context),
-                thresholds=thresholds,
-                drift=self.parameterAsBool(parameters, self.DRIFT, context),
-                progress=self.progress(feedback))
-        except BaseException:
-            if not existed:  # a cancelled or failed run leaves no partial folder behind
-                shutil.rmtree(out, ignore_errors=True)
-            raise
+        doc = guard.thermogis("study").run_study(
+            out, exps, seed=self.parameterAsInt(parameters, self.SEED, context),
+            quick=self.parameterAsBool(parameters, self.QUICK, context),
+            thresholds=thresholds,
+            drift=self.parameterAsBool(parameters, self.DRIFT, context),
+            progress=self.progress(feedback))
         lines = [f"{style}: lowest error {d['lowest_error']}; lowest error per flight minute "
                  f"{d['lowest_error_per_minute']}"
                  for style, d in doc["recommendation"]["districts"].items()]

@@ -111,7 +111,9 @@ class ThermogisAlgorithm(QgsProcessingAlgorithm):
         if feedback is not None and feedback.isCanceled():
             raise QgsProcessingException(f"{self.displayName()}: cancelled before it started")
         try:
-            with warnings.catch_warnings(record=True) as caught:
+            # one output run: a failed or cancelled step removes what it wrote, nothing else
+            with guard.thermogis("atomic").output_run(), \
+                    warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 try:
                     return self.run_step(parameters, context, feedback)

@@ -1,0 +1,324 @@
+"""The guarded writer (thermogis.atomic): no command deletes or replaces what it did not create.
+
+The first test runs every sub-command of the ``thermogis`` group (enumerated from the group, so a
+new sub-command cannot escape it) with its output pointed at its own input file and at its
+input folder, and checks exit status 2, one ``error:`` line, and every input byte-identical.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import stat
+from pathlib import Path
+
+import click
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from thermogis.atomic import atomic_dir, atomic_path, check_file, check_folder, output_run
+from thermogis.cli import main
+from thermogis.errors import Cancelled, OutputError
+from thermogis.scene import make_box_scene, thermal_sensor
+
+READ_ONLY = {"info", "thermal info"}
+"""Sub-commands that write nothing."""
+
+
+def leaf_commands(group: click.Group, prefix: str = "") -> list[str]:
+    """Every runnable sub-command path of ``group`` (``poses import``, ``fuse``, …)."""
+    out = []
+    for name, cmd in group.commands.items():
+        path = f"{prefix}{name}"
+        if isinstance(cmd, click.Group):
+            out += leaf_commands(cmd, path + " ")
+        else:
+            out.append(path)
+    return out
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory, shared_data) -> Path:
+    """Valid inputs for every command: a box scene, a fused cloud, a COLMAP model, a rig.json,
+    board images and a radiometric JPEG (copied, so that nothing can touch shared data)."""
+    from thermogis import fuse, read_cameras, read_cloud, write_cloud
+    from thermogis.poses import colmap
+    from thermogis.poses.model import PoseModel
+
+    w = tmp_path_factory.mktemp("world")
+    scene = w / "scene"
+    make_box_scene(scene, spacing=1.0, n_cameras=3)
+    cloud = read_cloud(scene / "cloud.laz")
+    cams = read_cameras(scene / "cameras.json")
+    write_cloud(w / "fused.laz", cloud, fuse(cloud, cams))
+    colmap.write_text(w / "colmap", PoseModel(cams))
+    th = thermal_sensor()
+    rgb = th.to_dict()
+    rig = {"format": "thermogis.cameras", "version": 1, "crs": None, "offset": [0.0, 0.0, 0.0],
+           "sensors": {"rgb": rgb, "thermal": th.to_dict()},
+           "rig": {"thermal": {"from": "rgb", "R": np.eye(3).tolist(), "t": [0.02, 0.0, 0.0]}},
+           "images": []}
+    (scene / "rig.json").write_text(json.dumps(rig))
+    for band in ("boards", "boards_t"):
+        (w / band).mkdir()
+        for p in sorted((shared_data / "calibration" / "udacity-9x6").glob("*.jpg"))[:3]:
+            shutil.copy(p, w / band / p.name)
+    (w / "rjpeg").mkdir()
+    shutil.copy(shared_data / "thermal" / "flir-e40bx" / "test_image.jpg",
+                w / "rjpeg" / "e40bx.jpg")
+    return w
+
+
+# Per command: (args with the output at an input FILE, args with it at an input FOLDER).
+# {w} is the world folder. Commands without inputs (demo, study) get a file and a folder that
+# already hold other files.
+CASES: dict[str, tuple[list[str], list[str]]] = {
+    "calibrate": (
+        ["--images", "{w}/boards", "--cols", "9", "--rows", "6", "--square", "0.025",
+         "--out", "{w}/boards/calibration1.jpg", "--quiet"],
+        ["--images", "{w}/boards", "--cols", "9", "--rows", "6", "--square", "0.025",
+         "--out", "{w}/sensor.json", "--report", "{w}/boards", "--quiet"]),
+    "calibrate-rig": (
+        ["--rgb", "{w}/boards", "--thermal", "{w}/boards_t", "--cols", "9", "--rows", "6",
+         "--square", "0.025", "--out", "{w}/boards_t/calibration1.jpg", "--quiet"],
+        ["--rgb", "{w}/boards", "--thermal", "{w}/boards_t", "--cols", "9", "--rows", "6",
+         "--square", "0.025", "--out", "{w}/rig.json", "--report", "{w}/boards_t", "--quiet"]),
+    "register-images": (
+        ["--rig", "{w}/scene/rig.json", "--rgb", "{w}/boards", "--thermal", "{w}/boards_t",
+         "--out", "{w}/scene/rig.json", "--quiet"],
+        ["--rig", "{w}/scene/rig.json", "--rgb", "{w}/boards", "--thermal", "{w}/boards_t",
+         "--out", "{w}/boards", "--quiet"]),
+    "rig-poses": (
+        ["--cameras", "{w}/scene/cameras.json", "--rig", "{w}/scene/rig.json",
+         "--out", "{w}/scene/cameras.json"],
+        ["--cameras", "{w}/scene/cameras.json", "--rig", "{w}/scene/rig.json",
+         "--thermal", "{w}/scene/thermal", "--out", "{w}/scene/thermal"]),
+    "demo": (["--out", "{w}/fused.laz", "--quick", "--quiet"],
+             ["--out", "{w}/scene", "--quick", "--quiet"]),
+    "evaluate": (["{w}/fused.laz", "--out", "{w}/fused.laz", "--quiet"],
+                 ["{w}/fused.laz", "--out", "{w}", "--quiet"]),
+    "study": (["--out", "{w}/fused.laz", "--quick", "--quiet"],
+              ["--out", "{w}/scene", "--quick", "--quiet"]),
+    "fuse": (["--cloud", "{w}/scene/cloud.laz", "--cameras", "{w}/scene/cameras.json",
+              "--out", "{w}/scene/cloud.laz", "--quiet"],
+             ["--cloud", "{w}/scene/cloud.laz", "--cameras", "{w}/scene/cameras.json",
+              "--out", "{w}/scene/thermal", "--quiet"]),
+    "poses import": (["{w}/colmap", "--format", "colmap", "--out", "{w}/colmap/images.txt"],
+                     ["{w}/colmap", "--format", "colmap", "--out", "{w}/colmap"]),
+    "poses export": (["{w}/scene/cameras.json", "--out", "{w}/scene/cameras.json"],
+                     ["{w}/scene/cameras.json", "--out", "{w}/scene"]),
+    "poses check": (["{w}/scene/cameras.json", "--cloud", "{w}/scene/cloud.laz",
+                     "--csv", "{w}/scene/cloud.laz"],
+                    ["{w}/scene/cameras.json", "--cloud", "{w}/scene/cloud.laz",
+                     "--csv", "{w}/scene"]),
+    "poses thermal": (["--cameras", "{w}/scene/cameras.json", "--thermal-images",
+                       "{w}/scene/thermal", "--out", "{w}/scene/cameras.json"],
+                      ["--cameras", "{w}/scene/cameras.json", "--thermal-images",
+                       "{w}/scene/thermal", "--out", "{w}/scene/thermal"]),
+    "sfm": (["--images", "{w}/boards", "--out", "{w}/boards/calibration1.jpg"],
+            ["--images", "{w}/boards", "--out", "{w}/boards"]),
+    "georef": (["--cameras", "{w}/scene/cameras.json", "--crs", "EPSG:25832",
+                "--out", "{w}/scene/cameras.json"],
+               ["--cameras", "{w}/scene/cameras.json", "--crs", "EPSG:25832",
+                "--out", "{w}/scene"]),
+    "thermal convert": (["{w}/rjpeg/e40bx.jpg", "--out", "{w}/rjpeg/e40bx.jpg", "--quiet"],
+                        ["{w}/rjpeg/e40bx.jpg", "--out", "{w}/rjpeg", "--quiet"]),
+    "export-ept": (["{w}/fused.laz", "--out", "{w}/fused.laz", "-q"],
+                   ["{w}/fused.laz", "--out", "{w}", "-q"]),
+}
+
+
+def snapshot(root: Path) -> dict[str, str]:
+    """sha256 of every file under ``root`` (and the folders, as empty entries)."""
+    out = {}
+    for p in sorted(root.rglob("*")):
+        rel = str(p.relative_to(root))
+        out[rel] = hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "<dir>"
+    return out
+
+
+def test_every_sub_command_is_covered():
+    commands = set(leaf_commands(main))
+    assert commands - READ_ONLY - set(CASES) == set(), "sub-commands without an output case"
+    assert set(CASES) - commands == set(), "cases for sub-commands that no longer exist"
+
+
+@pytest.mark.parametrize("case", [0, 1], ids=["at-input-file", "at-input-folder"])
+@pytest.mark.parametrize("command", sorted(CASES))
+def test_output_at_its_own_input_is_refused_and_changes_nothing(world, command, case):
+    before = snapshot(world)
+    argv = command.split() + [a.format(w=world) for a in CASES[command][case]]
+    r = CliRunner().invoke(main, argv)
+    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    assert r.exit_code == 2, r.output
+    assert len(lines) == 1 and lines[0].startswith("error: "), r.output
+    assert "Traceback" not in r.output and isinstance(r.exception, SystemExit)
+    assert snapshot(world) == before
+
+
+def test_calibrate_report_into_images_folder_deletes_nothing(world):
+    before = snapshot(world / "boards")
+    r = CliRunner().invoke(main, ["calibrate", "--images", str(world / "boards"), "--cols", "9",
+                                  "--rows", "6", "--square", "0.025", "--out",
+                                  str(world / "cal.json"), "--report", str(world / "boards"),
+                                  "--quiet"])
+    assert r.exit_code == 2 and "input" in r.output, r.output
+    assert snapshot(world / "boards") == before and len(before) == 3
+    assert not (world / "cal.json").exists()
+
+
+def test_demo_into_folder_with_notes_and_an_earlier_fused_laz_is_refused(tmp_path):
+    d = tmp_path / "earlier"
+    d.mkdir()
+    (d / "notes.txt").write_text("my notes")
+    (d / "fused.laz").write_bytes(b"an earlier result")
+    r = CliRunner().invoke(main, ["demo", "--out", str(d), "--quick", "--quiet"])
+    assert r.exit_code == 2 and "already holds fused.laz, notes.txt" in r.output, r.output
+    assert sorted(p.name for p in d.iterdir()) == ["fused.laz", "notes.txt"]
+    assert (d / "notes.txt").read_text() == "my notes"
+    assert (d / "fused.laz").read_bytes() == b"an earlier result"
+
+
+def test_fuse_onto_an_existing_file_is_refused_and_keeps_it(world, tmp_path):
+    out = tmp_path / "old.laz"
+    out.write_bytes(b"keep me")
+    r = CliRunner().invoke(main, ["fuse", "--cloud", str(world / "scene" / "cloud.laz"),
+                                  "--cameras", str(world / "scene" / "cameras.json"),
+                                  "--out", str(out), "--quiet"])
+    assert r.exit_code == 2 and "already exists" in r.output, r.output
+    assert out.read_bytes() == b"keep me" and [p.name for p in tmp_path.iterdir()] == ["old.laz"]
+
+
+def read_only_folder(tmp_path: Path) -> Path:
+    """A folder nobody may create files in: chmod 0555, or for root (where permission bits do
+    not stop writes) /sys, which refuses new files to root too. Checked, never assumed."""
+    if os.geteuid() != 0:
+        d = tmp_path / "ro"
+        d.mkdir()
+        d.chmod(0o555)
+    else:
+        d = Path("/sys")
+    probe = d / "thermogis-write-probe"
+    try:
+        probe.write_bytes(b"")
+    except OSError:
+        return d
+    probe.unlink()
+    pytest.fail(f"{d} is writable: no read-only folder to test with")
+
+
+@pytest.mark.parametrize("make_out", ["missing", "read-only", "parent-is-a-file"])
+def test_fuse_checks_its_output_before_fusing(world, tmp_path, monkeypatch, make_out):
+    import thermogis.fusion
+
+    def no_fusion(*args, **kwargs):
+        raise AssertionError("fusion ran before the output was checked")
+
+    monkeypatch.setattr(thermogis.fusion, "fuse", no_fusion)
+    (tmp_path / "a_file").write_text("x")
+    out = {"missing": tmp_path / "no" / "such" / "dir" / "f.laz",
+           "read-only": read_only_folder(tmp_path) / "f.laz",
+           "parent-is-a-file": tmp_path / "a_file" / "f.laz"}[make_out]
+    r = CliRunner().invoke(main, ["fuse", "--cloud", str(world / "scene" / "cloud.laz"),
+                                  "--cameras", str(world / "scene" / "cameras.json"),
+                                  "--out", str(out), "--quiet"])
+    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and len(lines) == 1 and lines[0].startswith("error: "), r.output
+    assert ("does not exist" in r.output or "cannot write" in r.output
+            or "not a folder" in r.output), r.output
+
+
+@pytest.mark.parametrize("command", ["thermal convert", "export-ept", "poses import"])
+def test_read_only_output_folder_is_refused_up_front(world, tmp_path, command):
+    ro = read_only_folder(tmp_path)
+    argv = {"thermal convert": [str(world / "rjpeg" / "e40bx.jpg"), "--out", str(ro / "c")],
+            "export-ept": [str(world / "fused.laz"), "--out", str(ro / "ept")],
+            "poses import": [str(world / "colmap"), "--format", "colmap",
+                             "--out", str(ro / "cameras.json")]}[command]
+    before = snapshot(world)
+    r = CliRunner().invoke(main, command.split() + argv)
+    assert r.exit_code == 2 and "cannot write" in r.output and "Traceback" not in r.output, \
+        r.output
+    assert snapshot(world) == before
+
+
+def test_cancelled_convert_into_an_existing_folder_removes_only_its_own_files(world, tmp_path):
+    from thermogis.thermal.convert import convert
+
+    out = tmp_path / "converted"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    src = [world / "rjpeg" / "e40bx.jpg", tmp_path / "second.jpg"]
+    shutil.copy(src[0], src[1])
+    seen = []
+
+    def cancel_at_second(fraction, message):
+        seen.append(message)
+        return not message.startswith("second")  # False: cancel after e40bx was written
+
+    with pytest.raises(Cancelled):
+        convert(src, out, progress=cancel_at_second)
+    assert seen[:2] == ["e40bx.jpg", "second.jpg"]
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+    assert (out / "notes.txt").read_text() == "mine"
+    # the same run without cancelling adds its four files beside notes.txt
+    written = convert(src, out)
+    assert sorted(p.name for p in out.iterdir()) == ["e40bx.json", "e40bx.tiff", "notes.txt",
+                                                     "second.json", "second.tiff"]
+    assert [p.name for p in written] == ["e40bx.tiff", "second.tiff"]
+    # a second conversion into the same folder would replace them: refused up front
+    with pytest.raises(OutputError, match="already holds e40bx.json, e40bx.tiff"):
+        convert(src[:1], out)
+
+
+def test_failed_run_restores_an_updated_file_and_removes_new_ones(tmp_path):
+    keep = tmp_path / "cameras.json"
+    keep.write_text("old")
+    with pytest.raises(RuntimeError, match="boom"), output_run():
+        check_file(keep, update=True)
+        with atomic_path(keep) as tmp:
+            tmp.write_text("new")
+        assert keep.read_text() == "new"
+        with atomic_path(tmp_path / "new.txt") as tmp:
+            tmp.write_text("x")
+        with atomic_dir(tmp_path / "tiles") as tmp:
+            (tmp / "a.bin").write_bytes(b"1")
+        raise RuntimeError("boom")
+    assert keep.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cameras.json"]
+
+
+@pytest.mark.parametrize("umask, file_mode, dir_mode", [(0o022, 0o644, 0o755),
+                                                        (0o027, 0o640, 0o750)])
+def test_written_files_follow_the_umask(tmp_path, umask, file_mode, dir_mode):
+    old = os.umask(umask)
+    try:
+        with atomic_path(tmp_path / "a.json") as tmp:
+            tmp.write_text("{}")
+        with atomic_dir(tmp_path / "ept") as tmp:
+            (tmp / "x.bin").write_bytes(b"1")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "a.json").stat().st_mode) == file_mode
+    assert stat.S_IMODE((tmp_path / "ept").stat().st_mode) == dir_mode
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_folder_rules(tmp_path):
+    held = tmp_path / "held"
+    held.mkdir()
+    (held / "notes.txt").write_text("x")
+    with pytest.raises(OutputError, match="already holds notes.txt"):
+        check_folder(held)  # a folder built as a whole: new or empty only
+    assert check_folder(held, names=["report.md"]) == held  # only adds its own names
+    with pytest.raises(OutputError, match="already holds notes.txt"):
+        check_folder(held, names=["notes.txt"])
+    with pytest.raises(OutputError, match="holds the input"):
+        check_folder(tmp_path, [held / "notes.txt"], names=["report.md"])
+    with pytest.raises(OutputError, match="inside the input folder"):
+        check_file(held / "sub" / "x.json", [held])
+    with pytest.raises(OutputError, match="unknown output extension '.txt'"):
+        check_file(tmp_path / "x.txt", suffixes=(".las", ".laz"))
