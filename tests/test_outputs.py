@@ -20,12 +20,9 @@ import pytest
 from click.testing import CliRunner
 
 from thermogis.atomic import atomic_dir, atomic_path, check_file, check_folder, output_run
-from thermogis.cli import main
+from thermogis.cli import READ_ONLY, main
 from thermogis.errors import Cancelled, OutputError
 from thermogis.scene import make_box_scene, thermal_sensor
-
-READ_ONLY = {"info", "thermal info"}
-"""Sub-commands that write nothing."""
 
 
 def leaf_commands(group: click.Group, prefix: str = "") -> list[str]:
@@ -144,13 +141,23 @@ def test_every_sub_command_is_covered():
     commands = set(leaf_commands(main))
     assert commands - READ_ONLY - set(CASES) == set(), "sub-commands without an output case"
     assert set(CASES) - commands == set(), "cases for sub-commands that no longer exist"
+    assert READ_ONLY <= commands
+    for path in commands:  # every writing command offers --overwrite, read-only ones do not
+        cmd = main
+        for part in path.split():
+            cmd = cmd.commands[part]
+        assert ("--overwrite" in [o for p in cmd.params for o in p.opts]) == (
+            path not in READ_ONLY), path
 
 
+@pytest.mark.parametrize("overwrite", [False, True], ids=["", "overwrite"])
 @pytest.mark.parametrize("case", [0, 1], ids=["at-input-file", "at-input-folder"])
 @pytest.mark.parametrize("command", sorted(CASES))
-def test_output_at_its_own_input_is_refused_and_changes_nothing(world, command, case):
+def test_output_at_its_own_input_is_refused_and_changes_nothing(world, command, case,
+                                                                overwrite):
     before = snapshot(world)
     argv = command.split() + [a.format(w=world) for a in CASES[command][case]]
+    argv += ["--overwrite"] if overwrite else []
     r = CliRunner().invoke(main, argv)
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
     assert r.exit_code == 2, r.output
@@ -322,3 +329,42 @@ def test_folder_rules(tmp_path):
         check_file(held / "sub" / "x.json", [held])
     with pytest.raises(OutputError, match="unknown output extension '.txt'"):
         check_file(tmp_path / "x.txt", suffixes=(".las", ".laz"))
+
+
+def test_overwrite_replaces_only_an_existing_output_file(world, tmp_path):
+    scene = world / "scene"
+    fuse = ["fuse", "--cloud", str(scene / "cloud.laz"), "--cameras", str(scene / "cameras.json"),
+            "--quiet", "--out"]
+    out = tmp_path / "fused.laz"
+    out.write_bytes(b"an earlier result")
+    r = CliRunner().invoke(main, fuse + [str(out), "--overwrite"])
+    assert r.exit_code == 0, r.output
+    import laspy
+
+    assert len(laspy.read(out).points) == len(laspy.read(scene / "cloud.laz").points)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fused.laz"]
+    # never a folder holding other files: an EPT folder is built whole
+    (tmp_path / "ept").mkdir()
+    (tmp_path / "ept" / "notes.txt").write_text("x")
+    r = CliRunner().invoke(main, ["export-ept", str(out), "--out", str(tmp_path / "ept"), "-q",
+                                  "--overwrite"])
+    assert r.exit_code == 2 and "already holds notes.txt" in r.output, r.output
+    assert [p.name for p in (tmp_path / "ept").iterdir()] == ["notes.txt"]
+    # a named file of a folder output may be replaced, a folder of that name never
+    conv = tmp_path / "conv"
+    conv.mkdir()
+    (conv / "e40bx.tiff").mkdir()
+    r = CliRunner().invoke(main, ["thermal", "convert", str(world / "rjpeg" / "e40bx.jpg"),
+                                  "--out", str(conv), "--quiet", "--overwrite"])
+    assert r.exit_code == 2 and "already holds e40bx.tiff" in r.output, r.output
+    (conv / "e40bx.tiff").rmdir()
+    (conv / "e40bx.tiff").write_bytes(b"old")
+    r = CliRunner().invoke(main, ["thermal", "convert", str(world / "rjpeg" / "e40bx.jpg"),
+                                  "--out", str(conv), "--quiet", "--overwrite"])
+    assert r.exit_code == 0, r.output
+    from thermogis.images import read_temperature
+    from thermogis.thermal import read_thermal
+
+    t = read_temperature(conv / "e40bx.tiff")
+    assert t.dtype == np.float32 and t.shape == (120, 160)
+    np.testing.assert_array_equal(t, read_thermal(world / "rjpeg" / "e40bx.jpg").celsius)

@@ -11,6 +11,9 @@ Rules (DESIGN.md §3 "Outputs"):
   exists is refused (unless the caller declared it as a file it updates, see
   :func:`check_file`'s ``update``). A folder output must be new or empty, or - for commands
   that only add their own named files - must hold none of those names.
+* A run opened with ``overwrite`` (the CLI's ``--overwrite``) may replace existing *files* at
+  its output paths (restored if the run fails) - never a folder, never an input, and never
+  anything in a folder output that is built as a whole.
 * Files are written to ``.<name>.<random>.part<suffix>`` beside the target and renamed at the
   end (:func:`atomic_path`); folders built as a whole are built beside the target and renamed
   or moved in (:func:`atomic_dir`). Both follow the umask (0644 / 0755 with the usual 022).
@@ -34,7 +37,7 @@ from .errors import OutputError
 
 PathLike = str | os.PathLike[str]
 
-_NEW = "choose a new file name, or remove the old file first"
+_NEW = "choose a new file name, or remove the old file (CLI: --overwrite replaces it)"
 _NEW_FOLDER = "choose a new or empty folder"
 
 
@@ -48,6 +51,7 @@ class Run:
         self.backups: list[tuple[Path, Path]] = []  # (target, backup of its old content)
         self.updates: set[Path] = set()  # files declared as updated in place
         self.inputs: set[Path] = set()  # declared inputs: never written
+        self.overwrite = False  # existing output files may be replaced
 
     def made(self, path: Path) -> bool:
         """Whether this run created ``path`` (or a folder it lies in that it built whole)."""
@@ -116,6 +120,20 @@ def output_run() -> Iterator[Run]:
         run.commit()
     finally:
         _RUN.reset(token)
+
+
+def current_run() -> Run | None:
+    """The run outputs are written in now, if any."""
+    return _RUN.get()
+
+
+def _replaceable(path: Path, run: Run | None) -> bool:
+    """Whether an existing ``path`` may be replaced by this run."""
+    if run is None:
+        return False
+    if run.made(path) or _abs(path) in run.updates:
+        return True
+    return run.overwrite and path.is_file() and not path.is_symlink()
 
 
 def _abs(path: PathLike) -> Path:
@@ -195,8 +213,8 @@ def check_file(target: PathLike, inputs: Iterable[PathLike] = (), *,
     run = _RUN.get()
     if update and run is not None:
         run.updates.add(_abs(target))
-    if (target.exists() or target.is_symlink()) and not update and not (
-            run is not None and run.made(target)):
+    if (target.exists() or target.is_symlink()) and not update and \
+            not _replaceable(target, run):
         raise OutputError("already exists; thermogis replaces no file it did not write",
                           path=target, fix=_NEW)
     _check_parent(target)
@@ -222,7 +240,8 @@ def check_folder(target: PathLike, inputs: Iterable[PathLike] = (), *,
             if names is None and held:
                 raise OutputError(f"the output folder already holds {_few(held)}",
                                   path=target, fix=_NEW_FOLDER)
-            clash = sorted(set(names or ()) & set(held))
+            clash = sorted(n for n in set(names or ()) & set(held)
+                           if not _replaceable(target / n, run))
             if clash:
                 raise OutputError(f"the output folder already holds {_few(clash)}",
                                   path=target, fix=f"{_NEW_FOLDER}, or remove those first")
@@ -292,7 +311,7 @@ def atomic_path(target: PathLike) -> Iterator[Path]:
         if target.is_dir():
             raise OutputError("is a folder, but the output is a file", path=target,
                               fix="give a file name")
-        if existed and not (run.made(target) or a in run.updates):
+        if existed and not _replaceable(target, run):
             raise OutputError("already exists; thermogis replaces no file it did not write",
                               path=target, fix=_NEW)
         parent = _parent(target)

@@ -5,18 +5,21 @@ modules are listed in ``_COMMAND_MODULES``. Commands only parse parameters, call
 show progress. A :class:`~thermogis.errors.ThermogisError` becomes one line on stderr,
 ``error: <file>: <what> — <how to fix>``, and exit status 2. Each command runs inside one
 output run (:func:`thermogis.atomic.output_run`): when it fails or is interrupted, every file
-it wrote is removed again and nothing else is touched.
+it wrote is removed again and nothing else is touched. Every command that writes gets
+``--overwrite``, which lets that run replace existing output files (never folders, never inputs).
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
 import sys
+from collections.abc import Callable
 from typing import Any
 
 import click
 
-from ..atomic import output_run
+from ..atomic import current_run, output_run
 from ..errors import ThermogisError
 
 _COMMAND_MODULES = (
@@ -50,6 +53,36 @@ def main() -> None:
     """Thermogis: fuse drone thermal images onto RGB point clouds for building energy audits."""
 
 
+READ_ONLY = frozenset({"info", "thermal info"})
+"""Sub-commands that write nothing (all others get ``--overwrite``)."""
+
+
+def _overwrite_callback(callback: Callable[..., Any]) -> Callable[..., Any]:
+    @functools.wraps(callback)
+    def run(*args: Any, overwrite: bool = False, **kwargs: Any) -> Any:
+        current = current_run()
+        if current is not None:
+            current.overwrite = overwrite
+        return callback(*args, **kwargs)
+
+    return run
+
+
+def _add_overwrite(cmd: click.Command, path: str) -> None:
+    if isinstance(cmd, click.Group):
+        for name, sub in cmd.commands.items():
+            _add_overwrite(sub, f"{path} {name}")
+        return
+    if path in READ_ONLY or cmd.callback is None:
+        return
+    cmd.params.append(click.Option(
+        ["--overwrite"], is_flag=True,
+        help="Replace output files that already exist (restored if the run fails); never a "
+             "folder, never an input."))
+    cmd.callback = _overwrite_callback(cmd.callback)
+
+
 for _name in _COMMAND_MODULES:
     for _cmd in importlib.import_module(f"{__name__}.{_name}").commands:
+        _add_overwrite(_cmd, _cmd.name or "")
         main.add_command(_cmd)

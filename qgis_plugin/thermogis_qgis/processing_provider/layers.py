@@ -150,8 +150,28 @@ def write_camera_positions(path: str, cameras: Any, values: dict[str, dict[str, 
     Fields follow REFERENCE.md §4.9 (``image_index``, ``filename``, ``sensor``, ``datetime_utc``)
     plus, per image id, the ``values`` the API computed (georef residuals, check statistics).
     With ``style_field`` a graduated style on it is stored in the file as the default style.
-    Returns the number of points written.
+    Returns the number of points written. The file goes through thermogis' guarded writer: an
+    existing GeoPackage is the one file this output updates in place (its other layers are kept,
+    only ``cameras`` is replaced); it is written to a copy that is renamed over it at the end,
+    and restored when the step fails.
     """
+    import shutil
+
+    from . import guard
+
+    atomic = guard.thermogis("atomic")
+    existed = os.path.exists(path)
+    atomic.check_file(path, suffixes=(".gpkg",), update=existed)
+    with atomic.atomic_path(path) as tmp:
+        if existed:
+            shutil.copyfile(path, tmp)
+        else:
+            os.remove(tmp)  # GDAL creates the GeoPackage itself
+        return _write_positions(str(tmp), existed, cameras, values, context, style_field)
+
+
+def _write_positions(path: str, existed: bool, cameras: Any, values: dict[str, dict[str, Any]],
+                     context: QgsProcessingContext, style_field: str | None) -> int:
     from qgis.core import (
         QgsCoordinateReferenceSystem,
         QgsFeature,
@@ -183,7 +203,7 @@ def write_camera_positions(path: str, cameras: Any, values: dict[str, dict[str, 
     options = QgsVectorFileWriter.SaveVectorOptions()
     options.driverName = "GPKG"
     options.layerName = CAMERA_LAYER
-    if os.path.exists(path):  # keep the file's other layers; replace only ours
+    if existed:  # keep the file's other layers; replace only ours
         options.actionOnExistingFile = QgsVectorFileWriter.CreateOrOverwriteLayer
     writer = QgsVectorFileWriter.create(path, fields, QgsWkbTypes.PointZ, crs,
                                         context.transformContext(), options)
