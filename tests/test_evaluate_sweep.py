@@ -79,8 +79,10 @@ def test_evaluate_cli_with_a_truth_field(scene, swept, tmp_path):
     for f in ("sd_histogram.png", "sd_density.png", "cloud_sd.png", "report.md"):
         assert (out / f).stat().st_size > 1000
     # a cloud without thermal fields: one-line error, exit 2
-    res = CliRunner().invoke(main, ["evaluate", str(scene.cloud.path), "--out", str(out)])
+    res = CliRunner().invoke(main, ["evaluate", str(scene.cloud.path), "--out",
+                                    str(tmp_path / "eval2")])
     assert res.exit_code == 2 and "thermal_sd" in res.output
+    assert not (tmp_path / "eval2").exists()
 
 
 def test_core_fuse_sweep_equals_the_observation_sweep(scene, swept):

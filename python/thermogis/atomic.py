@@ -1,6 +1,6 @@
 """The one guarded writer every output goes through.
 
-Rules (DESIGN.md §3 "Outputs"):
+Rules (README, "Outputs never replace anything"):
 
 * A command declares its outputs before the work starts: :func:`check_file` and
   :func:`check_folder` refuse, with an :class:`~thermogis.errors.OutputError`, an output whose
@@ -371,6 +371,15 @@ def atomic_dir(target: PathLike) -> Iterator[Path]:
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
+
+
+def record(path: PathLike) -> None:
+    """Note a folder the caller just created for a library that writes into it by itself
+    (pycolmap): it belongs to the current run, and a failed run removes it."""
+    run = _RUN.get()
+    if run is None:
+        raise RuntimeError("record() needs an output run")
+    run.record(Path(path), whole=True)
 
 
 def discard(path: PathLike) -> None:

@@ -93,11 +93,12 @@ def test_calibrate_errors(tmp_path):
                                                      "does not exist"):
         run_alg("thermogis:calibrate", {"IMAGES": str(tmp_path / "none"),
                                         "OUTPUT": str(tmp_path / "s.json")})
+    (tmp_path / "blank").mkdir()
     for i in range(3):
-        cv2.imwrite(str(tmp_path / f"blank{i}.png"), np.full((60, 80), 128, np.uint8))
+        cv2.imwrite(str(tmp_path / "blank" / f"blank{i}.png"), np.full((60, 80), 128, np.uint8))
     with pytest.raises(QgsProcessingException,
                        match="Calibrate a camera: .*only 0 of 3 images.*at least 5 are needed"):
-        run_alg("thermogis:calibrate", {"IMAGES": str(tmp_path),
+        run_alg("thermogis:calibrate", {"IMAGES": str(tmp_path / "blank"),
                                         "OUTPUT": str(tmp_path / "s.json")})
     assert not (tmp_path / "s.json").exists()
 

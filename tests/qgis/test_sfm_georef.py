@@ -201,10 +201,10 @@ def test_positions_replace_only_their_layer(berlin, tmp_path):
                                         QgsProject.instance().transformContext(), options)
     assert writer.hasError() == QgsVectorFileWriter.NoError
     del writer
-    for _ in range(2):  # twice: the second run replaces the cameras layer
+    for k in range(2):  # twice: the second run replaces the cameras layer
         run_alg("thermogis:importposes", {
             "INPUT": str(berlin / "reconstruction_example.json"), "FORMAT": 4,
-            "IMAGES": str(berlin / "images"), "OUTPUT": str(tmp_path / "cameras.json"),
+            "IMAGES": str(berlin / "images"), "OUTPUT": str(tmp_path / f"cameras{k}.json"),
             "POSITIONS": str(tmp_path / "results.gpkg")})
     cams, _ = features(tmp_path / "results.gpkg")
     assert cams.featureCount() == 3

@@ -190,7 +190,7 @@ def thermal_cmd(cameras: Path, sensor: str, pairs: Path | None, thermal_images: 
               help="Folder of RGB images.")
 @click.option("--out", type=click.Path(path_type=Path), required=True,
               help="New or empty output folder (database.db, sparse/, cameras.json, "
-                   "sparse.las).")
+                   "sparse.las); an earlier sfm folder is resumed.")
 @click.option("--matcher", type=click.Choice(("auto", "exhaustive", "sequential", "spatial")),
               default="auto", show_default=True)
 @click.option("--camera-model", default="SIMPLE_RADIAL", show_default=True,
@@ -203,9 +203,9 @@ def thermal_cmd(cameras: Path, sensor: str, pairs: Path | None, thermal_images: 
 def sfm_cmd(images: Path, out: Path, matcher: str, camera_model: str, max_image_size: int,
             max_features: int, crs: str | None, no_georef: bool) -> None:
     """Compute camera poses and a sparse cloud from RGB images (pycolmap, CPU)."""
-    from ..poses.sfm import SfmOptions, run_sfm
+    from ..poses.sfm import SfmOptions, check_sfm_folder, run_sfm
 
-    check_folder(out, [images])  # before the progress bar: the error stays one line
+    check_sfm_folder(out, images)  # before the progress bar: the error stays one line
     opts = SfmOptions(matcher=matcher, camera_model=camera_model, max_image_size=max_image_size,
                       max_features=max_features)
     with progress_bar("sfm") as cb:

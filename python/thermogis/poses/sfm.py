@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import sqlite3
 import time
 from contextlib import closing
@@ -110,19 +111,36 @@ def run_sfm(images: str | os.PathLike[str], out: str | os.PathLike[str],
     """Run SfM on a folder of images; write ``cameras.json``, ``sparse/`` and ``sparse.las``.
 
     With ``georeference`` and GPS in at least 3 registered images, the model is moved into a
-    projected CRS (``crs`` or the automatic UTM zone) by :mod:`.georef`. ``out`` must be new or
-    empty; a failed or cancelled run removes what it wrote.
+    projected CRS (``crs`` or the automatic UTM zone) by :mod:`.georef`. ``out`` is new or empty
+    (a failed or cancelled run removes what it wrote), or an earlier sfm folder holding only
+    :data:`SFM_FILES`, which is resumed: its database is reused and its own sfm files rewritten.
     """
-    from ..atomic import check_folder, output_run
+    from ..atomic import output_run
 
-    check_folder(out, [images])
+    resume = check_sfm_folder(out, images)
     with output_run():
-        return _run_sfm(Path(images), Path(out), options, georeference, crs, progress)
+        return _run_sfm(Path(images), Path(out), options, georeference, crs, progress, resume)
+
+
+SFM_FILES = ("database.db", "matching.json", "models", "sparse", "cameras.json", "sparse.las",
+             "georef.json")
+"""What :func:`run_sfm` writes into its folder."""
+
+
+def check_sfm_folder(out: str | os.PathLike[str], images: str | os.PathLike[str]) -> bool:
+    """Check an sfm output folder before the work; True when it is an earlier one to resume."""
+    from ..atomic import check_folder
+
+    out = Path(out)
+    resume = (out / "database.db").is_file() and \
+        all(e.name in SFM_FILES for e in out.iterdir())
+    check_folder(out, [images], names=() if resume else None)
+    return resume
 
 
 def _run_sfm(images: Path, out: Path, options: SfmOptions | None, georeference: bool,
-             crs: str | None, progress: ProgressCallback | None) -> SfmResult:
-    from ..atomic import claim_folder, discard
+             crs: str | None, progress: ProgressCallback | None, resume: bool) -> SfmResult:
+    from ..atomic import atomic_path, check_file, claim_folder, discard, record
 
     pycolmap = _pycolmap()
     o = options or SfmOptions()
@@ -133,7 +151,14 @@ def _run_sfm(images: Path, out: Path, options: SfmOptions | None, georeference: 
                          fix=f"use one of {', '.join(CAMERA_MODELS)}")
     img_dir = Path(images).resolve()
     names = list_images(img_dir)
-    claim_folder(out, [img_dir])
+    if resume:  # sfm's own earlier files, rewritten in place (the database is a cache)
+        for name in ("matching.json", "cameras.json", "sparse.las", "georef.json"):
+            check_file(out / name, update=True)
+        for name in ("models", "sparse"):
+            if (out / name).is_dir():
+                shutil.rmtree(out / name)
+    else:
+        claim_folder(out, [img_dir])
     db = out / "database.db"
     timings: dict[str, float] = {}
 
@@ -197,7 +222,8 @@ def _run_sfm(images: Path, out: Path, options: SfmOptions | None, georeference: 
             po.max_distance = 1e6
             pycolmap.match_spatial(db, matching_options=mo, pairing_options=po,
                                    device=pycolmap.Device.cpu)
-        marker.write_text(json.dumps(settings))
+        with atomic_path(marker) as tmp:
+            tmp.write_text(json.dumps(settings))
     timings["matching_s"] = time.perf_counter() - t0
     report(progress, 0.75, "mapping")
 
@@ -219,6 +245,8 @@ def _run_sfm(images: Path, out: Path, options: SfmOptions | None, georeference: 
 
     maps = out / "models"
     maps.mkdir()
+    if resume:
+        record(maps)
     recs = pycolmap.incremental_mapping(db, img_dir, maps, options=mp,
                                         next_image_callback=next_image)
     timings["mapping_s"] = time.perf_counter() - t0
@@ -230,6 +258,8 @@ def _run_sfm(images: Path, out: Path, options: SfmOptions | None, georeference: 
     best = max(recs.values(), key=lambda r: (r.num_reg_images(), r.num_points3D()))
     sparse = out / "sparse"
     sparse.mkdir()
+    if resume:
+        record(sparse)
     best.write_text(str(sparse))
     discard(maps)
 
@@ -245,9 +275,9 @@ def _run_sfm(images: Path, out: Path, options: SfmOptions | None, georeference: 
         model.cameras = apply_to_cameras(model.cameras, g)
         points = apply_to_points(points, g)
         model.points = points - g.offset
-        (out / "georef.json").write_text(json.dumps(
-            {"crs": model.cameras.crs, "scale": g.transform.scale, "rms_m": g.rms,
-             "residuals": g.table()}, indent=1))
+        with atomic_path(out / "georef.json") as tmp:
+            tmp.write_text(json.dumps({"crs": model.cameras.crs, "scale": g.transform.scale,
+                                       "rms_m": g.rms, "residuals": g.table()}, indent=1))
     relative_to_json(model.cameras, result.cameras_json)
     write_cameras(result.cameras_json, model.cameras)
     if len(points):
