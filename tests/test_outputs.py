@@ -368,3 +368,24 @@ def test_overwrite_replaces_only_an_existing_output_file(world, tmp_path):
     t = read_temperature(conv / "e40bx.tiff")
     assert t.dtype == np.float32 and t.shape == (120, 160)
     np.testing.assert_array_equal(t, read_thermal(world / "rjpeg" / "e40bx.jpg").celsius)
+
+
+def test_sfm_resumes_only_a_folder_holding_nothing_but_its_own_files(tmp_path):
+    from thermogis.poses.sfm import check_sfm_folder
+
+    images = tmp_path / "images"
+    images.mkdir()
+    earlier = tmp_path / "sfm"
+    earlier.mkdir()
+    for name in ("database.db", "cameras.json", "matching.json"):
+        (earlier / name).write_bytes(b"earlier")
+    (earlier / "sparse").mkdir()
+    assert check_sfm_folder(earlier, images) is True
+    assert check_sfm_folder(tmp_path / "new", images) is False
+    (earlier / "notes.txt").write_text("mine")
+    with pytest.raises(OutputError, match="already holds"):
+        check_sfm_folder(earlier, images)
+    (earlier / "notes.txt").unlink()
+    (earlier / "database.db").unlink()  # no database: not an sfm folder, not resumed
+    with pytest.raises(OutputError, match="already holds cameras.json"):
+        check_sfm_folder(earlier, images)

@@ -328,7 +328,10 @@ def atomic_path(target: PathLike) -> Iterator[Path]:
             yield tmp
             if existed and not run.made(target):
                 backup = _part_name(target).with_suffix(".old")
-                os.link(target, backup)
+                try:
+                    os.link(target, backup)  # keeps the old content, costs nothing
+                except OSError:  # file systems without hard links
+                    shutil.copy2(target, backup)
                 run.backups.append((target, backup))
             os.replace(tmp, target)
         except BaseException:
