@@ -389,3 +389,20 @@ def test_sfm_resumes_only_a_folder_holding_nothing_but_its_own_files(tmp_path):
     (earlier / "database.db").unlink()  # no database: not an sfm folder, not resumed
     with pytest.raises(OutputError, match="already holds cameras.json"):
         check_sfm_folder(earlier, images)
+
+
+def test_calibration_report_folder_is_refused_or_overwritten_file_by_file(tmp_path):
+    from thermogis.calibration.report import _write
+
+    rep = tmp_path / "s.report"
+    _write(rep, {"rms": 1.0}, "# first\n", [])
+    (rep / "notes.txt").write_text("mine")
+    with pytest.raises(OutputError, match="already holds report.json, report.md"):
+        _write(rep, {"rms": 0.5}, "# second\n", [])
+    assert json.loads((rep / "report.json").read_text()) == {"rms": 1.0}
+    with output_run() as run:  # what --overwrite does
+        run.overwrite = True
+        _write(rep, {"rms": 0.5}, "# second\n", [])
+    assert json.loads((rep / "report.json").read_text()) == {"rms": 0.5}
+    assert (rep / "report.md").read_text() == "# second\n"
+    assert sorted(p.name for p in rep.iterdir()) == ["notes.txt", "report.json", "report.md"]

@@ -10,7 +10,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from ..atomic import atomic_dir
+from ..atomic import atomic_path, check_folder, ensure_folder, output_run
 from .boards import Board, read_board_image, to_8bit
 from .intrinsics import IntrinsicsResult, View
 from .rig import RigResult, align_order
@@ -110,13 +110,20 @@ def write_rig_report(folder: str | os.PathLike[str], result: RigResult, *,
     return _write(folder, d, md, rows)
 
 
+REPORT_FILES = ("report.json", "report.md", "corners.png")
+"""What a calibration report adds to its folder."""
+
+
 def _write(folder: str | os.PathLike[str], d: dict[str, Any], md: str,
            rows: list[list[np.ndarray]]) -> Path:
-    folder = Path(folder)
-    with atomic_dir(folder) as tmp:
-        (tmp / "report.json").write_text(json.dumps(d, indent=1, allow_nan=False) + "\n",
-                                         encoding="utf-8")
-        (tmp / "report.md").write_text(md, encoding="utf-8")
+    with output_run():
+        folder = ensure_folder(check_folder(folder, names=REPORT_FILES))
+        with atomic_path(folder / "report.json") as tmp:
+            tmp.write_text(json.dumps(d, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+        with atomic_path(folder / "report.md") as tmp:
+            tmp.write_text(md, encoding="utf-8")
         if rows:
-            cv2.imwrite(str(tmp / "corners.png"), _montage(rows))
+            with atomic_path(folder / "corners.png") as tmp:
+                if not cv2.imwrite(str(tmp), _montage(rows)):
+                    raise OSError(f"OpenCV could not write {tmp}")
     return folder

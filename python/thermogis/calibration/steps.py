@@ -15,6 +15,7 @@ from ..errors import FormatError
 from ..progress import ProgressCallback
 from .boards import Board
 from .intrinsics import IntrinsicsResult
+from .report import REPORT_FILES
 from .rig import RigResult
 
 PathLike = str | os.PathLike[str]
@@ -69,7 +70,7 @@ def _declare(out: Path, report_dir: PathLike | None, cameras: PathLike | None,
     rep = Path(report_dir) if report_dir is not None else out.with_suffix(".report")
     inputs = [Path(p) for p in inputs] + ([Path(cameras)] if cameras is not None else [])
     check_file(out, inputs, suffixes=(".json",))
-    check_folder(rep, inputs)
+    check_folder(rep, inputs, names=REPORT_FILES)
     if cameras is not None:
         check_file(cameras, suffixes=(".json",), update=True)
     return rep

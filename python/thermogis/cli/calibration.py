@@ -45,7 +45,7 @@ def _echo_warnings(warnings: list[str]) -> None:
               help="Image size to calibrate for; images of other sizes are left out "
                    "[the most common size].")
 @click.option("--report", "report_dir", type=click.Path(path_type=Path), default=None,
-              help="Report folder, new or empty [<out>.report beside --out].")
+              help="Report folder (new, or holding none of its files) [<out>.report beside --out].")
 @click.option("--cameras", type=click.Path(path_type=Path), default=None,
               help="Also write the sensor into this cameras.json (updated in place).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
@@ -98,7 +98,7 @@ def _parse_size(text: str) -> tuple[int, int]:
 @click.option("--out", type=click.Path(path_type=Path), required=True,
               help="rig.json to write (both sensors, the rig, the homography).")
 @click.option("--report", "report_dir", type=click.Path(path_type=Path), default=None,
-              help="Report folder, new or empty [<out>.report beside --out].")
+              help="Report folder (new, or holding none of its files) [<out>.report beside --out].")
 @click.option("--cameras", type=click.Path(path_type=Path), default=None,
               help="Also write sensors and rig into this cameras.json (updated in place).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
