@@ -22,29 +22,30 @@ def test_readings_on_ten_points_in_bin_three():
     # 10 points at SD 0.035 (bin 3); ideal: 10 at bin 0, add-one on bins 1–3 (mass 13).
     # Optimal cost 0.24 (one stays, one → bin 2, one → bin 1, seven → bin 0).
     sd, count = np.full(10, 0.035, np.float32), np.full(10, 2)
-    r = metrics.emd_readings(sd, count)
+    r = metrics.emd_readings(sd, count, smoothing="add-one")
     assert r["rubner"] == pytest.approx(0.024)
     assert r["larger_mass"] == pytest.approx(0.24 / 13)
     assert r["both_masses"] == pytest.approx(0.24 / 23)
     # density: p = δ(0.03), q = (10, 1, 1, 1)/13 → W1 = 0.03·10/13 + 0.02/13 + 0.01/13
     assert r["density"] == pytest.approx((0.3 + 0.02 + 0.01) / 13)
     h = metrics.sd_histogram(sd, count).astype(float)
-    q = metrics.ideal_histogram(len(h), 10.0)
+    q = metrics.ideal_histogram(len(h), 10.0, smoothing="add-one")
     assert r["larger_mass"] == pytest.approx(raw_cv2_emd(h, q), rel=1e-5)
     assert r["density"] == pytest.approx(raw_cv2_emd(h / h.sum(), q / q.sum()), rel=1e-4)
 
 
+@pytest.mark.parametrize("smoothing", ["relative", "add-one"])
 @pytest.mark.parametrize("seed", range(3))
-def test_readings_match_cv2_on_random_sd(seed):
+def test_readings_match_cv2_on_random_sd(seed, smoothing):
     rng = np.random.default_rng(seed)
     sd = np.abs(rng.normal(0, 0.15, 3000)).astype(np.float32)
     count = rng.integers(1, 6, 3000)
-    r = metrics.emd_readings(sd, count)
+    r = metrics.emd_readings(sd, count, smoothing=smoothing)
     h = metrics.sd_histogram(sd, count).astype(float)
-    q = metrics.ideal_histogram(len(h), h.sum())
+    q = metrics.ideal_histogram(len(h), h.sum(), smoothing)
     assert r["larger_mass"] == pytest.approx(raw_cv2_emd(h, q), rel=1e-4)
     assert r["density"] == pytest.approx(raw_cv2_emd(h / h.sum(), q / q.sum()), rel=1e-3)
-    assert r["rubner"] == pytest.approx(metrics.emd(sd, count))
+    assert r["rubner"] == pytest.approx(metrics.emd(sd, count, smoothing=smoothing))
 
 
 def test_both_masses_reading_gives_the_seeds_half_when_points_outnumber_bins():
@@ -54,22 +55,26 @@ def test_both_masses_reading_gives_the_seeds_half_when_points_outnumber_bins():
     sd = rng.uniform(0, 0.5, 100_000).astype(np.float32)
     count = np.full(len(sd), 4)
     s = metrics.sav(sd, count)
-    r = metrics.emd_readings(sd, count)
+    r = metrics.emd_readings(sd, count, smoothing="add-one")
     assert s == pytest.approx(0.25, abs=0.003)
     # bins start at their lower edge: the transport cost sees floor(SD / 0.01) · 0.01
     assert r["rubner"] == pytest.approx(s - 0.005, abs=0.001)
     assert r["both_masses"] / s == pytest.approx(0.5, abs=0.015)
     assert r["larger_mass"] / s == pytest.approx(0.98, abs=0.015)
+    # The relative smoothing (1 % of the mass on the other bins) absorbs a little more.
+    rel = metrics.emd_readings(sd, count)
+    assert rel["rubner"] == pytest.approx(s - 0.005, abs=0.004)
+    assert rel["both_masses"] / s == pytest.approx(0.5 / 1.005, abs=0.015)
 
 
 def test_add_one_ideal_absorbs_one_point_per_bin():
     # One point in each of bins 1..9: each stays on its add-one unit: EMD 0.
     sd = (np.arange(1, 10) * 0.01 + 0.005).astype(np.float32)
-    assert metrics.emd(sd, np.full(9, 2)) == pytest.approx(0.0, abs=1e-12)
+    assert metrics.emd(sd, np.full(9, 2), smoothing="add-one") == pytest.approx(0.0, abs=1e-12)
     # two per bin: the second of each moves; bins 1..9 hold one each → the nine extras go to
     # bin 0 (they cannot use a lower add-one unit, all taken): cost Σ k·0.01 = 0.45 over 18.
     sd2 = np.repeat(sd, 2)
-    assert metrics.emd(sd2, np.full(18, 2)) == pytest.approx(0.45 / 18)
+    assert metrics.emd(sd2, np.full(18, 2), smoothing="add-one") == pytest.approx(0.45 / 18)
 
 
 def test_sd_quality_counts_and_sav():

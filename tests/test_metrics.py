@@ -38,8 +38,37 @@ def test_sav_and_histogram_ignore_single_observations():
 
 
 def test_ideal_histogram_is_add_one_smoothed():
-    q = metrics.ideal_histogram(5, 100.0)
+    q = metrics.ideal_histogram(5, 100.0, smoothing="add-one")
     assert q.tolist() == [100.0, 1.0, 1.0, 1.0, 1.0]
+
+
+def test_ideal_histogram_relative_smoothing_is_one_percent_of_the_mass():
+    q = metrics.ideal_histogram(5, 100.0)
+    assert q.tolist() == [100.0, 0.25, 0.25, 0.25, 0.25]
+    with pytest.raises(ValueError, match="add-one"):
+        metrics.ideal_histogram(5, 100.0, smoothing="laplace")
+
+
+def test_emd_does_not_depend_on_the_number_of_points():
+    # One SD distribution (gamma, mean 0.3 K), sampled with 50, 1 000 and 200 000 points: the
+    # default EMD agrees within 10 % (50 points: the mean over 40 independent draws, since one
+    # draw of 50 has a sampling error of its own of about 7 %). The add-one reading does not:
+    # 50 points read about 30× less than 200 000.
+    rng = np.random.default_rng(7)
+    population = rng.gamma(2.0, 0.15, 200_000)
+    two = np.full(200_000, 2)
+
+    def emd_of(n, smoothing, draws):
+        return float(np.mean([metrics.emd(rng.choice(population, n, replace=False), two[:n],
+                                          smoothing=smoothing) for _ in range(draws)]))
+
+    big = metrics.emd(population, two)
+    for n, draws in ((50, 40), (1000, 10)):
+        assert emd_of(n, "relative", draws) == pytest.approx(big, rel=0.10), n
+    assert big == pytest.approx(metrics.sav(population, two) - 0.005, abs=0.01)
+    literal_small = emd_of(50, "add-one", 40)
+    literal_big = metrics.emd(population, two, smoothing="add-one")
+    assert literal_big > 10 * literal_small
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -61,7 +90,11 @@ def test_emd_against_the_ideal_on_known_cases():
     # one point stays (0), one moves to bin 2 (0.01), one to bin 1 (0.02), seven to bin 0
     # (7 · 0.03) → EMD = 0.24 / 10.
     sd = np.full(10, 0.035, np.float32)
-    assert metrics.emd(sd, np.full(10, 2)) == pytest.approx(0.024)
+    assert metrics.emd(sd, np.full(10, 2), smoothing="add-one") == pytest.approx(0.024)
+    # Relative smoothing: 0.1 spread over bins 1–3 (1/30 each): 1/30 stays, 1/30 → bin 2,
+    # 1/30 → bin 1, 9.9 → bin 0: (0.01/30 + 0.02/30 + 9.9·0.03) / 10.
+    assert metrics.emd(sd, np.full(10, 2)) == pytest.approx((0.03 / 30 + 0.297) / 10)
     h = metrics.sd_histogram(sd, np.full(10, 2))
-    assert metrics.emd_1d(h.astype(float), metrics.ideal_histogram(len(h), 10.0)) == pytest.approx(
-        cv2_emd(h.astype(float), metrics.ideal_histogram(len(h), 10.0)), rel=1e-5)
+    q = metrics.ideal_histogram(len(h), 10.0, smoothing="add-one")
+    assert metrics.emd_1d(h.astype(float), q) == pytest.approx(cv2_emd(h.astype(float), q),
+                                                               rel=1e-5)

@@ -53,10 +53,14 @@ def test_tables_have_the_seeds_shape(study):
                   "Corrections", "Recommendation"):
         assert title in md
     header = "| experiment | subgroup | 0.1 m | 0.2 m | 0.3 m | 0.4 m | 0.5 m | none |"
-    assert md.count(header) == 3  # SAV, EMD, EMD both-masses
+    assert md.count(header) == 4  # SAV, EMD, EMD both-masses, EMD add-one
     rows = sum(len(e["sweep"]["0.1"]) for e in doc["experiments"])
     sav_table = md.split("## Table 2")[1].split("## Table 3")[0]
     assert sav_table.count("\n| E") == rows
+    # Every SAV cell names its N (the points seen at least twice) in brackets.
+    e = doc["experiments"][0]
+    first = sav_table.split(f"| {e['experiment']['name']} | {ALL} | ")[1].split(" |")[0]
+    assert first.endswith(f"({e['sweep']['0.1'][ALL]['multi']})")
     for f in ["sav_emd_threshold.png"] + [f for e in doc["experiments"] for f in e["figures"]]:
         assert (out / f).stat().st_size > 1000
 

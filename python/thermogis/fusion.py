@@ -75,6 +75,7 @@ class FusionResult:
             "points": int(len(self.count)),
             "observed": self.n_observed,
             "single_observation": self.n_single,
+            "sd_points": metrics.sd_points(self.count, self.sd),
             "coverage": float(seen.mean()) if len(seen) else 0.0,
             "observations": int(self.count.sum()),
             "sav": _num(self.sav),

@@ -3,18 +3,33 @@
 * SD histogram with 0.01 °C bins over the points with at least two observations;
 * SAV, the mean SD over those points (the seed's Eq. 6);
 * EMD (Rubner et al. 2000, unequal masses) between the SD histogram and the ideal histogram:
-  all mass at SD = 0, add-one smoothing on every other bin (the seed's Eqs. 7–12), with the
-  ground distance |i − j| · bin between bins.
+  all mass at SD = 0 plus a smoothing weight on every other bin (the seed's Eqs. 7–12), with
+  the ground distance |i − j| · bin between bins; in kelvin, like the SD.
+
+The smoothing. The seed gives every other bin one unit ("add-one"). One unit is a count, so its
+share of the histogram's mass shrinks as the number of points N grows, and the same SD
+distribution reads EMD 0.003 K with 50 points and 0.29 K with 200 000 (the ideal's smoothing
+absorbs a sparse histogram almost for free). The default, ``smoothing="relative"``, gives the
+other bins together :data:`SMOOTHING_SHARE` (1 %) of the histogram's mass, evenly: the ideal
+then scales with N and EMD is a property of the distribution (with N ≫ the number of bins both
+readings agree). ``smoothing="add-one"`` keeps the literal add-one reading.
 
 EMD here is Rubner's: the optimal transport cost divided by the total flow (the smaller mass).
 OpenCV's ``cv2.EMD`` finds the same flow but divides by the larger mass; the tests compare both.
+Report N (the points seen at least twice) beside every SAV and EMD.
 """
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 
 BIN = 0.01
+#: Share of the histogram's mass that the relative smoothing spreads over the ideal's other bins.
+SMOOTHING_SHARE = 0.01
+Smoothing = Literal["relative", "add-one"]
+SMOOTHINGS: tuple[str, ...] = ("relative", "add-one")
 
 
 def sd_histogram(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN) -> np.ndarray:
@@ -32,9 +47,26 @@ def sav(sd: np.ndarray, count: np.ndarray) -> float:
     return float(s.mean()) if s.size else float("nan")
 
 
-def ideal_histogram(n_bins: int, mass: float) -> np.ndarray:
-    """The seed's ideal: ``mass`` in bin 0, add-one smoothing (weight 1) on the other bins."""
-    q = np.ones(n_bins, dtype=np.float64)
+def sd_points(count: np.ndarray, sd: np.ndarray | None = None) -> int:
+    """N of SAV and EMD: the points seen at least twice (with a finite SD when ``sd`` is given)."""
+    use = np.asarray(count) >= 2
+    if sd is not None:
+        use &= np.isfinite(np.asarray(sd))
+    return int(use.sum())
+
+
+def ideal_histogram(n_bins: int, mass: float, smoothing: Smoothing = "relative") -> np.ndarray:
+    """The ideal: ``mass`` in bin 0, a smoothing weight on each other bin.
+
+    ``"add-one"``: one unit per bin (add-one, the seed's literal reading); ``"relative"``:
+    :data:`SMOOTHING_SHARE` · ``mass`` spread evenly over the other bins.
+    """
+    if smoothing == "add-one":
+        q = np.ones(n_bins, dtype=np.float64)
+    elif smoothing == "relative":
+        q = np.full(n_bins, SMOOTHING_SHARE * mass / max(n_bins - 1, 1), dtype=np.float64)
+    else:
+        raise ValueError(f"unknown smoothing {smoothing!r}: use one of {', '.join(SMOOTHINGS)}")
     q[0] = mass
     return q
 
@@ -81,15 +113,22 @@ def emd_1d(p: np.ndarray, q: np.ndarray, bin_width: float = BIN) -> float:
     return float(res.fun / total)
 
 
-def emd(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN) -> float:
-    """EMD between the SD histogram and the seed's ideal histogram (see module docstring)."""
+def emd(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN, *,
+        smoothing: Smoothing = "relative") -> float:
+    """EMD (K) between the SD histogram and the ideal histogram (see the module docstring).
+
+    Returns NaN when no point was seen twice. Example: ``emd(np.full(10, 0.035), np.full(10, 2))``
+    is 0.0298 K (relative smoothing) and 0.024 K with ``smoothing="add-one"``.
+    """
     h = sd_histogram(sd, count, bin_width)
     if h.sum() == 0:
         return float("nan")
-    return emd_1d(h.astype(np.float64), ideal_histogram(len(h), float(h.sum())), bin_width)
+    q = ideal_histogram(len(h), float(h.sum()), smoothing)
+    return emd_1d(h.astype(np.float64), q, bin_width)
 
 
-def emd_readings(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN) -> dict[str, float]:
+def emd_readings(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN, *,
+                 smoothing: Smoothing = "relative") -> dict[str, float]:
     """The EMD of the SD histogram against the ideal under several readings of the seed's Eqs. 7–12.
 
     * ``rubner`` — the equations as written (the default :func:`emd`): optimal cost / total flow,
@@ -98,15 +137,21 @@ def emd_readings(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN) -> d
     * ``both_masses`` — cost / the sum of both masses (the histogram's plus the ideal's);
       for N points ≫ bins this is ≈ SAV / 2, the ratio found in every row of the seed's tables;
     * ``density`` — both histograms normalised to unit mass first (a plain Wasserstein-1, in
-      closed form: the L1 distance of the cumulative histograms times the bin width).
+      closed form: the L1 distance of the cumulative histograms times the bin width);
+    * ``add_one`` — Rubner's EMD against the seed's literal add-one ideal (depends on N).
+
+    The first four use ``smoothing`` for the ideal.
     """
     h = sd_histogram(sd, count, bin_width).astype(np.float64)
     nan = float("nan")
     if h.sum() == 0:
-        return {"rubner": nan, "larger_mass": nan, "both_masses": nan, "density": nan}
-    q = ideal_histogram(len(h), float(h.sum()))
+        return {"rubner": nan, "larger_mass": nan, "both_masses": nan, "density": nan,
+                "add_one": nan}
+    q = ideal_histogram(len(h), float(h.sum()), smoothing)
     e = emd_1d(h, q, bin_width)
     cost = e * min(h.sum(), q.sum())
     return {"rubner": e, "larger_mass": cost / max(h.sum(), q.sum()),
             "both_masses": cost / (h.sum() + q.sum()),
-            "density": float(np.abs(np.cumsum(h / h.sum() - q / q.sum())).sum() * bin_width)}
+            "density": float(np.abs(np.cumsum(h / h.sum() - q / q.sum())).sum() * bin_width),
+            "add_one": e if smoothing == "add-one" else emd_1d(
+                h, ideal_histogram(len(h), float(h.sum()), "add-one"), bin_width)}

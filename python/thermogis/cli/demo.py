@@ -30,7 +30,8 @@ def demo_command(out_dir: Path, style: str, seed: int, quick: bool, quiet: bool)
     acc = doc["accuracy"]
     b = acc["building"]
     click.echo(f"{doc['points']} points, {doc['images']} thermal images, coverage "
-               f"{doc['coverage']:.3f}, SAV {doc['sav']:.3f} °C, EMD {doc['emd']:.3f}")
+               f"{doc['coverage']:.3f}, SAV {doc['sav']:.3f} K, EMD {doc['emd']:.3f} K "
+               f"(N = {doc['sd_points']})")
     if b["rmse"] is not None:
         click.echo(f"building envelope vs truth: bias {b['bias']:+.3f} °C, MAE {b['mae']:.3f} °C, "
                    f"RMSE {b['rmse']:.3f} °C")

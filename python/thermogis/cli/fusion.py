@@ -84,7 +84,8 @@ def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: s
     write_cloud(out_path, cloud, result, summary=summary)
     s = result.summary()
     click.echo(f"{out_path}: {s['points']} points, {s['observed']} observed "
-               f"({100 * s['coverage']:.1f} %), SAV {_fmt(s['sav'])} K, EMD {_fmt(s['emd'])} K")
+               f"({100 * s['coverage']:.1f} %), SAV {_fmt(s['sav'])} K, EMD {_fmt(s['emd'])} K "
+               f"over N = {s['sd_points']} points seen at least twice")
 
 
 def _fmt(v: float | None) -> str:

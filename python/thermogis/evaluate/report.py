@@ -163,8 +163,9 @@ def markdown(doc: dict[str, Any]) -> str:
     """report.md of :func:`evaluate`."""
     lines = [f"# Fusion quality: {doc['input']}", "",
              "SD histogram bin 0.01 K; SAV = mean SD over the points seen at least twice; "
-             "EMD = Rubner's EMD to the ideal (all mass at 0, add-one on the other bins), "
-             "as written in the seed's Eqs. 7–12; 'EMD both masses' = cost / (sum of both "
+             "EMD = Rubner's EMD (Hou 2021, Eqs. 7–12) to the ideal histogram (all mass at 0, "
+             "1 % of the mass spread over the other bins, so that EMD does not depend on the "
+             "number of points N = 'seen ≥2'); 'EMD both masses' = cost / (sum of both "
              "masses), the reading that reproduces the seed's EMD ≈ SAV/2.", ""]
     if doc.get("truth"):
         lines += [f"Truth: {doc['truth']} (errors = fused mean − true temperature, K).", ""]

@@ -10,7 +10,10 @@ from ..evaluate.report import fmt
 
 
 def metric_table(doc: dict[str, Any], key: str, reading: str | None = None) -> list[str]:
-    """Rows experiment × subgroup, columns thresholds, cells ``key`` (sav | emd | a reading)."""
+    """Rows experiment × subgroup, columns thresholds, cells ``key`` (sav | emd | a reading).
+
+    Each cell gives N, the points seen at least twice that the value is taken over, in brackets.
+    """
     ts = doc["thresholds"]
     rows = ["| experiment | subgroup | " + " | ".join(f"{t} m" if t != "none" else "none"
                                                      for t in ts) + " |",
@@ -21,7 +24,7 @@ def metric_table(doc: dict[str, Any], key: str, reading: str | None = None) -> l
             for t in ts:
                 q = e["sweep"][t][g]
                 v = (q.get("emd_readings") or {}).get(reading) if reading else q.get(key)
-                cells.append(fmt(v))
+                cells.append(f"{fmt(v)} ({q.get('multi', '–')})")
             rows.append(f"| {e['experiment']['name']} | {g} | " + " | ".join(cells) + " |")
     return rows
 
@@ -36,8 +39,8 @@ def study_tables(doc: dict[str, Any]) -> dict[str, list[str]]:
                   f"{x['altitude_m']:g} m | {x['front_overlap']:g}/{x['side_overlap']:g} | "
                   f"{e['images']} | {e['points']} | {e['flight_min']:.1f} |")
     ts = doc["thresholds"]
-    tr = ["| experiment | threshold | bias | MAE | RMSE | p5 | p95 | coverage | SAV | EMD |",
-          "|---|---|---|---|---|---|---|---|---|---|"]
+    tr = ["| experiment | threshold | bias | MAE | RMSE | p5 | p95 | coverage | SAV | EMD | N |",
+          "|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in doc["experiments"]:
         for t in ts:
             q = e["sweep"][t][BUILDINGS]
@@ -45,7 +48,8 @@ def study_tables(doc: dict[str, Any]) -> dict[str, list[str]]:
             p = x.get("percentiles") or {}
             tr.append(f"| {e['experiment']['name']} | {t} | {fmt(x['bias'])} | {fmt(x['mae'])} | "
                       f"{fmt(x['rmse'])} | {fmt(p.get('p5'))} | {fmt(p.get('p95'))} | "
-                      f"{fmt(x['coverage'])} | {fmt(q['sav'])} | {fmt(q['emd'])} |")
+                      f"{fmt(x['coverage'])} | {fmt(q['sav'])} | {fmt(q['emd'])} | "
+                      f"{q.get('multi', '–')} |")
     names = list(doc["experiments"][0]["corrections"]["variants"]) if doc["experiments"] else []
     co = ["| correction | " + " | ".join(e["experiment"]["name"] for e in doc["experiments"])
           + " |", "|---|" + "---|" * len(doc["experiments"])]
@@ -71,7 +75,8 @@ def study_tables(doc: dict[str, Any]) -> dict[str, list[str]]:
         dr.append(f"| {e['experiment']['name']} | {fmt(x['true_sd_k'])} | "
                   f"{fmt(x['residual_rms_k'])} | {fmt(x['correlation'], 2)} |")
     return {"experiments": t1, "sav": metric_table(doc, "sav"), "emd": metric_table(doc, "emd"),
-            "emd_both": metric_table(doc, "emd", "both_masses"), "truth": tr,
+            "emd_both": metric_table(doc, "emd", "both_masses"),
+            "emd_add_one": metric_table(doc, "emd", "add_one"), "truth": tr,
             "corrections": co, "drift": dr, "recommendation": rc}
 
 
@@ -82,13 +87,17 @@ def markdown(doc: dict[str, Any]) -> str:
         "# Flight-configuration study" + (" (quick)" if doc["quick"] else ""), "",
         f"Seed {doc['seed']}; sensor drift {'on' if doc['drift'] else 'off'}; "
         f"default threshold {doc['default_threshold_m']} m. SAV = mean per-point SD over the "
-        "points seen at least twice; EMD = Rubner's EMD (the seed's Eqs. 7–12 as written) to the "
-        "ideal histogram; 'EMD, both masses' = the same optimal cost divided by the sum of both "
-        "histograms' masses, the reading that reproduces the seed's EMD ≈ SAV/2.", "",
+        "points seen at least twice (N, in brackets); EMD = Rubner's EMD (the seed's Eqs. 7–12) "
+        "to the ideal histogram, whose smoothing is 1 % of the histogram's mass (the seed's "
+        "add-one unit per bin made EMD depend on N); 'EMD, both masses' = the same optimal cost "
+        "divided by the sum of both histograms' masses, the reading that reproduces the seed's "
+        "EMD ≈ SAV/2. SAV and EMD in K.", "",
         "## Table 1 — experiments", "", *t["experiments"], "",
         "## Table 2 — SAV (K) per subgroup and threshold", "", *t["sav"], "",
         "## Table 3 — EMD (K) per subgroup and threshold", "", *t["emd"], "",
         "## Table 3b — EMD, both-masses reading (K)", "", *t["emd_both"], "",
+        "## Table 3c — EMD, the literal add-one reading (K; depends on N)", "",
+        *t["emd_add_one"], "",
         "## Errors against the truth (all buildings; fused mean − true, K)", "", *t["truth"], "",
         f"## Corrections at {doc['default_threshold_m']} m: building RMSE / bias (K)", "",
         *t["corrections"], "",
