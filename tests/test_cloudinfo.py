@@ -60,6 +60,25 @@ def test_las_and_ept_agree(tmp_path: Path):
     assert any("thermal_mean" in line for line in info.lines())
 
 
+def test_ept_of_thermogis_0_1_with_nested_stats_still_reads(tmp_path: Path):
+    # thermogis 0.1 wrote the statistics under "stats" (QGIS found none); those datasets exist.
+    import json
+
+    las = _fused(tmp_path / "fused.laz")
+    write_ept(tmp_path / "fused.laz", tmp_path / "ept")
+    path = tmp_path / "ept" / "ept.json"
+    info = json.loads(path.read_text())
+    for entry in info["schema"]:
+        stats = {k: entry.pop(k) for k in ("count", "minimum", "maximum", "mean", "stddev",
+                                           "variance") if k in entry}
+        if stats:
+            entry["stats"] = stats
+    path.write_text(json.dumps(info))
+    valid = las.thermal_mean[las.thermal_count > 0]
+    ept = cloud_info(tmp_path / "ept")
+    assert ept.thermal["thermal_mean"]["maximum"] == pytest.approx(float(valid.max()))
+
+
 def test_real_file_and_errors(shared_data: Path, tmp_path: Path):
     info = cloud_info(shared_data / "las" / "autzen_trim.laz")
     assert info.points == 110_000 and info.thermal == {} and info.observed is None

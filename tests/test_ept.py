@@ -125,8 +125,19 @@ def test_thermal_cloud_nodes_and_bounds(tmp_path: Path):
     assert schema["thermal_count"]["type"] == "unsigned" and schema["thermal_count"]["size"] == 2
     valid = las.thermal_mean[las.thermal_mean != -9999.0]
     # Statistics leave the no-data value out, so a viewer's ramp spans the real temperatures.
-    assert schema["thermal_mean"]["stats"]["minimum"] == pytest.approx(float(valid.min()))
-    assert schema["thermal_mean"]["stats"]["count"] == valid.size
+    # They sit on the dimension object itself, as the EPT specification (and QGIS' EPT
+    # provider, which reads them for its colour stretch) has them — not nested.
+    assert "stats" not in schema["thermal_mean"]
+    assert schema["thermal_mean"]["minimum"] == pytest.approx(float(valid.min()))
+    assert schema["thermal_mean"]["maximum"] == pytest.approx(float(valid.max()))
+    assert schema["thermal_mean"]["mean"] == pytest.approx(float(valid.mean()), rel=1e-6)
+    assert schema["thermal_mean"]["variance"] == pytest.approx(float(valid.astype(float).var()),
+                                                               rel=1e-6)
+    assert schema["thermal_mean"]["stddev"] ** 2 == pytest.approx(
+        schema["thermal_mean"]["variance"])
+    assert schema["thermal_mean"]["count"] == valid.size
+    # X, Y, Z carry them too, in CRS units (scale and offset applied).
+    assert schema["X"]["minimum"] == pytest.approx(float(las.x.min()), abs=1e-3)
 
     hierarchy = json.loads((root / "ept-hierarchy" / "0-0-0-0.json").read_text())
     assert sum(hierarchy.values()) == n

@@ -127,9 +127,11 @@ def _ept_info(path: Path) -> CloudInfo:
         import pyproj
 
         crs = pyproj.CRS.from_wkt(wkt)
-    thermal = {s["name"]: dict(s["stats"]) for s in schema
+    from .ept import dimension_stats
+
+    thermal = {s["name"]: dimension_stats(s) for s in schema
                if s["name"].startswith(THERMAL_PREFIX) and s["name"] != "thermal_count"
-               and "stats" in s}
+               and dimension_stats(s)}
     bounds = [float(v) for v in info.get("boundsConforming", info.get("bounds", []))]
     return CloudInfo(path, f"EPT {info.get('version', '')} ({info.get('dataType', '')})", points,
                      crs, bounds, [s["name"] for s in schema], thermal)

@@ -14,6 +14,7 @@ array-valued extra bytes become one dimension per element (``name_0``, ``name_1`
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -89,10 +90,30 @@ class Dimension:
             valid &= v != self.no_data
         if valid.any():
             vv = v[valid]
-            entry["stats"] = {"count": int(vv.size), "minimum": float(vv.min()),
-                              "maximum": float(vv.max()), "mean": float(vv.mean()),
-                              "stddev": float(vv.std())}
+            # The EPT specification (as Entwine writes it, and QGIS' EPT provider reads it)
+            # puts the statistics directly on the dimension object; QGIS' RGB renderer needs
+            # them for its 16-bit stretch.
+            var = float(vv.var())
+            entry.update({"count": int(vv.size), "minimum": float(vv.min()),
+                          "maximum": float(vv.max()), "mean": float(vv.mean()),
+                          "stddev": math.sqrt(var), "variance": var})
         return entry
+
+
+STAT_KEYS = ("count", "minimum", "maximum", "mean", "stddev", "variance")
+
+
+def dimension_stats(entry: dict[str, Any]) -> dict[str, float]:
+    """The statistics of one ``ept.json`` schema entry (empty when it has none).
+
+    Reads them where the EPT specification puts them, on the entry itself; EPT datasets
+    written by thermogis 0.1 nested them under ``"stats"``, which is read as a fallback.
+    """
+    own = {k: entry[k] for k in STAT_KEYS if k in entry}
+    if own:
+        return own
+    nested = entry.get("stats")
+    return {k: nested[k] for k in STAT_KEYS if k in nested} if isinstance(nested, dict) else {}
 
 
 @dataclass

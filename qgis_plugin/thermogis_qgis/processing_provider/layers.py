@@ -52,7 +52,9 @@ def ept_range(ept_json: str, attribute: str) -> tuple[float, float] | None:
     except (OSError, ValueError, KeyError):
         return None
     for entry in schema:
-        stats = entry.get("stats") or {}
+        # The EPT specification keeps the statistics on the dimension itself; thermogis 0.1
+        # nested them under "stats".
+        stats = entry if "minimum" in entry else (entry.get("stats") or {})
         if entry.get("name") == attribute and "minimum" in stats:
             return float(stats["minimum"]), float(stats["maximum"])
     return None
