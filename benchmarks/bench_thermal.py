@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
-DATA = ROOT.parent / "shared" / "data" / "thermal"
+DATA = Path(os.environ.get("THERMOGIS_TEST_DATA") or ROOT.parent / "shared" / "data") / "thermal"
 
 from thermogis.errors import ThermogisError  # noqa: E402
 from thermogis.thermal import read_thermal  # noqa: E402

@@ -22,7 +22,8 @@ from thermogis.thermal import read_thermal
 SAMPLES = ["flir-e40bx/test_image.jpg", "thermal-parser/FLIR_AX8.jpg",
            "thermal-parser/FLIR.jpg", "flir-tools/images/IR_moving_car.jpg",
            "flir-tools/images/200_deg_neutral.jpg", "thermal-parser/M3T/DJI_0001_R.JPG"]
-ROOT = Path(__file__).resolve().parents[2] / "shared" / "data" / "thermal"
+ROOT = Path(os.environ.get("THERMOGIS_TEST_DATA")
+            or Path(__file__).resolve().parents[2] / "shared" / "data") / "thermal"
 
 
 def header_end(data: bytes) -> int:
