@@ -92,9 +92,13 @@ def _parse_size(text: str) -> tuple[int, int]:
               help="sensor.json of the RGB camera [calibrated from --rgb].")
 @click.option("--thermal-sensor", type=click.Path(path_type=Path), default=None,
               help="sensor.json of the thermal camera [calibrated from --thermal].")
-@click.option("--rgb-name", default="rgb", show_default=True)
-@click.option("--thermal-name", default="thermal", show_default=True)
-@click.option("--min-pairs", type=int, default=3, show_default=True)
+@click.option("--rgb-name", default="rgb", show_default=True,
+              help="Sensor name of the RGB camera in rig.json and cameras.json.")
+@click.option("--thermal-name", default="thermal", show_default=True,
+              help="Sensor name of the thermal camera in rig.json and cameras.json.")
+@click.option("--min-pairs", type=int, default=3, show_default=True,
+              help="Fewest board pairs, found in both bands and kept after outlier rejection, "
+                   "that a rig may be computed from.")
 @click.option("--out", type=click.Path(path_type=Path), required=True,
               help="rig.json to write (both sensors, the rig, the homography).")
 @click.option("--report", "report_dir", type=click.Path(path_type=Path), default=None,
@@ -134,7 +138,9 @@ def calibrate_rig_cmd(rgb: Path, thermal: Path, pattern: str, cols: int, rows: i
               help="Thermal image or folder.")
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="Output folder.")
 @click.option("--method", type=click.Choice(["rig", "homography"]), default="rig",
-              show_default=True)
+              show_default=True,
+              help="rig: reproject through the calibrated rig at --distance; homography: the "
+                   "rig.json's planar homography (exact only for one scene plane).")
 @click.option("--distance", type=float, default=None,
               help="Scene distance in metres for --method rig [far field].")
 @click.option("--no-overlay", is_flag=True, help="Skip the inspection PNGs.")

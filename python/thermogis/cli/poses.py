@@ -63,7 +63,8 @@ def import_cmd(path: Path, fmt: str, images: Path | None, list_file: Path | None
 
 @poses.command("export")
 @click.argument("cameras", type=click.Path(path_type=Path))
-@click.option("--format", "fmt", type=click.Choice(EXPORTS), default="colmap", show_default=True)
+@click.option("--format", "fmt", type=click.Choice(EXPORTS), default="colmap", show_default=True,
+              help="Suite format to write.")
 @click.option("--out", type=click.Path(path_type=Path), required=True,
               help="Folder (colmap), XML file (contextcapture) or bundle.out (bundler).")
 def export_cmd(cameras: Path, fmt: str, out: Path) -> None:
@@ -92,9 +93,13 @@ def export_cmd(cameras: Path, fmt: str, out: Path) -> None:
               show_default=True, help="What PATH is: cameras.json or a suite's model.")
 @click.option("--cloud", type=click.Path(path_type=Path),
               help="A cloud to project instead of the sparse points (cameras.json only).")
-@click.option("--images", type=click.Path(path_type=Path))
-@click.option("--list", "list_file", type=click.Path(path_type=Path))
-@click.option("--tracks", type=click.Path(path_type=Path))
+@click.option("--images", type=click.Path(path_type=Path),
+              help="Folder holding the images (suite formats whose model lacks image sizes).")
+@click.option("--list", "list_file", type=click.Path(path_type=Path),
+              help="Bundler image list (default list.txt beside bundle.out).")
+@click.option("--tracks", type=click.Path(path_type=Path),
+              help="OpenSfM tracks.csv, the observations checked (default: beside "
+                   "reconstruction.json).")
 @click.option("--csv", "csv_out", type=click.Path(path_type=Path), help="Write the table as CSV.")
 def check_cmd(path: Path, fmt: str, cloud: Path | None, images: Path | None,
               list_file: Path | None, tracks: Path | None, csv_out: Path | None) -> None:
@@ -177,12 +182,19 @@ def thermal_cmd(cameras: Path, sensor: str, pairs: Path | None, thermal_images: 
 @click.option("--out", type=click.Path(path_type=Path), required=True,
               help="Output folder (database.db, sparse/, cameras.json, sparse.las).")
 @click.option("--matcher", type=click.Choice(("auto", "exhaustive", "sequential", "spatial")),
-              default="auto", show_default=True)
+              default="auto", show_default=True,
+              help="Which image pairs are matched: all (exhaustive), neighbours in capture "
+                   "order (sequential) or by EXIF GPS (spatial); auto = exhaustive up to 40 "
+                   "images, then spatial when every image has GPS, else sequential.")
 @click.option("--camera-model", default="SIMPLE_RADIAL", show_default=True,
               type=click.Choice(("SIMPLE_RADIAL", "RADIAL", "OPENCV", "PINHOLE",
-                                 "SIMPLE_PINHOLE")))
-@click.option("--max-image-size", type=int, default=3200, show_default=True)
-@click.option("--max-features", type=int, default=8192, show_default=True)
+                                 "SIMPLE_PINHOLE")),
+              help="COLMAP camera model refined by the bundle adjustment (converted to "
+                   "Brown–Conrady in cameras.json).")
+@click.option("--max-image-size", type=int, default=3200, show_default=True,
+              help="Longest image side (px) used for feature extraction.")
+@click.option("--max-features", type=int, default=8192, show_default=True,
+              help="Most SIFT features extracted per image.")
 @click.option("--crs", help="Projected CRS for georeferencing (default: UTM zone).")
 @click.option("--no-georef", is_flag=True, help="Keep the SfM frame (no GPS georeferencing).")
 def sfm_cmd(images: Path, out: Path, matcher: str, camera_model: str, max_image_size: int,
@@ -199,7 +211,8 @@ def sfm_cmd(images: Path, out: Path, matcher: str, camera_model: str, max_image_
 
 
 @click.command("georef")
-@click.option("--cameras", type=click.Path(path_type=Path), required=True)
+@click.option("--cameras", type=click.Path(path_type=Path), required=True,
+              help="cameras.json in the SfM frame to georeference.")
 @click.option("--gps-from", type=click.Path(path_type=Path),
               help="Folder of the images whose EXIF GPS to use (default: the images' paths).")
 @click.option("--gcp", type=click.Path(path_type=Path),
