@@ -87,3 +87,40 @@ def test_real_file_and_errors(shared_data: Path, tmp_path: Path):
     (tmp_path / "x.laz").write_bytes(b"junk")
     with pytest.raises(FormatError):
         cloud_info(tmp_path / "x.laz")
+
+
+@pytest.mark.parametrize("name,keep", [("autzen_trim.laz", 0.5), ("autzen_trim.laz", 1000),
+                                       ("simple.las", 0.5)])
+def test_info_on_a_truncated_file_says_damaged(shared_data: Path, tmp_path: Path, name, keep):
+    from click.testing import CliRunner
+
+    from thermogis.cli import main
+
+    data = (shared_data / "las" / name).read_bytes()
+    bad = tmp_path / name
+    bad.write_bytes(data[:int(len(data) * keep) if keep < 1 else keep])
+    with pytest.raises(FormatError, match="damaged"):
+        cloud_info(bad)
+    r = CliRunner().invoke(main, ["info", str(bad)])
+    assert r.exit_code == 2
+    lines = r.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {bad}:") and "damaged" in lines[0]
+    if keep == 0.5 and name.endswith(".laz"):
+        # --quick reads the header only: what it can say is the header's count.
+        r = CliRunner().invoke(main, ["info", "--quick", str(bad)])
+        assert r.exit_code == 0 and "110000 points" in r.output
+
+
+def test_info_json_counts_are_integers(tmp_path: Path):
+    import json
+
+    from click.testing import CliRunner
+
+    from thermogis.cli import main
+
+    las = _fused(tmp_path / "fused.laz")
+    r = CliRunner().invoke(main, ["info", "--json", str(tmp_path / "fused.laz")])
+    doc = json.loads(r.output)
+    assert doc["thermal"]["thermal_mean"]["count"] == int((las.thermal_count > 0).sum())
+    assert isinstance(doc["thermal"]["thermal_mean"]["count"], int)
+    assert isinstance(doc["points"], int) and isinstance(doc["observed"], int)

@@ -72,10 +72,36 @@ def _stats(v: np.ndarray) -> dict[str, float] | None:
     if not v.size:
         return None
     return {"minimum": float(v.min()), "maximum": float(v.max()), "mean": float(v.mean()),
-            "count": float(v.size)}
+            "count": int(v.size)}
 
 
-def _las_info(path: Path) -> CloudInfo:
+#: Points decoded per chunk while checking a LAS/LAZ file end to end.
+CHUNK = 1_000_000
+
+
+def _read_columns(reader: Any, path: Path, wanted: list[str], quick: bool) -> dict[str, Any]:
+    """Decode every point (chunk by chunk) and keep the ``wanted`` columns.
+
+    Reading to the end is what finds a truncated or corrupted file: the header alone still
+    states the original point count. With ``quick`` and nothing wanted, nothing is decoded.
+    """
+    h = reader.header
+    if quick and not wanted:
+        return {}
+    chunks: dict[str, list[np.ndarray]] = {n: [] for n in wanted}
+    got = 0
+    for points in reader.chunk_iterator(CHUNK):
+        got += len(points)
+        for n in wanted:
+            chunks[n].append(np.asarray(points[n]))
+    if got < h.point_count:
+        raise FormatError(f"damaged: the header announces {h.point_count} points, the file "
+                          f"holds {got}", path=path,
+                          fix="copy or export the file again (it is truncated)")
+    return {n: np.concatenate(c) if c else np.zeros(0) for n, c in chunks.items()}
+
+
+def _las_info(path: Path, quick: bool = False) -> CloudInfo:
     import laspy
 
     try:
@@ -83,13 +109,13 @@ def _las_info(path: Path) -> CloudInfo:
             h = reader.header
             names = list(h.point_format.dimension_names)
             wanted = [n for n in names if n.startswith(THERMAL_PREFIX)]
-            columns = {}
-            if wanted:  # decode the points only when there are thermal values to summarise
-                points = reader.read_points(h.point_count)
-                columns = {n: np.asarray(points[n]) for n in wanted}
-    except (laspy.errors.LaspyException, OSError, ValueError) as e:
-        raise FormatError(f"not a readable LAS/LAZ file ({e})", path=path,
-                          fix="give a LAS 1.2–1.4, LAZ or EPT (ept.json) file") from None
+            columns = _read_columns(reader, path, wanted, quick)
+    except FormatError:
+        raise
+    except Exception as e:  # noqa: BLE001 - laspy/lazrs raise many kinds on damaged files
+        what = type(e).__name__ if not str(e) else str(e).splitlines()[0]
+        raise FormatError(f"not a readable LAS/LAZ file, or damaged ({what})", path=path,
+                          fix="give a complete LAS 1.2–1.4, LAZ or EPT (ept.json) file") from None
     try:
         crs = h.parse_crs()
     except Exception:  # noqa: BLE001 - an unreadable CRS record: report the cloud without one
@@ -137,8 +163,13 @@ def _ept_info(path: Path) -> CloudInfo:
                      crs, bounds, [s["name"] for s in schema], thermal)
 
 
-def cloud_info(path: str | os.PathLike[str]) -> CloudInfo:
-    """Describe a LAS/LAZ file or an EPT dataset (its folder or ``ept.json``)."""
+def cloud_info(path: str | os.PathLike[str], quick: bool = False) -> CloudInfo:
+    """Describe a LAS/LAZ file or an EPT dataset (its folder or ``ept.json``).
+
+    A LAS/LAZ file is decoded to its end, so that a truncated or damaged file is reported
+    (:class:`~thermogis.errors.FormatError`); ``quick`` reads only the header when the file
+    has no thermal dimensions to summarise.
+    """
     path = Path(path)
     if path.is_dir() and (path / "ept.json").is_file():
         path = path / "ept.json"
@@ -149,7 +180,7 @@ def cloud_info(path: str | os.PathLike[str]) -> CloudInfo:
         return _ept_info(path)
     if path.suffix.lower() == ".ply":
         return _ply_info(path)
-    return _las_info(path)
+    return _las_info(path, quick)
 
 
 def _ply_info(path: Path) -> CloudInfo:

@@ -109,11 +109,13 @@ def dimension_stats(entry: dict[str, Any]) -> dict[str, float]:
     Reads them where the EPT specification puts them, on the entry itself; EPT datasets
     written by thermogis 0.1 nested them under ``"stats"``, which is read as a fallback.
     """
-    own = {k: entry[k] for k in STAT_KEYS if k in entry}
-    if own:
-        return own
+    found = {k: entry[k] for k in STAT_KEYS if k in entry}
     nested = entry.get("stats")
-    return {k: nested[k] for k in STAT_KEYS if k in nested} if isinstance(nested, dict) else {}
+    if not found and isinstance(nested, dict):
+        found = {k: nested[k] for k in STAT_KEYS if k in nested}
+    if "count" in found:
+        found["count"] = int(found["count"])
+    return found
 
 
 @dataclass

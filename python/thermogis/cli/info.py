@@ -11,11 +11,14 @@ import click
 @click.command("info")
 @click.argument("path", type=click.Path(path_type=Path))
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
-def info_command(path: Path, as_json: bool) -> None:
+@click.option("--quick", is_flag=True,
+              help="Read only the header of a LAS/LAZ file without thermal dimensions (does "
+                   "not notice a truncated file).")
+def info_command(path: Path, as_json: bool, quick: bool) -> None:
     """Show points, CRS, bounds, dimensions and thermal statistics of a LAS/LAZ/PLY/EPT cloud."""
     from ..cloudinfo import cloud_info
 
-    info = cloud_info(path)
+    info = cloud_info(path, quick=quick)
     if as_json:
         click.echo(json.dumps(info.to_dict(), indent=1))
     else:
