@@ -4,7 +4,9 @@ Conventions (DESIGN.md §3): OpenCV camera frame (x right, y down, looking along
 world→camera, ``x_cam = R · x_world + t``, in *local* world coordinates (the CRS minus
 ``offset``); pixel (0, 0) is the centre of the top-left pixel; distortion is Brown–Conrady
 ``k1 k2 p1 p2 k3`` as in ``cv2.projectPoints``. A rig entry gives a sensor's pose relative to
-another's: ``x_sensor_cam = R · x_from_cam + t``. Image paths are relative to the json file.
+another's: ``x_sensor_cam = R · x_from_cam + t``. Image paths are relative to the json file;
+an image that is one frame of a sequence file (FLIR SEQ) names it by ``"frame"``, a whole
+number from 0 (see :mod:`thermogis.images`).
 """
 
 from __future__ import annotations
@@ -102,6 +104,7 @@ class ImageEntry:
     t: np.ndarray
     time: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+    frame: int | None = None
 
     @property
     def center(self) -> np.ndarray:
@@ -114,6 +117,8 @@ class ImageEntry:
                              "R": self.R.tolist(), "t": self.t.tolist()}
         if self.time is not None:
             d["time"] = self.time
+        if self.frame is not None:
+            d["frame"] = self.frame
         d.update(self.extra)
         return d
 
@@ -168,6 +173,15 @@ def _rotation(v: Any, where: str, path: Path) -> np.ndarray:
     return R
 
 
+def _frame(v: Any, where: str, path: Path) -> int | None:
+    if v is None:
+        return None
+    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        raise FormatError(f"{where} frame must be a whole number ≥ 0, not {v!r}", path=path,
+                          fix='give "frame": 0, 1, … (a frame of the sequence file, from 0)')
+    return v
+
+
 def parse_cameras(doc: dict[str, Any], root: Path, path: Path) -> CameraSet:
     """Build a :class:`CameraSet` from a parsed cameras.json document."""
     if doc.get("format") != FORMAT:
@@ -188,7 +202,7 @@ def parse_cameras(doc: dict[str, Any], root: Path, path: Path) -> CameraSet:
                              _rotation(rd.get("R"), f"rig {name!r} R", path),
                              _matrix(rd.get("t"), (3,), f"rig {name!r} t", path))
     images = []
-    known = {"id", "sensor", "path", "R", "t", "time"}
+    known = {"id", "sensor", "path", "R", "t", "time", "frame"}
     for i, im in enumerate(doc.get("images") or []):
         sensor = im.get("sensor")
         if sensor not in sensors:
@@ -200,6 +214,7 @@ def parse_cameras(doc: dict[str, Any], root: Path, path: Path) -> CameraSet:
             t=_matrix(im.get("t"), (3,), f"image {im.get('id', i)!r} t", path),
             time=im.get("time"),
             extra={k: v for k, v in im.items() if k not in known},
+            frame=_frame(im.get("frame"), f"image {im.get('id', i)!r}", path),
         ))
     offset = _matrix(doc.get("offset", [0.0, 0.0, 0.0]), (3,), "offset", path)
     return CameraSet(sensors=sensors, images=images, rig=rig, crs=doc.get("crs"),

@@ -276,7 +276,7 @@ def _selected_images(cameras: CameraSet, sensors: list[str] | None) -> list:
 
 def _load(cameras: CameraSet, image: Any) -> np.ndarray:
     path = cameras.image_path(image)
-    a = read_temperature(path)
+    a = read_temperature(path, image.frame)
     s = cameras.sensor_of(image)
     if a.shape != (s.height, s.width):
         raise InputError(

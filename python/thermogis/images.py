@@ -3,6 +3,13 @@
 Readers are pluggable: :func:`register_reader` adds one for a set of file suffixes, tried in
 registration order. :mod:`thermogis.thermal` registers the radiometric readers (FLIR/DJI
 R-JPEG, SEQ, radiometric and float TIFF) when this module first reads an image.
+
+Frames of a sequence: an image entry of cameras.json names its file by ``path`` and, for a
+file holding several frames (a FLIR SEQ), the frame by ``"frame"``: a whole number counted
+from 0 in file order, e.g. ``{"id": "0012", "sensor": "thermal", "path": "flight.seq",
+"frame": 12, ...}``. Without ``frame`` a file must hold exactly one frame; a frame outside the
+file, or one given for a still image other than 0, is an error. The sequence is indexed once
+(frame offsets, cached per file), so each frame reads only its own bytes.
 """
 
 from __future__ import annotations
@@ -15,12 +22,15 @@ import numpy as np
 
 from .errors import FormatError, InputError
 
-Reader = Callable[[Path], np.ndarray]
+Reader = Callable[[Path, "int | None"], np.ndarray]
 _READERS: list[tuple[tuple[str, ...], Reader]] = []
 
 
 def register_reader(suffixes: tuple[str, ...], reader: Reader, *, first: bool = False) -> None:
-    """Register ``reader(path) -> float32 °C array`` for files ending in ``suffixes``."""
+    """Register ``reader(path, frame) -> float32 °C array`` for files ending in ``suffixes``.
+
+    ``frame`` is the frame of a sequence (None: the file's only frame).
+    """
     entry = (tuple(s.lower() for s in suffixes), reader)
     if first:
         _READERS.insert(0, entry)
@@ -46,8 +56,11 @@ def _load_readers() -> None:
             importlib.import_module(name)
 
 
-def read_temperature(path: str | os.PathLike[str]) -> np.ndarray:
-    """Read a temperature image (H×W float32 °C, NaN = no data) with the first fitting reader."""
+def read_temperature(path: str | os.PathLike[str], frame: int | None = None) -> np.ndarray:
+    """Read a temperature image (H×W float32 °C, NaN = no data) with the first fitting reader.
+
+    ``frame``: which frame of a sequence file (0-based; see the module doc).
+    """
     _load_readers()
     path = Path(path)
     if not path.is_file():
@@ -56,7 +69,7 @@ def read_temperature(path: str | os.PathLike[str]) -> np.ndarray:
     suffix = path.suffix.lower()
     for suffixes, reader in _READERS:
         if suffix in suffixes:
-            return reader(path)
+            return reader(path, frame)
     known = sorted({s for sfx, _ in _READERS for s in sfx})
     raise FormatError(f"no temperature reader for {suffix!r} files", path=path,
                       fix=f"use one of {', '.join(known)}")

@@ -27,7 +27,10 @@ def _fmt(v: object, spec: str = "") -> str:
 @click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print every metadata field as JSON.")
 def info(files: tuple[str, ...], as_json: bool) -> None:
-    """Show format, size, camera, stored parameters, time and position of FILES."""
+    """Show format, size, frames, camera, stored parameters, time and position of FILES.
+
+    Time is the first frame's for a sequence; --json has every field.
+    """
     from ..thermal import read_info
     from ..thermal.convert import jsonable
 
@@ -35,19 +38,19 @@ def info(files: tuple[str, ...], as_json: bool) -> None:
         out = {f: jsonable(read_info(f)) for f in files}
         click.echo(json.dumps(out, indent=1, ensure_ascii=False))
         return
-    cols = ("file", "format", "size", "camera", "E", "dist_m", "refl_C", "air_C", "RH_%",
+    cols = ("file", "format", "size", "frames", "camera", "E", "dist_m", "refl_C", "air_C", "RH_%",
             "time", "lat", "lon", "alt_m")
     rows = []
     for f in files:
         m = read_info(f)
         s = m.get("summary", {})
         rows.append((Path(f).name, m.get("format"), f"{m.get('width')}×{m.get('height')}"
-                     + (" SR" if m.get("SuperResolution") else ""),
+                     + (" SR" if m.get("SuperResolution") else ""), m.get("frames"),
                      s.get("model") or m.get("CameraModel"), _fmt(m.get("Emissivity"), ".2f"),
                      _fmt(m.get("ObjectDistance"), ".2f"),
                      _fmt(m.get("ReflectedApparentTemperature"), ".1f"),
                      _fmt(m.get("AtmosphericTemperature"), ".1f"),
-                     _fmt(m.get("RelativeHumidity"), ".0f"), s.get("time"),
+                     _fmt(m.get("RelativeHumidity"), ".1f"), s.get("time"),
                      _fmt(s.get("latitude"), ".6f"), _fmt(s.get("longitude"), ".6f"),
                      _fmt(s.get("altitude"), ".1f")))
     table = [cols] + [tuple(_fmt(c) for c in r) for r in rows]
@@ -59,7 +62,8 @@ def info(files: tuple[str, ...], as_json: bool) -> None:
 @thermal.command("convert")
 @click.argument("inputs", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
-              help="Output folder for <stem>.tiff (float32 °C) and <stem>.json.")
+              help="Output folder for <stem>.tiff (float32 °C) and <stem>.json; each frame "
+                   "of a multi-frame SEQ goes to <stem>_f0000.tiff, <stem>_f0001.tiff, ….")
 @click.option("--emissivity", type=float, help="Object emissivity (0–1).")
 @click.option("--distance", type=float, help="Object distance in m.")
 @click.option("--reflected-temperature", type=float, help="Reflected apparent temperature, °C.")
@@ -77,7 +81,10 @@ def convert(inputs: tuple[str, ...], out_dir: str, emissivity: float | None,
             air_temperature: float | None, humidity: float | None, params: str | None,
             model: str, tiff_scale: float | None, tiff_offset: float | None,
             quiet: bool) -> None:
-    """Convert radiometric INPUTS to float32 °C TIFFs with a JSON sidecar each."""
+    """Convert radiometric INPUTS to float32 °C TIFFs with a JSON sidecar each.
+
+    Every frame of a FLIR SEQ sequence is converted, one TIFF and sidecar per frame.
+    """
     from ..thermal.convert import convert as run
 
     with progress_bar("converting", quiet=quiet) as cb:

@@ -1,9 +1,15 @@
 """Radiometric thermal images → calibrated temperatures (°C) with all their metadata.
 
 Formats: FLIR radiometric JPEG (APP1 FFF; also DJI Zenmuse XT/XT2/XTR, which write it), FLIR
-SEQ frames, DJI R-JPEG (APP3/APP4, through the optional ``dji-thermal-cli``), 16-bit linear
-TIFFs with a per-camera scale, and float °C/K TIFFs. The reader registers itself with
-:mod:`thermogis.images`, so ``fuse`` takes these files straight from cameras.json.
+SEQ sequences (every frame; :mod:`.seq`), DJI R-JPEG (APP3/APP4, through the optional
+``dji-thermal-cli``), 16-bit linear TIFFs with a per-camera scale, and float °C/K TIFFs. FLIR
+CSQ (JPEG-LS compressed frames) is not supported. The reader registers itself with
+:mod:`thermogis.images`, so ``fuse`` takes these files straight from cameras.json, a frame of
+a sequence included (``"frame"`` in an image entry).
+
+Frames: a SEQ file holds one or more frames, numbered from 0. :func:`read_thermal` reads the
+frame it is given (``frame=``); a sequence of several frames without ``frame`` is an error,
+never a silent first frame. :func:`iter_seq` / :func:`read_seq` give every frame.
 
 A ``None`` parameter means "the file's own value". Units: °C, m, humidity in percent (0–100).
 """
@@ -12,6 +18,7 @@ from __future__ import annotations
 
 import os
 import struct
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,10 +26,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import FormatError, InputError
-from . import dji, fff, flir, jpeg, metadata, planck, tiff
+from . import dji, fff, flir, jpeg, metadata, planck, seq, tiff
 from .overrides import check
 
-__all__ = ["ThermalImage", "read_thermal", "read_info", "read_seq", "read_visible", "planck"]
+__all__ = ["ThermalImage", "read_thermal", "read_info", "read_seq", "iter_seq", "read_visible",
+           "planck"]
 
 JPEG_SUFFIXES = (".jpg", ".jpeg")
 TIFF_SUFFIXES = (".tif", ".tiff")
@@ -77,9 +85,15 @@ def _finish_meta(meta: dict[str, Any]) -> None:
         meta["intrinsics"] = metadata.initial_intrinsics(meta, w, h)
 
 
-def _flir(raw: np.ndarray, info: dict[str, Any], values: dict[str, float],
-          model: str) -> tuple[np.ndarray, dict[str, Any]]:
+def _flir(raw: np.ndarray, info: dict[str, Any], values: dict[str, float], model: str,
+          path: Path) -> tuple[np.ndarray, dict[str, Any]]:
     p = flir.params_from_info(info, model).with_overrides(**values)
+    if not np.isfinite(p.humidity):
+        stored = info.get("RelativeHumidityStored")
+        raise FormatError(f"the stored relative humidity {stored!r} is not a fraction 0…1, the "
+                          "unit FLIR FFF stores it in", path=path,
+                          fix="give the survey's humidity in percent (--humidity, or a "
+                              "humidity column in --params)")
     t = planck.raw_to_celsius(raw, p)
     params = p.to_dict()
     params["overridden"] = sorted(values)
@@ -108,20 +122,23 @@ def _jpeg_meta(path: Path, data: bytes) -> tuple[list[jpeg.Segment], dict[str, A
 def read_info(path: str | os.PathLike[str]) -> dict[str, Any]:
     """The metadata of a thermal image without decoding temperatures (fast; no DJI decoder)."""
     path = Path(path)
-    data = _read_bytes(path)
     suffix = path.suffix.lower()
+    _refuse_csq(path, suffix)
     if suffix in TIFF_SUFFIXES:
+        if not path.is_file():
+            raise InputError("thermal image not found", path=path, fix="check the path")
         t, raw, meta, params = tiff.read_tiff(path)
-        meta.update(format=params["format"], width=t.shape[1], height=t.shape[0])
+        meta.update(format=params["format"], width=t.shape[1], height=t.shape[0], frames=1)
         _finish_meta(meta)
         return meta
-    if suffix in SEQ_SUFFIXES or data[:4] in (b"FFF\x00", b"AFF\x00"):
-        frames = flir.seq_frames(data, path)
-        raw, meta = flir.read_fff(frames[0])
-        meta.update(format="flir-seq", frames=len(frames), width=raw.shape[1],
+    if _is_seq(path, suffix):
+        idx = seq.index(path)
+        raw, meta = flir.read_fff(idx.frame(0))
+        meta.update(format="flir-seq", frames=len(idx), width=raw.shape[1],
                     height=raw.shape[0])
         _finish_meta(meta)
         return meta
+    data = _read_bytes(path)
     segs, meta = _jpeg_meta(path, data)
     blob = fff.flir_app1(segs)
     if blob is not None:
@@ -136,37 +153,70 @@ def read_info(path: str | os.PathLike[str]) -> dict[str, Any]:
     else:
         raise FormatError("JPEG without radiometric data (no FLIR FFF or DJI ThermalData)",
                           path=path, fix=_FIX_JPEG)
+    meta["frames"] = 1
     _finish_meta(meta)
     return meta
+
+
+def _refuse_csq(path: Path, suffix: str) -> None:
+    if suffix == ".csq":
+        raise FormatError("FLIR CSQ video (JPEG-LS compressed frames) is not supported",
+                          path=path, fix="export the frames as radiometric JPEGs or a SEQ file "
+                                          "with FLIR Tools / ResearchIR")
+
+
+def _is_seq(path: Path, suffix: str) -> bool:
+    """A FLIR SEQ/FFF file: by suffix, or by the FFF magic at its start."""
+    if suffix in SEQ_SUFFIXES:
+        return True
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(4) in fff.MAGICS
+    except OSError:
+        return False   # the reader that follows reports the missing or unreadable file
 
 
 def read_thermal(path: str | os.PathLike[str], emissivity: float | None = None,
                  distance: float | None = None, reflected_temperature: float | None = None,
                  air_temperature: float | None = None, humidity: float | None = None, *,
                  model: str = "flir", tiff_scale: float | None = None,
-                 tiff_offset: float | None = None) -> ThermalImage:
-    """Read a radiometric image and convert it to object temperatures in °C.
+                 tiff_offset: float | None = None, frame: int | None = None) -> ThermalImage:
+    """Read a radiometric image (or one frame of a sequence) as object temperatures in °C.
 
     Parameters
     ----------
-    path : FLIR/DJI R-JPEG, FLIR SEQ (first frame; see :func:`read_seq`) or TIFF.
+    path : FLIR/DJI R-JPEG, FLIR SEQ or TIFF.
     emissivity, distance, reflected_temperature, air_temperature, humidity :
         overrides of the file's stored values (°C, m, % 0–100); ``None`` keeps the file's.
     model : atmosphere model of the FLIR chain, ``"flir"`` (FLIR Tools, default) or
         ``"thermimage"`` (see :mod:`thermogis.thermal.planck`).
     tiff_scale, tiff_offset : °C = scale·DN + offset for 16-bit TIFFs of unknown cameras.
+    frame : the frame of a SEQ sequence (0-based); needed when it has several frames. A still
+        image is a one-frame sequence: only ``None`` or 0.
 
     Raises
     ------
     InputError, FormatError
-        Missing file, bad parameters, no radiometric data, truncated or corrupt file.
+        Missing file, bad parameters or frame, no radiometric data, truncated or corrupt file.
     """
     path = Path(path)
     values = check({"emissivity": emissivity, "distance": distance,
                     "reflected_temperature": reflected_temperature,
                     "air_temperature": air_temperature, "humidity": humidity}, path)
     suffix = path.suffix.lower()
+    _refuse_csq(path, suffix)
     try:
+        if _is_seq(path, suffix):
+            idx = seq.index(path)
+            if frame is None and len(idx) > 1:
+                raise InputError(f"a sequence of {len(idx)} frames: which one?", path=path,
+                                 fix=f"give a frame 0…{len(idx) - 1} (\"frame\" in cameras."
+                                     "json), or convert every frame with thermogis thermal "
+                                     "convert")
+            return _seq_frame(idx, 0 if frame is None else frame, values, model)
+        if frame not in (None, 0) or isinstance(frame, bool):
+            raise InputError(f"frame {frame!r} given for a single image (it has frame 0 only)",
+                             path=path, fix="give frames only for SEQ sequences")
         return _read(path, suffix, values, model, tiff_scale, tiff_offset)
     except (struct.error, ValueError, IndexError, OverflowError, MemoryError) as e:
         if isinstance(e, InputError):
@@ -177,10 +227,6 @@ def read_thermal(path: str | os.PathLike[str], emissivity: float | None = None,
 
 def _read(path: Path, suffix: str, values: dict[str, float], model: str,
           tiff_scale: float | None, tiff_offset: float | None) -> ThermalImage:
-    if suffix == ".csq":
-        raise FormatError("FLIR CSQ video (JPEG-LS compressed frames) is not supported",
-                          path=path, fix="export the frames as radiometric JPEGs or a SEQ file "
-                                          "with FLIR Tools / ResearchIR")
     if suffix in TIFF_SUFFIXES:
         if not path.is_file():
             raise InputError("thermal image not found", path=path, fix="check the path")
@@ -192,13 +238,11 @@ def _read(path: Path, suffix: str, values: dict[str, float], model: str,
         _finish_meta(meta)
         return ThermalImage(t, raw, meta, params, path, params["format"], notes)
     data = _read_bytes(path)
-    if suffix in SEQ_SUFFIXES or data[:4] in (b"FFF\x00", b"AFF\x00"):
-        return read_seq(path, _data=data, _frames=1, model=model, **values)[0]
     segs, meta = _jpeg_meta(path, data)
     blob = fff.flir_app1(segs)
     if blob is not None:
         raw, info = _flir_record(blob, meta, path)
-        t, params = _flir(raw, info, values, model)
+        t, params = _flir(raw, info, values, model, path)
         meta.update(format="flir-rjpeg", width=raw.shape[1], height=raw.shape[0])
         _finish_meta(meta)
         return ThermalImage(t, raw, meta, params, path, "flir-rjpeg")
@@ -223,27 +267,48 @@ def _read(path: Path, suffix: str, values: dict[str, float], model: str,
     return ThermalImage(t, raw, meta, params, path, "dji-rjpeg", notes)
 
 
-def read_seq(path: str | os.PathLike[str], emissivity: float | None = None,
+def iter_seq(path: str | os.PathLike[str], emissivity: float | None = None,
              distance: float | None = None, reflected_temperature: float | None = None,
              air_temperature: float | None = None, humidity: float | None = None, *,
-             model: str = "flir", _data: bytes | None = None,
-             _frames: int | None = None) -> list[ThermalImage]:
-    """All frames of a FLIR SEQ (or FFF) file as temperature images."""
+             model: str = "flir") -> Iterator[ThermalImage]:
+    """Every frame of a FLIR SEQ (or FFF) file, one at a time (memory: one frame).
+
+    Each frame's ``meta`` has ``frame`` (0-based), ``frames`` (the count) and the frame's own
+    CameraInfo, time stamp included (``DateTimeOriginal*``, ``summary["time"]``).
+    """
     path = Path(path)
     values = check({"emissivity": emissivity, "distance": distance,
                     "reflected_temperature": reflected_temperature,
                     "air_temperature": air_temperature, "humidity": humidity}, path)
-    data = _read_bytes(path) if _data is None else _data
-    out = []
-    for i, f in enumerate(flir.seq_frames(data, path)):
-        if _frames is not None and i >= _frames:
-            break
-        raw, info = flir.read_fff(f)
-        t, params = _flir(raw, info, values, model)
-        meta = dict(info, format="flir-seq", frame=i, width=raw.shape[1], height=raw.shape[0])
-        _finish_meta(meta)
-        out.append(ThermalImage(t, raw, meta, params, path, "flir-seq"))
-    return out
+    idx = seq.index(path)
+    for i in range(len(idx)):
+        try:
+            yield _seq_frame(idx, i, values, model)
+        except (struct.error, ValueError, IndexError, OverflowError) as e:
+            if isinstance(e, InputError):
+                raise
+            raise FormatError(f"corrupt radiometric data in frame {i} ({type(e).__name__}: "
+                              f"{e})", path=path,
+                              fix="the file is damaged; copy it again from the camera") from None
+
+
+def read_seq(path: str | os.PathLike[str], emissivity: float | None = None,
+             distance: float | None = None, reflected_temperature: float | None = None,
+             air_temperature: float | None = None, humidity: float | None = None, *,
+             model: str = "flir") -> list[ThermalImage]:
+    """All frames of a FLIR SEQ (or FFF) file as temperature images (see :func:`iter_seq`)."""
+    return list(iter_seq(path, emissivity, distance, reflected_temperature, air_temperature,
+                         humidity, model=model))
+
+
+def _seq_frame(idx: seq.SeqIndex, i: int, values: dict[str, float],
+               model: str) -> ThermalImage:
+    raw, info = flir.read_fff(idx.frame(i))
+    t, params = _flir(raw, info, values, model, idx.path)
+    meta = dict(info, format="flir-seq", frame=i, frames=len(idx), width=raw.shape[1],
+                height=raw.shape[0])
+    _finish_meta(meta)
+    return ThermalImage(t, raw, meta, params, idx.path, "flir-seq")
 
 
 def read_visible(path: str | os.PathLike[str]) -> np.ndarray | None:
@@ -275,14 +340,14 @@ def read_visible(path: str | os.PathLike[str]) -> np.ndarray | None:
     return np.ascontiguousarray(bgr[:, :, ::-1])
 
 
-def _temperature_reader(path: Path) -> np.ndarray:
-    return read_thermal(path).celsius
+def _temperature_reader(path: Path, frame: int | None = None) -> np.ndarray:
+    return read_thermal(path, frame=frame).celsius
 
 
 def _register() -> None:
     from ..images import register_reader
 
-    register_reader(JPEG_SUFFIXES + SEQ_SUFFIXES, _temperature_reader)
+    register_reader(JPEG_SUFFIXES + SEQ_SUFFIXES + (".csq",), _temperature_reader)
     register_reader(TIFF_SUFFIXES, _temperature_reader, first=True)
 
 

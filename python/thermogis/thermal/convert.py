@@ -1,4 +1,10 @@
-"""Batch conversion: radiometric images → float32 °C TIFFs with a JSON sidecar each."""
+"""Batch conversion: radiometric images → float32 °C TIFFs with a JSON sidecar each.
+
+A sequence of several frames (FLIR SEQ) becomes one TIFF and one sidecar per frame,
+``<stem>_f0000.tiff`` / ``<stem>_f0000.json``, … (frame numbers from 0, at least four digits),
+so that cameras.json can name each frame's file; the sidecar's ``frame`` and its ``meta``
+(``frame``, ``frames``, the frame's own time stamp) say where it came from.
+"""
 
 from __future__ import annotations
 
@@ -74,7 +80,8 @@ def convert(inputs: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike
             progress: ProgressCallback | None = None) -> list[Path]:
     """Convert each input to ``out_dir/<stem>.tiff`` (float32 °C) and ``<stem>.json``.
 
-    ``params`` is a CSV/JSON table of per-survey and per-image values (see
+    Every frame of a multi-frame sequence is converted, to ``<stem>_f0000.tiff`` … (see the
+    module doc). ``params`` is a CSV/JSON table of per-survey and per-image values (see
     :mod:`thermogis.thermal.overrides`). Returns the TIFF paths written.
     """
     from . import read_thermal
@@ -89,28 +96,50 @@ def convert(inputs: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike
     paths = [Path(p) for p in inputs]
     if not paths:
         raise InputError("no input images given", fix="name one or more thermal images")
+    plan = _plan(paths)
     stems: dict[str, Path] = {}
-    for p in paths:
-        key = p.stem.lower()
-        if key in stems:
-            raise OutputError(f"two inputs would both write {p.stem}.tiff", path=p,
+    for p, _, stem in plan:
+        key = stem.lower()
+        if key in stems and stems[key] != p:
+            raise OutputError(f"two inputs would both write {stem}.tiff", path=p,
                               fix=f"convert {stems[key]} and {p} into different --out folders")
         stems[key] = p
     written = []
-    for i, p in enumerate(paths):
-        report(progress, i / len(paths), p.name)
-        target = out / f"{p.stem}.tiff"
+    for i, (p, frame, stem) in enumerate(plan):
+        report(progress, i / len(plan), p.name if frame is None else f"{p.name} frame {frame}")
+        target = out / f"{stem}.tiff"
         refuse_overwrite(target, paths)
         values = table.for_image(p, call)
         image = read_thermal(p, model=model, tiff_scale=tiff_scale, tiff_offset=tiff_offset,
-                             **values)
+                             frame=frame, **values)
         side = sidecar(image)
+        if frame is not None:
+            side["frame"] = frame
         if table.source:
             side["params"]["table"] = table.source
         write_celsius_tiff(target, image.celsius,
                            json.dumps({"unit": "degC", "params": side["params"]}))
-        with atomic_path(out / f"{p.stem}.json") as tmp:
+        with atomic_path(out / f"{stem}.json") as tmp:
             tmp.write_text(json.dumps(side, indent=1, ensure_ascii=False), encoding="utf-8")
         written.append(target)
     report(progress, 1.0, "done")
     return written
+
+
+def frame_stem(stem: str, frame: int, frames: int) -> str:
+    """Output stem of one frame of a sequence: ``<stem>_f0000`` (at least four digits)."""
+    return f"{stem}_f{frame:0{max(4, len(str(frames - 1)))}d}"
+
+
+def _plan(paths: list[Path]) -> list[tuple[Path, int | None, str]]:
+    """(input, frame or None, output stem) of every image to write, frames of sequences too."""
+    from . import _is_seq, seq
+
+    plan: list[tuple[Path, int | None, str]] = []
+    for p in paths:
+        n = len(seq.index(p)) if _is_seq(p, p.suffix.lower()) else 1
+        if n == 1:
+            plan.append((p, None, p.stem))
+        else:
+            plan.extend((p, k, frame_stem(p.stem, k, n)) for k in range(n))
+    return plan

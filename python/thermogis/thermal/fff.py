@@ -30,6 +30,7 @@ METER_LINK = 0x2C
 PARAMETER_INFO = 0x2E
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+MAGICS = (b"FFF\x00", b"AFF\x00")
 _FIX = "the file is damaged or not a FLIR radiometric image; copy it again from the camera"
 
 
@@ -91,16 +92,21 @@ def flir_app1(segs: list[Segment]) -> bytes | None:
     return b"".join(p[8:] for p in chunks)
 
 
-def parse_fff(data: bytes, path: PathArg = None, *, start: int = 0) -> FFF:
-    """Parse the FFF header and record directory that begins at ``start`` in ``data``.
+def read_directory(data: bytes, path: PathArg = None, *,
+                   start: int = 0) -> tuple[str, str, int, list[Record], int]:
+    """Header and record directory of the FFF container at ``start``, reading nothing else.
+
+    Returns (byte order, creator, format version, records, length), the length running from
+    ``start`` to the end of the directory or of the last record, whichever is later. Works on
+    any bytes-like object (an ``mmap`` of a SEQ file reads only these bytes).
 
     Raises
     ------
     FormatError
-        Bad magic, impossible version, or a directory/record outside the data.
+        Bad magic, impossible version, or a directory outside the data.
     """
-    head = data[start:start + 0x40]
-    if len(head) < 0x40 or head[:4] not in (b"FFF\x00", b"AFF\x00"):
+    head = bytes(data[start:start + 0x40])
+    if len(head) < 0x40 or head[:4] not in MAGICS:
         raise FormatError("no FLIR FFF header in the radiometric data", path=path, fix=_FIX)
     version_be = _u32(head, 0x14, ">")
     version_le = _u32(head, 0x14, "<")
@@ -117,14 +123,27 @@ def parse_fff(data: bytes, path: PathArg = None, *, start: int = 0) -> FFF:
         raise FormatError("FFF record directory runs past the end of the data (truncated?)",
                           path=path, fix=_FIX)
     records = []
-    base = start + dir_off
+    table = bytes(data[start + dir_off:start + dir_off + 0x20 * count])
     for i in range(count):
-        rtype, subtype, rver, rid, off, length = struct.unpack_from(order + "HHIIII", data,
-                                                                    base + 0x20 * i)
+        rtype, subtype, rver, rid, off, length = struct.unpack_from(order + "HHIIII", table,
+                                                                    0x20 * i)
         if rtype == 0:
             continue
         records.append(Record(rtype, subtype, rver, rid, off, length))
-    fff = FFF(data[start:], order, creator, version, records, path)
+    end = max([0x40, dir_off + 0x20 * count] + [r.offset + r.length for r in records])
+    return order, creator, version, records, end
+
+
+def parse_fff(data: bytes, path: PathArg = None, *, start: int = 0) -> FFF:
+    """Parse the FFF container that begins at ``start`` in ``data`` (only its own bytes kept).
+
+    Raises
+    ------
+    FormatError
+        Bad magic, impossible version, or a directory/record outside the data.
+    """
+    order, creator, version, records, end = read_directory(data, path, start=start)
+    fff = FFF(bytes(data[start:start + end]), order, creator, version, records, path)
     for r in records:
         if r.type in (RAW_DATA, CAMERA_INFO) and r.offset + r.length > len(fff.data):
             raise FormatError("FFF record runs past the end of the data (truncated file?)",
@@ -153,7 +172,11 @@ def _string(b: bytes, off: int, n: int) -> str:
 def camera_info(fff: FFF) -> dict[str, Any]:
     """The CameraInfo record: Planck constants, stored object parameters, camera and lens.
 
-    Temperatures are converted from K to °C and relative humidity to percent (0…100).
+    Temperatures are converted from K to °C and relative humidity to percent (0…100). FFF
+    stores the humidity as a fraction 0…1 (ExifTool ``FLIR.pm`` CameraInfo 0x3c, printed as
+    ``$val*100 %``; every sample camera here stores 0.2–0.64): the unit is the format's, never
+    guessed from the value. A stored value outside 0…1 is no humidity in that unit, so
+    ``RelativeHumidity`` is None and the value is kept as ``RelativeHumidityStored``.
     """
     rec = fff.record(CAMERA_INFO)
     if rec is None:
@@ -176,8 +199,8 @@ def camera_info(fff: FFF) -> dict[str, Any]:
         "AtmosphericTemperature": kelvin(0x2C),
         "IRWindowTemperature": kelvin(0x30),
         "IRWindowTransmission": _f32(b, 0x34, o),
-        # stored as a fraction, but some FFF writers store percent (ExifTool: > 2 means percent)
-        "RelativeHumidity": rh if rh > 2 else rh * 100.0,
+        "RelativeHumidity": rh * 100.0 if 0.0 <= rh <= 1.0 else None,
+        "RelativeHumidityStored": rh,
         "PlanckR1": _f32(b, 0x58, o),
         "PlanckB": _f32(b, 0x5C, o),
         "PlanckF": _f32(b, 0x60, o),

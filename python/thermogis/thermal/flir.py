@@ -73,11 +73,13 @@ def raw_counts(f: fff.FFF, info: dict[str, Any]) -> tuple[np.ndarray, dict[str, 
 
 
 def params_from_info(info: dict[str, Any], model: str = "flir") -> RadiometricParams:
-    """The radiometric parameters stored by the camera."""
+    """The radiometric parameters stored by the camera (humidity NaN when the file has none)."""
+    rh = info.get("RelativeHumidity")
     return RadiometricParams(
         emissivity=info["Emissivity"], distance=info["ObjectDistance"],
         reflected_temperature=info["ReflectedApparentTemperature"],
-        air_temperature=info["AtmosphericTemperature"], humidity=info["RelativeHumidity"],
+        air_temperature=info["AtmosphericTemperature"],
+        humidity=float("nan") if rh is None else float(rh),
         planck_r1=info["PlanckR1"], planck_r2=info["PlanckR2"], planck_b=info["PlanckB"],
         planck_f=info["PlanckF"], planck_o=float(info["PlanckO"]),
         alpha1=info["AtmosphericTransAlpha1"], alpha2=info["AtmosphericTransAlpha2"],
@@ -98,20 +100,3 @@ def read_fff(f: fff.FFF) -> tuple[np.ndarray, dict[str, Any]]:
         if extra:
             meta.update(extra)
     return raw, meta
-
-
-def seq_frames(data: bytes, path: PathArg = None) -> list[fff.FFF]:
-    """The FFF frames of a FLIR SEQ file (frames follow one another)."""
-    frames = []
-    pos = 0
-    while pos + 0x40 <= len(data) and data[pos:pos + 4] in (b"FFF\x00", b"AFF\x00"):
-        f = fff.parse_fff(data, path, start=pos)
-        frames.append(f)
-        step = f.end
-        if step <= 0x40:
-            break
-        pos += step
-    if not frames:
-        raise FormatError("no FLIR FFF frame found", path=path,
-                          fix="give a FLIR .seq or .fff file")
-    return frames
