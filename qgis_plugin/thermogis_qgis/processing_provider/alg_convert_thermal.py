@@ -31,8 +31,9 @@ class Algorithm(ThermogisAlgorithm):
     DISPLAY_NAME = "Convert thermal images to °C"
     GROUP_ID = "survey"
     HELP = (
-        "Reads radiometric thermal images (FLIR R-JPEG and SEQ/CSQ frames, DJI R-JPEG where a "
-        "decoder is installed, 16-bit TIFFs) and writes for each a float32 TIFF of object "
+        "Reads radiometric thermal images (FLIR R-JPEG and SEQ sequences, DJI R-JPEG where a "
+        "decoder is installed, 16-bit TIFFs; not FLIR CSQ) and writes for each image, and each "
+        "frame of a sequence (&lt;name&gt;_f0000.tiff …), a float32 TIFF of object "
         "temperatures in °C (NaN = no data) and a JSON sidecar with the metadata and the "
         "radiometric parameters used.<br><br>"
         "<b>Thermal images</b>: the files to convert.<br>"
