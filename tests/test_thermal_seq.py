@@ -15,7 +15,7 @@ from thermogis.cameras import ImageEntry, read_cameras, write_cameras
 from thermogis.cli import main
 from thermogis.errors import FormatError, InputError
 from thermogis.images import read_temperature
-from thermogis.thermal import read_info, read_seq, read_thermal, seq
+from thermogis.thermal import fff, read_info, read_seq, read_thermal, seq
 
 # SampleSEQ.seq (1 234 232 bytes): frame 0 is 617 180 bytes (records from 0x140), frame 1
 # 617 052 (records from 0xc0); the bytes "FFF\0" also occur by chance inside frame 0's pixels
@@ -153,6 +153,11 @@ def test_seq_is_indexed_once_and_frames_read_alone(sample, tmp_path):
     idx = seq.index(src)
     assert seq.index(src) is idx                             # cached: no second scan
     assert idx.offsets == (0, FRAME0) and idx.lengths == (FRAME0, FRAME1)
+    # a parsed frame holds its own bytes, not the rest of the file (the old reader copied the
+    # remainder for every frame: 30 s for frame 0 of a 200-frame file, now milliseconds)
+    both = src.read_bytes()
+    assert len(fff.parse_fff(both, start=0).data) == FRAME0
+    assert len(fff.parse_fff(both, start=FRAME0).data) == FRAME1
     # frame 1 reads only its own bytes: damage frame 0's pixels, frame 1 is unchanged
     data = bytearray(src.read_bytes())
     data[FRAME0 - 1000:FRAME0] = b"\xff" * 1000

@@ -22,7 +22,7 @@ import numpy as np
 
 from .errors import FormatError, InputError
 
-Reader = Callable[[Path, "int | None"], np.ndarray]
+Reader = Callable[[Path, int | None], np.ndarray]
 _READERS: list[tuple[tuple[str, ...], Reader]] = []
 
 

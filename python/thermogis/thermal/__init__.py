@@ -34,7 +34,7 @@ __all__ = ["ThermalImage", "read_thermal", "read_info", "read_seq", "iter_seq", 
 
 JPEG_SUFFIXES = (".jpg", ".jpeg")
 TIFF_SUFFIXES = (".tif", ".tiff")
-SEQ_SUFFIXES = (".seq", ".fff")
+SEQ_SUFFIXES = seq.SUFFIXES
 _FIX_JPEG = ("give radiometric JPEGs straight from the camera (FLIR R-JPEG or DJI R-JPEG); "
              "a palette or edited JPEG has no temperatures")
 
@@ -131,7 +131,7 @@ def read_info(path: str | os.PathLike[str]) -> dict[str, Any]:
         meta.update(format=params["format"], width=t.shape[1], height=t.shape[0], frames=1)
         _finish_meta(meta)
         return meta
-    if _is_seq(path, suffix):
+    if seq.is_seq(path):
         idx = seq.index(path)
         raw, meta = flir.read_fff(idx.frame(0))
         meta.update(format="flir-seq", frames=len(idx), width=raw.shape[1],
@@ -165,17 +165,6 @@ def _refuse_csq(path: Path, suffix: str) -> None:
                                           "with FLIR Tools / ResearchIR")
 
 
-def _is_seq(path: Path, suffix: str) -> bool:
-    """A FLIR SEQ/FFF file: by suffix, or by the FFF magic at its start."""
-    if suffix in SEQ_SUFFIXES:
-        return True
-    try:
-        with open(path, "rb") as fh:
-            return fh.read(4) in fff.MAGICS
-    except OSError:
-        return False   # the reader that follows reports the missing or unreadable file
-
-
 def read_thermal(path: str | os.PathLike[str], emissivity: float | None = None,
                  distance: float | None = None, reflected_temperature: float | None = None,
                  air_temperature: float | None = None, humidity: float | None = None, *,
@@ -206,7 +195,7 @@ def read_thermal(path: str | os.PathLike[str], emissivity: float | None = None,
     suffix = path.suffix.lower()
     _refuse_csq(path, suffix)
     try:
-        if _is_seq(path, suffix):
+        if seq.is_seq(path):
             idx = seq.index(path)
             if frame is None and len(idx) > 1:
                 raise InputError(f"a sequence of {len(idx)} frames: which one?", path=path,

@@ -133,11 +133,11 @@ def frame_stem(stem: str, frame: int, frames: int) -> str:
 
 def _plan(paths: list[Path]) -> list[tuple[Path, int | None, str]]:
     """(input, frame or None, output stem) of every image to write, frames of sequences too."""
-    from . import _is_seq, seq
+    from . import seq
 
     plan: list[tuple[Path, int | None, str]] = []
     for p in paths:
-        n = len(seq.index(p)) if _is_seq(p, p.suffix.lower()) else 1
+        n = len(seq.index(p)) if seq.is_seq(p) else 1
         if n == 1:
             plan.append((p, None, p.stem))
         else:

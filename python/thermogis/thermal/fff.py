@@ -11,12 +11,15 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import FormatError
 from .jpeg import PathArg, Segment, app_payloads
+
+if TYPE_CHECKING:
+    from mmap import mmap
 
 RAW_DATA = 0x01
 EMBEDDED_IMAGE = 0x0E
@@ -92,7 +95,7 @@ def flir_app1(segs: list[Segment]) -> bytes | None:
     return b"".join(p[8:] for p in chunks)
 
 
-def read_directory(data: bytes, path: PathArg = None, *,
+def read_directory(data: bytes | mmap, path: PathArg = None, *,
                    start: int = 0) -> tuple[str, str, int, list[Record], int]:
     """Header and record directory of the FFF container at ``start``, reading nothing else.
 

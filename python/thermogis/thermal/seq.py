@@ -21,7 +21,20 @@ from pathlib import Path
 from ..errors import FormatError, InputError
 from . import fff
 
+SUFFIXES = (".seq", ".fff")
 _FIX = "give a FLIR .seq or .fff file; if it is one, copy it again from the camera"
+
+
+def is_seq(path: str | os.PathLike[str]) -> bool:
+    """A FLIR SEQ/FFF file: by its suffix, or by the FFF magic at its start."""
+    p = Path(path)
+    if p.suffix.lower() in SUFFIXES:
+        return True
+    try:
+        with open(p, "rb") as fh:
+            return fh.read(4) in fff.MAGICS
+    except OSError:
+        return False   # the reader that follows reports the missing or unreadable file
 
 
 @dataclass(frozen=True)
