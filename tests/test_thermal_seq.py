@@ -201,3 +201,15 @@ def test_csq_says_not_supported(shared_data):
     for call in (read_info, read_thermal, read_temperature):
         with pytest.raises(FormatError, match="CSQ .* is not supported"):
             call(csq)
+
+
+def test_frame_output_name_taken_by_another_input_is_refused(sample, shared_data, tmp_path):
+    src, _ = sample
+    other = tmp_path / "SampleSEQ_f0001.jpg"
+    shutil.copy(shared_data / "thermal" / "flir-sc660" / "IR_2412.jpg", other)
+    out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["thermal", "convert", str(src), str(other), "--out",
+                                  str(out), "--quiet"])
+    assert r.exit_code == 2 and r.output.count("\n") == 1
+    assert "two inputs would both write SampleSEQ_f0001.tiff" in r.output
+    assert not out.exists() or not list(out.iterdir())

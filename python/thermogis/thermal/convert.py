@@ -100,7 +100,7 @@ def convert(inputs: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike
     stems: dict[str, Path] = {}
     for p, _, stem in plan:
         key = stem.lower()
-        if key in stems and stems[key] != p:
+        if key in stems:
             raise OutputError(f"two inputs would both write {stem}.tiff", path=p,
                               fix=f"convert {stems[key]} and {p} into different --out folders")
         stems[key] = p
