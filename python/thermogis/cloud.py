@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .atomic import atomic_path, refuse_overwrite
+from .classes import CLASS_NAMES, lookup_name
 from .errors import FormatError, InputError, OutputError
 
 if TYPE_CHECKING:
@@ -39,15 +40,6 @@ THERMAL_DIMS: tuple[tuple[str, str, str], ...] = (
     ("thermal_angle", "f4", "mean incidence angle [deg]"),
     ("thermal_range", "f4", "mean camera distance [m]"),
 )
-
-#: Class codes and their lookup names (DESIGN.md "Classes"; at most 15 characters; words are
-#: separated by spaces because some readers, laspy among them, drop other punctuation).
-CLASS_NAMES: dict[int, str] = {
-    1: "unclassified", 2: "ground", 3: "low veg", 4: "medium veg", 5: "high veg",
-    6: "building", 7: "low noise", 9: "water", 18: "high noise",
-    64: "roof", 65: "facade", 66: "roof equipment", 67: "glazing", 68: "ground equip",
-    69: "vehicle", 70: "other struct",
-}
 
 
 @dataclass
@@ -186,8 +178,8 @@ def classification_lookup_vlr() -> laspy.VLR:
     """The LAS Classification Lookup VLR (LASF_Spec, record 0): 256 × {u8 class, char[15]}."""
     import laspy
 
-    data = b"".join(struct.pack("<B15s", code, name.encode("ascii")[:15])
-                    for code, name in sorted(CLASS_NAMES.items()))
+    data = b"".join(struct.pack("<B15s", code, lookup_name(code).encode("ascii"))
+                    for code in sorted(CLASS_NAMES))
     data += b"\0" * (256 * 16 - len(data))
     return laspy.VLR(user_id="LASF_Spec", record_id=0, description="Classification Lookup",
                      record_data=data)

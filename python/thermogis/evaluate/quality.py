@@ -11,13 +11,7 @@ from typing import Any
 import numpy as np
 
 from .. import metrics
-
-COMPONENT_NAMES = {1: "unclassified", 2: "ground", 3: "vegetation", 4: "vegetation",
-                   5: "vegetation", 6: "building", 9: "water", 64: "roof", 65: "facade",
-                   66: "roof equipment", 67: "glazing", 68: "ground equipment", 69: "vehicle",
-                   70: "other structure"}
-BUILDING_CODES = (6, 64, 65, 66, 67)
-"""Classes counted as building points when no building field is given."""
+from ..classes import BUILDING_CODES, class_name
 
 ALL = "all buildings with surroundings"
 BUILDINGS = "all buildings"
@@ -43,7 +37,7 @@ def subgroups(n: int, building: np.ndarray | None = None,
     if classification is not None:
         c = np.asarray(classification)
         for code in np.unique(c):
-            groups[COMPONENT_NAMES.get(int(code), f"class {int(code)}")] = c == code
+            groups[class_name(code)] = c == code
     return groups
 
 

@@ -19,12 +19,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-# Component codes (DESIGN.md "Classes").
-GROUND, VEGETATION, ROOF, FACADE, ROOF_EQUIPMENT, GLAZING, GROUND_EQUIPMENT, VEHICLE = (
-    2, 5, 64, 65, 66, 67, 68, 69)
-COMPONENT_NAMES = {GROUND: "ground", VEGETATION: "vegetation", ROOF: "roof", FACADE: "facade",
-                   ROOF_EQUIPMENT: "roof equipment", GLAZING: "glazing",
-                   GROUND_EQUIPMENT: "ground equipment", VEHICLE: "vehicle"}
+# Component codes: the one table of DESIGN.md "Classes"; trees and shrubs are high vegetation.
+from ..classes import FACADE, GLAZING, GROUND, GROUND_EQUIPMENT, ROOF, ROOF_EQUIPMENT, VEHICLE
+from ..classes import HIGH_VEGETATION as VEGETATION
+
 GROUND_MARGIN = 60.0
 """How far the ground extends beyond the survey area, m."""
 BUILDING_COMPONENTS = (ROOF, FACADE, GLAZING)

@@ -10,8 +10,9 @@ from typing import Any
 
 import numpy as np
 
+from ..classes import class_name
 from ..evaluate.quality import truth_errors
-from .district import BUILDING_COMPONENTS, COMPONENT_NAMES
+from .district import BUILDING_COMPONENTS
 
 
 def _group(mean: np.ndarray, count: np.ndarray, sd: np.ndarray, truth: np.ndarray,
@@ -57,7 +58,7 @@ def evaluate_truth(mean: np.ndarray, count: np.ndarray, sd: np.ndarray, truth: n
         "components": {},
     }
     for c in np.unique(component):
-        name = COMPONENT_NAMES.get(int(c), str(int(c)))
+        name = class_name(c)
         out["components"][name] = {"code": int(c), **_group(mean, count, sd, truth,
                                                              component == c, min_count)}
     return out
