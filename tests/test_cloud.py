@@ -1,19 +1,15 @@
-"""Point-cloud I/O: LAS/LAZ round trips of real files, PLY, thermal extra bytes, CRS, errors."""
-
-import json
+"""Point-cloud I/O: PLY, thermal extra bytes, CRS, errors (round trips of real LAS files:
+test_las_round_trip.py)."""
 
 import laspy
 import numpy as np
 import pyproj
 import pytest
 
-from thermogis.cloud import NO_DATA, Cloud, read_cloud, read_mesh, write_cloud
+from thermogis.cloud import Cloud, read_cloud, read_mesh, write_cloud
 from thermogis.errors import FormatError, InputError, OutputError
 from thermogis.fusion import FusionResult
 from thermogis.ply import write_ply
-
-ROUND_TRIP = ["autzen_trim.laz", "simple1_4.las", "file_with_both_wkt_and_geotiff_vlrs.las",
-              "append-bug.laz", "extrabytes.las"]
 
 
 def fake_result(n, rng):
@@ -24,43 +20,6 @@ def fake_result(n, rng):
     return FusionResult(mean=mean, sd=f(rng.uniform(0, 1, n)), count=count, min=mean - 1,
                         max=mean + 1, angle=f(rng.uniform(0, 80, n)), range=f(rng.uniform(30, 90, n)),
                         sav=0.5, emd=0.4, method="zbuffer", max_distance=0.3)
-
-
-@pytest.mark.parametrize("name", ROUND_TRIP)
-def test_las_round_trip_keeps_every_dimension_and_the_crs(shared_data, tmp_path, name):
-    src = shared_data / "las" / name
-    cloud = read_cloud(src)
-    orig = laspy.read(src)
-    result = fake_result(len(cloud), np.random.default_rng(0))
-    out = tmp_path / ("out" + src.suffix)
-    write_cloud(out, cloud, result, summary={"run": "test"})
-    back = laspy.read(out)
-    assert str(back.header.version) == "1.4" and back.header.point_format.id in (7, 8)
-    assert len(back.points) == len(orig.points)
-    np.testing.assert_array_equal(back.X, orig.X)
-    np.testing.assert_allclose(back.x, orig.x)
-    for dim in orig.point_format.dimension_names:
-        if dim in ("X", "Y", "Z") or dim not in back.point_format.dimension_names:
-            continue
-        a, b = np.asarray(orig[dim]), np.asarray(back[dim])
-        if dim == "classification":
-            b = np.minimum(b, 31) if orig.header.point_format.id < 6 else b
-        np.testing.assert_array_equal(a, b, err_msg=dim)
-    # legacy formats keep their dims except those PDRF 7 cannot hold
-    lost = set(orig.point_format.dimension_names) - set(back.point_format.dimension_names)
-    assert lost <= {"scan_angle_rank", "classification_flags"}, lost
-    src_crs = orig.header.parse_crs()
-    if src_crs is not None:
-        assert back.header.parse_crs().equals(src_crs)
-        assert back.header.global_encoding.wkt
-    seen = result.count > 0
-    np.testing.assert_array_equal(back["thermal_count"], result.count.astype(np.uint16))
-    np.testing.assert_allclose(back["thermal_mean"][seen], result.mean[seen])
-    assert np.all(back["thermal_mean"][~seen] == NO_DATA)
-    vlr = {(v.user_id, v.record_id): v for v in back.vlrs}
-    assert json.loads(vlr[("LASF_Spec", 3)].record_data.rstrip(b"\0")) == {"run": "test"}
-    lookup = vlr[("LASF_Spec", 0)].lookups
-    assert lookup[64] == "roof" and lookup[66] == "roof equipment" and lookup[69] == "vehicle"
 
 
 def test_extra_bytes_descriptor_has_no_data(tmp_path):

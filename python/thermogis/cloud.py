@@ -5,13 +5,29 @@ LAS details (DESIGN.md "LAS / LAZ output", REFERENCE.md §2): LAS 1.4, point for
 global-encoding WKT bit (laspy's ``add_crs``), every input dimension kept, thermal attributes as
 extra bytes of one family (``thermal_*``), a Classification Lookup VLR and a Text Area
 Description VLR with a JSON summary of the run.
+
+What a read → write keeps (checked on every sample in ``shared/data/las`` by the tests):
+every dimension (the legacy ``scan_angle_rank``, whole degrees, becomes the 1.4 ``scan_angle``
+in 0.006° steps), every extra byte with its descriptor, every VLR and EVLR byte for byte,
+except those the writer re-expresses or cannot keep:
+
+* CRS records (GeoTIFF keys, WKT) → one OGC WKT VLR of the same CRS (unparseable keys stay);
+* the Extra Bytes VLR → laspy's, describing the same extra bytes; lookup and summary → ours;
+* waveforms (point formats 4, 5, 9, 10): the wave packet fields, descriptors (LASF_Spec
+  100–354) and packets (EVLR 65535 or external ``.wdp``) are not kept, because the output is
+  point format 7/8 (thermogis's format; laspy neither reads nor writes the packets); said in
+  a warning and in the run summary (``dropped``);
+* a COPC input's index (``copc`` VLR and hierarchy EVLR): the output is plain LAZ, and no COPC
+  writer exists in laspy, so ``.copc.laz`` outputs are refused (:func:`check_output_path`).
 """
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import struct
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -194,6 +210,64 @@ def summary_vlr(summary: dict[str, Any]) -> laspy.VLR:
                      record_data=text)
 
 
+WAVEFORM_FORMATS = (4, 5, 9, 10)
+"""Point formats with wave packets (ASPRS LAS 1.4 R15 §2.6, PDRF 4, 5, 9, 10)."""
+SCAN_ANGLE_STEP = 0.006
+"""Degrees per unit of the LAS 1.4 ``scan_angle`` (PDRF 6–10); PDRF 0–5 store whole degrees."""
+
+
+def check_output_path(path: str | os.PathLike[str]) -> Path:
+    """Refuse, before any work, an output the writer cannot make (by suffix)."""
+    path = Path(path)
+    if path.name.lower().endswith(".copc.laz"):
+        raise OutputError("writing COPC is not supported (laspy, thermogis's LAS library, has "
+                          "no COPC writer)", path=path,
+                          fix="write .laz, then index it with PDAL writers.copc or untwine")
+    if path.suffix.lower() not in (".las", ".laz"):
+        raise OutputError(f"unknown output format {path.suffix!r}", path=path,
+                          fix="write .las or .laz")
+    return path
+
+
+def _dropped_record(vlr: Any) -> bool:
+    """Records the output cannot keep: COPC index, waveform descriptors and packets."""
+    if vlr.user_id.rstrip("\0") == "copc":
+        return True
+    return vlr.user_id.rstrip("\0") == "LASF_Spec" and (
+        100 <= vlr.record_id <= 354 or vlr.record_id == 65535)
+
+
+def las_notes(cloud: Cloud) -> list[str]:
+    """What writing ``cloud`` as LAS/LAZ will not keep, one sentence each (empty: everything)."""
+    if cloud.las is None:
+        return []
+    header = cloud.las.header
+    notes = []
+    fmt = header.point_format.id
+    if fmt in WAVEFORM_FORMATS:
+        where = ("inside the file" if header.global_encoding.waveform_data_packets_internal
+                 else "in an external .wdp file")
+        notes.append(f"point format {fmt} carries waveforms (packets {where}); they are not "
+                     f"kept: the output is point format {_target_format(fmt)} without wave "
+                     "packet fields, descriptors or packets")
+    records = list(header.vlrs) + list(cloud.las.evlrs or [])
+    if any(v.user_id.rstrip("\0") == "copc" for v in records):
+        notes.append("the COPC index (copc info VLR, hierarchy EVLR) is not kept: the output "
+                     "is plain LAS/LAZ")
+    return notes
+
+
+def _drop_evlrs(las: laspy.LasData, drop: Any) -> None:
+    if las.evlrs is not None:
+        from laspy.vlrs.vlrlist import VLRList
+
+        las.evlrs = VLRList(v for v in las.evlrs if not drop(v))
+
+
+def _target_format(fmt: int) -> int:
+    return 8 if fmt in (8, 10) else 7
+
+
 def _base_las(cloud: Cloud) -> laspy.LasData:
     """A LAS 1.4 record set (PDRF 7, or 8 with NIR) holding every input dimension."""
     import laspy
@@ -201,11 +275,21 @@ def _base_las(cloud: Cloud) -> laspy.LasData:
     if cloud.las is not None:
         src = cloud.las
         fmt = src.header.point_format.id
-        target = 8 if fmt in (8, 10) else 7
+        target = _target_format(fmt)
         if fmt != target or str(src.header.version) != "1.4":
             las = laspy.convert(src, point_format_id=target, file_version="1.4")
         else:
-            las = laspy.LasData(header=src.header, points=src.points.copy())
+            # A copy: the writer changes VLRs and extra bytes, the source cloud stays as read.
+            las = laspy.LasData(header=copy.deepcopy(src.header), points=src.points.copy())
+        if fmt < 6:
+            # PDRF 0-5: scan_angle_rank, whole degrees (i8); PDRF 6-10: scan_angle, 0.006°
+            # steps (i16), ASPRS LAS 1.4 R15 §2.6. laspy.convert leaves it at 0.
+            rank = np.asarray(src.scan_angle_rank, dtype=np.float64)
+            las.scan_angle = np.round(rank / SCAN_ANGLE_STEP).astype(np.int16)
+        las.vlrs = [v for v in las.vlrs if not _dropped_record(v)]
+        _drop_evlrs(las, _dropped_record)
+        las.header.global_encoding.waveform_data_packets_internal = False
+        las.header.global_encoding.waveform_data_packets_external = False
         # Coordinates may have been changed (e.g. georeferenced); re-quantising unchanged ones
         # gives back the same integers.
         las.x, las.y, las.z = cloud.xyz[:, 0], cloud.xyz[:, 1], cloud.xyz[:, 2]
@@ -260,25 +344,29 @@ def write_cloud(
 ) -> None:
     """Write ``cloud`` (and a fusion ``result``) as LAS 1.4 / LAZ (by suffix), atomically.
 
-    Refuses to overwrite the cloud's own input file.
+    Refuses to overwrite the cloud's own input file and ``.copc.laz`` outputs. What the
+    output cannot keep (:func:`las_notes`) is warned about and listed in the summary as
+    ``dropped``.
     """
-    path = Path(path)
-    if path.suffix.lower() not in (".las", ".laz"):
-        raise OutputError(f"unknown output format {path.suffix!r}", path=path,
-                          fix="write .las or .laz")
+    path = check_output_path(path)
     if cloud.path is not None:
         refuse_overwrite(path, [cloud.path])
     if result is not None and len(result.mean) != len(cloud):
         raise ValueError("the fusion result does not belong to this cloud (sizes differ)")
+    notes = las_notes(cloud)
     las = _base_las(cloud)
     if cloud.crs is not None:
+        # add_crs replaces the CRS VLRs only; a CRS EVLR would make a second WKT record.
+        _drop_evlrs(las, lambda v: v.user_id == "LASF_Projection")
         las.header.add_crs(cloud.crs)
     if result is not None:
         _set_thermal(las, result)
     las.vlrs = [v for v in las.vlrs if not (v.user_id == "LASF_Spec" and v.record_id in (0, 3))]
     las.vlrs.append(classification_lookup_vlr())
+    for note in notes:
+        warnings.warn(f"{cloud.path}: {note}", stacklevel=2)
     if summary is not None:
-        las.vlrs.append(summary_vlr(summary))
+        las.vlrs.append(summary_vlr({**summary, "dropped": notes} if notes else summary))
     las.header.generating_software = "thermogis"
     with atomic_path(path) as tmp:
         las.write(tmp, do_compress=path.suffix.lower() == ".laz")

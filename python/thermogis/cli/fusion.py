@@ -42,7 +42,7 @@ def parse_angle(value: str) -> float | None:
 @click.option("--cameras", "cameras_path", required=True, type=click.Path(path_type=Path),
               help="cameras.json with the posed thermal images.")
 @click.option("--out", "out_path", required=True, type=click.Path(path_type=Path),
-              help="Output LAS/LAZ (LAS 1.4 with thermal_* extra bytes).")
+              help="Output LAS/LAZ (LAS 1.4 with thermal_* extra bytes; COPC cannot be written).")
 @click.option("--method", type=click.Choice(["zbuffer", "ray"]), default="zbuffer",
               show_default=True, help="zbuffer: project points; ray: the seed's pixel rays.")
 @click.option("--max-distance", default="0.3", show_default=True,
@@ -62,13 +62,16 @@ def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: s
     from .. import __version__
     from ..atomic import refuse_overwrite
     from ..cameras import read_cameras
-    from ..cloud import read_cloud, read_mesh, write_cloud
+    from ..cloud import check_output_path, las_notes, read_cloud, read_mesh, write_cloud
     from ..fusion import fuse
 
     distance = parse_distance(max_distance)
     incidence = parse_angle(max_incidence)
+    check_output_path(out_path)  # before any work: e.g. .copc.laz cannot be written
     refuse_overwrite(out_path, [cloud_path, cameras_path])
     cloud = read_cloud(cloud_path)
+    for note in las_notes(cloud):
+        click.echo(f"warning: {cloud_path}: {note}", err=True)
     cameras = read_cameras(cameras_path)
     mesh = read_mesh(mesh_path) if mesh_path is not None else None
     with warnings.catch_warnings(record=True) as caught, progress_bar("fusing", quiet=quiet) as cb:
@@ -81,7 +84,9 @@ def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: s
         "cloud": str(cloud_path), "cameras": str(cameras_path),
         "mesh": None if mesh_path is None else str(mesh_path)},
         "max_incidence": incidence, "max_range": max_range, **result.summary()}
-    write_cloud(out_path, cloud, result, summary=summary)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # las_notes, printed above
+        write_cloud(out_path, cloud, result, summary=summary)
     s = result.summary()
     click.echo(f"{out_path}: {s['points']} points, {s['observed']} observed "
                f"({100 * s['coverage']:.1f} %), SAV {_fmt(s['sav'])} K, EMD {_fmt(s['emd'])} K")
