@@ -21,6 +21,7 @@ from .cloud import Cloud
 from .errors import InputError
 from .images import read_temperature
 from .progress import ProgressCallback, report
+from .units import METRES, CrsUnits, crs_units
 
 Method = Literal["zbuffer", "ray"]
 DEFAULT_BATCH = 8
@@ -55,6 +56,8 @@ class FusionResult:
     method: str
     max_distance: float | None
     observations_per_image: dict[str, int] = field(default_factory=dict)
+    units: CrsUnits = METRES
+    """The CRS's length unit the core worked in (lengths here are metres all the same)."""
 
     @property
     def n_observed(self) -> int:
@@ -81,6 +84,7 @@ class FusionResult:
             "emd": _num(self.emd),
             "mean_temperature": _num(float(np.nanmean(self.mean))) if seen.any() else None,
             "images": len(self.observations_per_image),
+            "crs_units": self.units.summary(),
         }
 
 
@@ -123,6 +127,8 @@ def fuse(
         ``"zbuffer"`` (default) or ``"ray"`` (the seed's method; uses ``mesh`` when given).
     max_distance
         Largest distance (m) between a point and the surface the pixel sees; ``None`` = none.
+        Lengths are metres whatever the CRS's unit (feet are converted; a geographic CRS or
+        heights in another unit than the plane are refused: :func:`thermogis.units.crs_units`).
     sensors
         Sensors whose images are fused (default: every sensor not used as a rig base, i.e. the
         thermal ones; all images when there is a single sensor).
@@ -211,6 +217,7 @@ def _fuse(
                 f"the cloud's CRS ({cloud.crs.to_string()}) differs from the cameras' "
                 f"({cameras.crs})", path=cloud.path,
                 fix="reproject one of them or fix the crs in cameras.json")
+    units = _units(cloud, cameras)
     images = _selected_images(cameras, sensors)
     local = np.ascontiguousarray(cloud.xyz - cameras.offset, dtype=np.float64)
     normals = None if cloud.normals is None else np.ascontiguousarray(cloud.normals, np.float64)
@@ -222,8 +229,8 @@ def _fuse(
     try:
         fuser = _fusion.Fuser(local, None, normals=normals, mesh_vertices=mesh_v,
                               mesh_triangles=mesh_t, method=method, splat_scale=splat_scale,
-                              max_incidence=max_incidence, max_range=max_range,
-                              thresholds=thresholds)
+                              max_incidence=max_incidence, max_range=units.to_crs(max_range),
+                              thresholds=[units.to_crs(t) for t in thresholds])
     except ValueError as e:
         raise InputError(str(e), path=cloud.path) from None
     per_image: list[dict[str, int]] = [{} for _ in thresholds]
@@ -250,12 +257,30 @@ def _fuse(
         count = r["count"]
         results.append(FusionResult(
             mean=r["mean"], sd=r["sd"], count=count, min=r["min"], max=r["max"],
-            angle=r["angle"], range=r["range"],
+            angle=r["angle"], range=_to_metres(r["range"], units),
             sav=metrics.sav(r["sd"], count), emd=metrics.emd(r["sd"], count),
             method=method, max_distance=max_distance, observations_per_image=per_image[j],
+            units=units,
         ))
     report(progress, 1.0, "done")
     return results
+
+
+def _units(cloud: Cloud, cameras: CameraSet) -> CrsUnits:
+    """The length unit of the cloud's CRS, else of the cameras' (metres when neither has one)."""
+    if cloud.crs is not None:
+        return crs_units(cloud.crs, cloud.path)
+    if cameras.crs:
+        import pyproj
+
+        return crs_units(pyproj.CRS.from_user_input(cameras.crs))
+    return METRES
+
+
+def _to_metres(lengths: np.ndarray, units: CrsUnits) -> np.ndarray:
+    if units.metres == 1.0:
+        return lengths
+    return (np.asarray(lengths, np.float64) * units.metres).astype(np.float32)
 
 
 def _selected_images(cameras: CameraSet, sensors: list[str] | None) -> list:

@@ -46,14 +46,15 @@ def parse_angle(value: str) -> float | None:
 @click.option("--method", type=click.Choice(["zbuffer", "ray"]), default="zbuffer",
               show_default=True, help="zbuffer: project points; ray: the seed's pixel rays.")
 @click.option("--max-distance", default="0.3", show_default=True,
-              help="Largest point-to-surface distance in metres, or 'none'.")
+              help="Largest point-to-surface distance in metres (converted for a feet CRS), "
+                   "or 'none'.")
 @click.option("--mesh", "mesh_path", type=click.Path(path_type=Path), default=None,
               help="Triangle mesh (PLY) for the ray method; default: the cloud itself.")
 @click.option("--max-incidence", default="70", show_default=True,
               help="Drop observations seen more obliquely than this (degrees from the normal), "
                    "or 'none'.")
 @click.option("--max-range", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Drop observations from cameras farther than this (m).")
+              help="Drop observations from cameras farther than this (m, whatever the CRS).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: str,
                  max_distance: str, mesh_path: Path | None, max_incidence: str,
