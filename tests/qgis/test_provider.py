@@ -225,6 +225,10 @@ def test_bad_parameters_give_the_algorithms_message(tmp_path):
         run_alg("thermogis:fuse", {"CLOUD": str(tmp_path / "fused.laz"),
                                    "CAMERAS": str(tmp_path / "cameras.json"),
                                    "OUTPUT": str(tmp_path / "out.txt")})
+    with pytest.raises(QgsProcessingException, match="cannot be written as COPC"):
+        run_alg("thermogis:fuse", {"CLOUD": str(tmp_path / "fused.laz"),
+                                   "CAMERAS": str(tmp_path / "cameras.json"),
+                                   "OUTPUT": str(tmp_path / "out.copc.laz")})
 
 
 def test_missing_package_is_explained(tmp_path, monkeypatch):

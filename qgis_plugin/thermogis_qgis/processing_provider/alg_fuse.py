@@ -103,6 +103,9 @@ class Algorithm(ThermogisAlgorithm):
         out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
         if out and not out.lower().endswith((".las", ".laz")):
             return f"Fuse: the fused cloud '{out}' must end in .laz or .las"
+        if out and out.lower().endswith(".copc.laz"):
+            return f"Fuse: the fused cloud '{out}' cannot be written as COPC (no COPC writer) " \
+                   "— choose a plain .laz"
         if out and os.path.abspath(out) == os.path.abspath(cloud):
             return "Fuse: the fused cloud would overwrite the input — choose another file name"
         value = parameters.get(self.MAX_DISTANCE)
