@@ -15,8 +15,9 @@ except those the writer re-expresses or cannot keep:
 * the Extra Bytes VLR → laspy's, describing the same extra bytes; lookup and summary → ours;
 * waveforms (point formats 4, 5, 9, 10): the wave packet fields, descriptors (LASF_Spec
   100–354) and packets (EVLR 65535 or external ``.wdp``) are not kept, because the output is
-  point format 7/8 (thermogis's format; laspy neither reads nor writes the packets); said in
-  a warning and in the run summary (``dropped``);
+  point format 7/8 (thermogis's format; laspy reads the fields but not the packets, and PDAL's
+  readers.las refuses these formats outright: https://pdal.io/stages/readers.las.html); said
+  in a warning and in the run summary (``dropped``);
 * a COPC input's index (``copc`` VLR and hierarchy EVLR): the output is plain LAZ, and no COPC
   writer exists in laspy, so ``.copc.laz`` outputs are refused (:func:`check_output_path`).
 """
