@@ -157,3 +157,30 @@ def test_writing_leaves_the_source_cloud_as_read(shared_data, tmp_path):
     assert [(v.user_id, v.record_id) for v in cloud.las.vlrs] == before
     assert list(cloud.las.point_format.extra_dimension_names) == eb_before
     assert (tmp_path / "a.las").read_bytes() == (tmp_path / "b.las").read_bytes()
+
+
+def test_copc_input_fuses_and_writes_laz(shared_data, tmp_path):
+    # simple.copc.laz's CRS pairs metres with NAVD88 ftUS heights, which fuse refuses
+    # (test_units.py); here its horizontal CRS, EPSG:2991 (NAD83 / Oregon LCC (m)), is given.
+    import tifffile
+
+    from thermogis.cameras import CameraSet, ImageEntry, Sensor
+    from thermogis.fusion import fuse
+    from thermogis.scene import look_at
+
+    cloud = read_cloud(shared_data / "las" / "simple.copc.laz", crs="EPSG:2991")
+    offset = np.floor(cloud.xyz.mean(axis=0))
+    target = cloud.xyz.mean(axis=0) - offset
+    R, t = look_at(target + [0.0, 0.0, 9000.0], target)  # the whole 3.4 × 4.6 km in view
+    tifffile.imwrite(tmp_path / "0.tiff", np.full((64, 80), 12.5, np.float32))
+    cams = CameraSet(sensors={"t": Sensor(80, 64, 100.0, 100.0, 39.5, 31.5)}, crs="EPSG:2991",
+                     offset=offset, root=tmp_path,
+                     images=[ImageEntry(id="0", sensor="t", path="0.tiff", R=R, t=t)])
+    result = fuse(cloud, cams, max_distance=None, max_incidence=None)
+    with pytest.warns(UserWarning, match="COPC index"):
+        write_cloud(tmp_path / "fused.laz", cloud, result)
+    back = laspy.read(tmp_path / "fused.laz")
+    seen = np.asarray(back["thermal_count"]) > 0
+    assert seen.sum() == 1065  # every point in view
+    np.testing.assert_allclose(np.asarray(back["thermal_mean"])[seen], 12.5, atol=1e-5)
+    assert back.header.parse_crs().to_epsg() == 2991

@@ -18,7 +18,7 @@ from thermogis.cameras import CameraSet, ImageEntry, Sensor, write_cameras
 from thermogis.cli import main
 from thermogis.cloud import Cloud, read_cloud
 from thermogis.errors import InputError
-from thermogis.fusion import fuse
+from thermogis.fusion import fuse, fuse_sweep
 from thermogis.scene import look_at
 from thermogis.units import crs_units
 
@@ -90,6 +90,10 @@ def test_max_distance_in_metres_is_converted_to_feet_on_autzen(shared_data, tmp_
     assert in_feet.summary()["crs_units"] == {"horizontal": "foot", "vertical": "foot",
                                                "metres_per_unit": FT}
     assert in_feet.summary()["max_distance"] == 0.3
+    # The threshold sweep converts each threshold the same way.
+    swept = fuse_sweep(cloud, feet, thresholds=(0.3, 0.3 * FT), max_incidence=None)
+    np.testing.assert_array_equal(swept[0.3].count, in_feet.count)
+    assert swept[0.3 * FT].count.sum() < 0.99 * in_feet.count.sum()
 
 
 def test_fuse_cli_writes_the_crs_unit_and_metre_ranges_for_a_feet_cloud(shared_data, tmp_path):
