@@ -184,3 +184,15 @@ def test_copc_input_fuses_and_writes_laz(shared_data, tmp_path):
     assert seen.sum() == 1065  # every point in view
     np.testing.assert_allclose(np.asarray(back["thermal_mean"])[seen], 12.5, atol=1e-5)
     assert back.header.parse_crs().to_epsg() == 2991
+
+
+def test_replaced_crs_drops_the_stale_liblas_wkt_copy(shared_data, tmp_path):
+    # autzen.las carries two liblas 2112 WKT copies of EPSG:2994; a CRS given by the caller
+    # must not leave them behind naming the old CRS.
+    cloud = read_cloud(shared_data / "las" / "autzen.las", crs="EPSG:2992")
+    with pytest.warns(UserWarning, match="liblas 2112"):
+        write_cloud(tmp_path / "a.las", cloud)
+    back = laspy.read(tmp_path / "a.las")
+    assert back.header.parse_crs().to_epsg() == 2992
+    assert [(v.user_id, v.record_id) for _, v in _records(back)
+            if v.record_id == 2112] == [("LASF_Projection", 2112)]

@@ -11,7 +11,8 @@ every dimension (the legacy ``scan_angle_rank``, whole degrees, becomes the 1.4 
 in 0.006° steps), every extra byte with its descriptor, every VLR and EVLR byte for byte,
 except those the writer re-expresses or cannot keep:
 
-* CRS records (GeoTIFF keys, WKT) → one OGC WKT VLR of the same CRS (unparseable keys stay);
+* CRS records (GeoTIFF keys, WKT) → one OGC WKT VLR of the same CRS (unparseable keys stay;
+  liblas's private WKT copy stays too, unless the caller replaced the CRS: then it goes);
 * the Extra Bytes VLR → laspy's, describing the same extra bytes; lookup and summary → ours;
 * waveforms (point formats 4, 5, 9, 10): the wave packet fields, descriptors (LASF_Spec
   100–354) and packets (EVLR 65535 or external ``.wdp``) are not kept, because the output is
@@ -255,7 +256,26 @@ def las_notes(cloud: Cloud) -> list[str]:
     if any(v.user_id.rstrip("\0") == "copc" for v in records):
         notes.append("the COPC index (copc info VLR, hierarchy EVLR) is not kept: the output "
                      "is plain LAS/LAZ")
+    if cloud.crs is not None and _crs_replaced(cloud) and any(map(_is_liblas_crs, records)):
+        notes.append(f"the CRS is replaced by {cloud.crs.name!r}: liblas's copy of the file's "
+                     "own CRS (liblas 2112) is not kept")
     return notes
+
+
+def _is_liblas_crs(vlr: Any) -> bool:
+    """liblas's private WKT copy of the CRS (user id ``liblas``, record 2112)."""
+    return vlr.user_id.rstrip("\0") == "liblas" and vlr.record_id == 2112
+
+
+def _crs_replaced(cloud: Cloud) -> bool:
+    """The cloud's CRS is not the one its LAS file declares (given by the caller instead)."""
+    if cloud.las is None or cloud.crs is None:
+        return False
+    try:
+        own = cloud.las.header.parse_crs(prefer_wkt=True)
+    except Exception:  # noqa: BLE001 - an unparseable CRS counts as absent, as in _read_las
+        own = None
+    return own is None or not own.equals(cloud.crs)
 
 
 def _drop_evlrs(las: laspy.LasData, drop: Any) -> None:
@@ -287,8 +307,10 @@ def _base_las(cloud: Cloud) -> laspy.LasData:
             # steps (i16), ASPRS LAS 1.4 R15 §2.6. laspy.convert leaves it at 0.
             rank = np.asarray(src.scan_angle_rank, dtype=np.float64)
             las.scan_angle = np.round(rank / SCAN_ANGLE_STEP).astype(np.int16)
-        las.vlrs = [v for v in las.vlrs if not _dropped_record(v)]
-        _drop_evlrs(las, _dropped_record)
+        stale = _crs_replaced(cloud)
+        drop = lambda v: _dropped_record(v) or (stale and _is_liblas_crs(v))  # noqa: E731
+        las.vlrs = [v for v in las.vlrs if not drop(v)]
+        _drop_evlrs(las, drop)
         las.header.global_encoding.waveform_data_packets_internal = False
         las.header.global_encoding.waveform_data_packets_external = False
         # Coordinates may have been changed (e.g. georeferenced); re-quantising unchanged ones
@@ -314,8 +336,8 @@ def _base_las(cloud: Cloud) -> laspy.LasData:
         if np.asarray(v).ndim == 1:
             las[k] = v
     if cloud.normals is not None:
-        for k, n in enumerate(("normal_x", "normal_y", "normal_z")):
-            las[n] = cloud.normals[:, k].astype(np.float32)
+        for i, n in enumerate(("normal_x", "normal_y", "normal_z")):
+            las[n] = cloud.normals[:, i].astype(np.float32)
     return las
 
 
