@@ -213,7 +213,7 @@ def summary_vlr(summary: dict[str, Any]) -> laspy.VLR:
 
 
 WAVEFORM_FORMATS = (4, 5, 9, 10)
-"""Point formats with wave packets (ASPRS LAS 1.4 R15 §2.6, PDRF 4, 5, 9, 10)."""
+"""Point formats with wave packets (ASPRS LAS 1.4 R15, point data record formats 4, 5, 9, 10)."""
 SCAN_ANGLE_STEP = 0.006
 """Degrees per unit of the LAS 1.4 ``scan_angle`` (PDRF 6–10); PDRF 0–5 store whole degrees."""
 
@@ -304,7 +304,7 @@ def _base_las(cloud: Cloud) -> laspy.LasData:
             las = laspy.LasData(header=copy.deepcopy(src.header), points=src.points.copy())
         if fmt < 6:
             # PDRF 0-5: scan_angle_rank, whole degrees (i8); PDRF 6-10: scan_angle, 0.006°
-            # steps (i16), ASPRS LAS 1.4 R15 §2.6. laspy.convert leaves it at 0.
+            # steps (i16) (ASPRS LAS 1.4 R15, formats 0 and 6). laspy.convert leaves it at 0.
             rank = np.asarray(src.scan_angle_rank, dtype=np.float64)
             las.scan_angle = np.round(rank / SCAN_ANGLE_STEP).astype(np.int16)
         stale = _crs_replaced(cloud)
