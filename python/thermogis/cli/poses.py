@@ -49,6 +49,8 @@ def import_cmd(path: Path, fmt: str, images: Path | None, list_file: Path | None
 
     refuse_overwrite(out, [path])
     model = _import(path, fmt, images, list_file, tracks, crs)
+    for w in model.warnings:
+        click.echo(f"warning: {path}: {w}", err=True)
     relative_to_json(model.cameras, out)
     write_cameras(out, model.cameras)
     msg = f"{len(model.cameras.images)} posed images, {len(model.cameras.sensors)} sensors"

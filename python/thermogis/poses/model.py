@@ -26,6 +26,7 @@ class PoseModel:
     observations: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
     uv: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     skipped: list[str] = field(default_factory=list)  # images the suite left unregistered
+    warnings: list[str] = field(default_factory=list)  # what the user must know (CLI prints)
 
 
 def image_path_for(name: str, images: str | os.PathLike[str] | None) -> str:
