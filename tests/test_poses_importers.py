@@ -347,3 +347,218 @@ def test_check_cloud_share_in_frame():
     rows = check_cloud(m.cameras, pts)
     assert rows[0].in_frame == pytest.approx(0.5)
     assert all(r.in_frame >= 0.5 for r in rows)
+
+
+# --- Metashape georeferencing (issue 12, item 10) ---------------------------------------------
+# A chunk in CH1903+/LV95 as Metashape writes it: the transform goes to the geocentric frame of
+# the chunk datum (Bessel 1841), computed here by the closed formula, independently of pyproj.
+
+BESSEL_A, BESSEL_INV_F = 6377397.155, 299.1528128
+LV95_WKT = (
+    'PROJCS["CH1903+ / LV95",GEOGCS["CH1903+",DATUM["CH1903+",SPHEROID["Bessel 1841",'
+    '6377397.155,299.1528128,AUTHORITY["EPSG","7004"]],TOWGS84[674.374,15.056,405.346,0,0,0,0],'
+    'AUTHORITY["EPSG","6150"]],PRIMEM["Greenwich",0,AUTHORITY["EPSG","8901"]],UNIT["degree",'
+    '0.01745329251994328,AUTHORITY["EPSG","9102"]],AUTHORITY["EPSG","4150"]],PROJECTION['
+    '"Hotine_Oblique_Mercator_Azimuth_Center",AUTHORITY["EPSG","9815"]],PARAMETER['
+    '"latitude_of_center",46.95240555555556],PARAMETER["longitude_of_center",7.439583333333333],'
+    'PARAMETER["azimuth",90],PARAMETER["rectified_grid_angle",90],PARAMETER["scale_factor",1],'
+    'PARAMETER["false_easting",2600000],PARAMETER["false_northing",1200000],UNIT["metre",1,'
+    'AUTHORITY["EPSG","9001"]],AUTHORITY["EPSG","2056"]]')
+# a vertical CRS whose geoid grid PROJ does not have: what made pyproj raise "Input is not a
+# transformation" from inside the importer
+LV95_LN02_GRID_WKT = (
+    f'COMPD_CS["CH1903+ / LV95 + LN02 height",{LV95_WKT},VERT_CS["LN02 height",VERT_DATUM['
+    '"Landesnivellement 1902",2005,EXTENSION["PROJ4_GRIDS","chgeo2004_htrans_LN02.gtx"],'
+    'AUTHORITY["EPSG","5127"]],UNIT["metre",1,AUTHORITY["EPSG","9001"]],AUTHORITY["EPSG","5728"]]]')
+E0, N0, H0 = 2683500.0, 1247800.0, 480.0  # LV95 origin of the synthetic survey (Zurich)
+CAM_ENU = [(0.0, 0.0, 60.0), (50.0, 0.0, 60.0), (0.0, 70.0, 62.0), (40.0, 40.0, 61.0)]
+
+
+def bessel_ecef(lon, lat, h):
+    """Geocentric coordinates on Bessel 1841 (the standard closed formula)."""
+    f = 1.0 / BESSEL_INV_F
+    e2 = f * (2 - f)
+    lo, la = np.radians(lon), np.radians(lat)
+    n = BESSEL_A / np.sqrt(1 - e2 * np.sin(la) ** 2)
+    return np.array([(n + h) * np.cos(la) * np.cos(lo), (n + h) * np.cos(la) * np.sin(lo),
+                     (n * (1 - e2) + h) * np.sin(la)])
+
+
+def lv95_survey():
+    """ENU → Bessel ECEF at (E0, N0, H0), and the cameras' ENU positions (cameras placed at
+    the LV95 positions :func:`expected_lv95`: east, north and height offsets CAM_ENU)."""
+    to_geog = Transformer.from_crs("EPSG:2056", "EPSG:4150", always_xy=True)
+    lon, lat = to_geog.transform(E0, N0)
+    lo, la = np.radians(lon), np.radians(lat)
+    east = np.array([-np.sin(lo), np.cos(lo), 0.0])
+    north = np.array([-np.sin(la) * np.cos(lo), -np.sin(la) * np.sin(lo), np.cos(la)])
+    enu = np.column_stack([east, north, np.cross(east, north)])
+    o = bessel_ecef(lon, lat, H0)
+    cams = [enu.T @ (bessel_ecef(*to_geog.transform(E, N), h) - o) for E, N, h in expected_lv95()]
+    return enu, o, cams
+
+
+def sim_xml(R, t, s):
+    return (f'<transform><rotation locked="true">{" ".join(repr(float(v)) for v in R.ravel())}'
+            f'</rotation><translation locked="true">{" ".join(repr(float(v)) for v in t)}'
+            f'</translation><scale locked="true">{float(s)!r}</scale></transform>')
+
+
+def chunk_xml(cams_internal, component=None, chunk=None, reference=None, labels=None):
+    """A Metashape camera export (<document><chunk>) of nadir cameras at internal positions."""
+    cams = []
+    for k, c in enumerate(cams_internal):
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = np.diag([1.0, -1.0, -1.0]), c
+        label = labels[k] if labels else f"DJI_{k:04d}.JPG"
+        cams.append(f'<camera id="{k}" sensor_id="0" component_id="0" label="{label}"><transform>'
+                    f'{" ".join(repr(float(v)) for v in T.ravel())}</transform></camera>')
+    comp = sim_xml(*component) if component is not None else ""
+    chk = sim_xml(*chunk) if chunk is not None else ""
+    ref = f"<reference>{reference}</reference>" if reference is not None else ""
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<document version="1.4.0"><chunk label="Chunk 1" enabled="true">
+ <sensors next_id="1"><sensor id="0" label="XT2 (19mm)" type="frame">
+  <resolution width="640" height="512"/><calibration type="frame" class="adjusted">
+  <resolution width="640" height="512"/><f>1130.5</f><cx>2.5</cx><cy>-1.25</cy></calibration>
+ </sensor></sensors>
+ <components next_id="1" active_id="0"><component id="0" label="Component 1">{comp}</component>
+ </components>
+ <cameras next_id="{len(cams)}" next_group_id="0">{"".join(cams)}</cameras>
+ {chk}{ref}
+</chunk></document>"""
+
+
+def expected_lv95(h_offset=0.0):
+    return np.array([(E0 + e, N0 + n, H0 + u + h_offset) for e, n, u in CAM_ENU])
+
+
+def centres(m):
+    return np.array([im.center + m.cameras.offset for im in m.cameras.images])
+
+
+def test_metashape_chunk_transform_is_geocentric_on_chunk_datum_not_wgs84(tmp_path):
+    """(c): the chunk transform's geocentric frame is the chunk datum's (Bessel), not WGS 84."""
+    enu, o, cam_enu = lv95_survey()
+    p = tmp_path / "cams.xml"
+    p.write_text(chunk_xml(cam_enu, chunk=(enu, o, 1.0),
+                           reference=LV95_WKT))
+    m = metashape.import_metashape(p)
+    assert m.cameras.crs == "EPSG:2056" and m.warnings == []
+    assert np.abs(centres(m) - expected_lv95()).max() < 0.005
+    # read as WGS 84 geocentric the same numbers land hundreds of metres away (the defect)
+    wgs = np.array(Transformer.from_crs("EPSG:4978", "EPSG:2056", always_xy=True).transform(*o))
+    print("WGS 84 reading off by", wgs - [E0, N0, H0])
+    assert np.linalg.norm(wgs - [E0, N0, H0]) > 500
+    view = m.cameras.images[0].R.T @ [0, 0, 1]
+    assert np.degrees(np.arccos(-view[2])) < 0.05  # nadir stays nadir in LV95
+
+
+def test_metashape_component_transform_equal_to_chunk_is_not_applied_twice(tmp_path):
+    """(b): Metashape ≥ 1.7 repeats the component transform as the chunk transform."""
+    enu, o, cam_enu = lv95_survey()
+    s = 2.5  # internal units: 2.5 m each
+    p = tmp_path / "cams.xml"
+    p.write_text(chunk_xml([c / s for c in cam_enu], component=(enu, o, s),
+                           chunk=(enu, o, s), reference=LV95_WKT))
+    m = metashape.import_metashape(p)
+    assert np.abs(centres(m) - expected_lv95()).max() < 0.01
+
+
+def test_metashape_component_transform_relative_to_chunk(tmp_path):
+    """(b): a component transform relative to the chunk (world = chunk · component · camera)."""
+    enu, o, cam_enu = lv95_survey()
+    a = np.radians(30.0)
+    Rk = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1.0]])
+    tk, sk = np.array([5.0, -6.0, 7.0]), 2.0
+    internal = [Rk.T @ (c - tk) / sk for c in cam_enu]  # component⁻¹ · ENU
+    cams = chunk_xml(internal, component=(Rk, tk, sk), chunk=(enu, o, 1.0), reference=LV95_WKT)
+    # the camera rotations must go through the component too: rotate them back
+    p = tmp_path / "cams.xml"
+    p.write_text(cams)
+    m = metashape.import_metashape(p)
+    assert np.abs(centres(m) - expected_lv95()).max() < 0.01
+    view = m.cameras.images[0].R.T @ [0, 0, 1]  # nadir rotated about the vertical: still nadir
+    assert np.degrees(np.arccos(-view[2])) < 0.05
+
+
+def test_metashape_compound_crs_with_missing_geoid_grid_is_one_line_error(tmp_path):
+    """(a): the chunk CRS text that crashed with pyproj's ProjError is refused in one line."""
+    enu, o, cam_enu = lv95_survey()
+    p = tmp_path / "cams.xml"
+    p.write_text(chunk_xml(cam_enu, component=(enu, o, 1.0),
+                           chunk=(enu, o, 1.0), reference=LV95_LN02_GRID_WKT))
+    with pytest.raises(FormatError, match="PROJ cannot transform") as e:
+        metashape.import_metashape(p)
+    assert "\n" not in str(e.value) and "--crs" in str(e.value)
+    # with a horizontal --crs it is accepted: heights stay ellipsoidal (Bessel)
+    m = metashape.import_metashape(p, crs="EPSG:2056")
+    assert m.cameras.crs == "EPSG:2056"
+    assert np.abs(centres(m) - expected_lv95()).max() < 0.01
+    # the same refusal through the CLI: exit 2, one line, nothing written
+    from click.testing import CliRunner
+
+    from thermogis.cli import main
+
+    out = tmp_path / "cameras.json"
+    r = CliRunner().invoke(main, ["poses", "import", str(p), "--format", "metashape",
+                                  "--out", str(out)])
+    assert r.exit_code == 2, r.output
+    lines = r.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {p}: PROJ cannot transform")
+    assert "Traceback" not in r.output and not out.exists()
+
+
+def test_metashape_unreadable_crs_text_is_one_line_error(tmp_path):
+    """(a): a reference PROJ cannot parse at all is refused as a FormatError, not a CRSError."""
+    enu, o, cam_enu = lv95_survey()
+    p = tmp_path / "cams.xml"
+    p.write_text(chunk_xml(cam_enu, chunk=(enu, o, 1.0),
+                           reference='PROJCS["nonsense",GEOGCS[]]'))
+    with pytest.raises(FormatError, match="coordinate system cannot be read"):
+        metashape.import_metashape(p)
+
+
+def test_metashape_geocentric_component_without_chunk_transform_or_crs_is_refused(tmp_path):
+    """(d): a component transform but no chunk transform nor CRS no longer imports silently."""
+    enu, o, cam_enu = lv95_survey()
+    p = tmp_path / "cams.xml"
+    p.write_text(chunk_xml(cam_enu, component=(enu, o, 1.0)))
+    with pytest.raises(FormatError, match="geocentric .* names no coordinate system"):
+        metashape.import_metashape(p)
+    m = metashape.import_metashape(p, crs="EPSG:2056")  # the user says which CRS it is
+    assert m.cameras.crs == "EPSG:2056"
+    assert np.abs(centres(m) - expected_lv95()).max() < 0.01
+    assert len(m.warnings) == 1 and "datum of --crs" in m.warnings[0]
+    from click.testing import CliRunner
+
+    from thermogis.cli import main
+
+    out = tmp_path / "cameras.json"
+    r = CliRunner().invoke(main, ["poses", "import", str(p), "--format", "metashape",
+                                  "--out", str(out), "--crs", "EPSG:2056"])
+    assert r.exit_code == 0 and out.exists()
+    assert f"warning: {p}: the file names no coordinate system" in r.output
+
+
+def test_metashape_geographic_chunk_not_georeferenced_stays_local_with_warning(tmp_path):
+    """A chunk naming WGS 84 whose transform is not geocentric (photos aligned, no GPS)."""
+    p = tmp_path / "cams.xml"
+    p.write_text(chunk_xml([np.array(c) for c in CAM_ENU], chunk=(np.eye(3), np.zeros(3), 1.0),
+                           reference="EPSG:4326"))
+    m = metashape.import_metashape(p)
+    assert m.cameras.crs is None and "not georeferenced" in m.warnings[0]
+    assert np.allclose(centres(m), CAM_ENU)
+
+
+def test_metashape_labels_with_folders_and_repeated_file_names_stay_distinct(tmp_path):
+    """Real exports label cameras nadir/102MEDIA/DJI_0002.JPG and oblique/202MEDIA/DJI_0002.JPG."""
+    enu, o, cam_enu = lv95_survey()
+    p = tmp_path / "cams.xml"
+    labels = ["nadir/101MEDIA/DJI_0002.JPG", "oblique/202MEDIA/DJI_0002.JPG", "a/DJI_0003.JPG",
+              "a/DJI_0004.JPG"]
+    p.write_text(chunk_xml(cam_enu, chunk=(enu, o, 1.0),
+                           reference=LV95_WKT, labels=labels))
+    m = metashape.import_metashape(p, images=tmp_path / "img")
+    assert [im.id for im in m.cameras.images] == labels
+    assert m.cameras.images[1].path == str(tmp_path / "img" / labels[1])

@@ -51,7 +51,7 @@ def _short(e: Exception) -> str:
     return str(e).splitlines()[0][:160]
 
 
-def _unbound(crs: CRS) -> CRS:
+def unbound(crs: CRS) -> CRS:
     """A BoundCRS's source CRS (the CRS itself, without its TOWGS84 hook)."""
     return crs.source_crs if crs.is_bound and crs.source_crs is not None else crs
 
@@ -65,13 +65,21 @@ def horizontal(crs: CRS) -> CRS:
 
 def geocentric_of(crs: CRS) -> CRS:
     """The geocentric CRS of ``crs``'s own datum (EPSG:4978 for a WGS 84 CRS)."""
-    geod = _unbound(horizontal(crs)).geodetic_crs
+    geod = unbound(horizontal(crs)).geodetic_crs
     if geod is None:
         raise FormatError(f"the chunk's coordinate system {crs.name!r} has no geodetic datum",
                           fix="give --crs with the chunk's coordinate system")
     if geod.is_geocentric:
         return geod
-    return GeocentricCRS(name=f"{geod.name} (geocentric)", datum=geod.datum)
+    # GeocentricCRS(datum=…) takes a datum but not a datum ensemble (WGS 84, ETRS89): build the
+    # PROJJSON of a geodetic CRS with Cartesian axes around whichever the CRS holds
+    js = GeocentricCRS(name=f"{geod.name} (geocentric)").to_json_dict()
+    js.pop("datum", None)
+    js.pop("datum_ensemble", None)
+    js.pop("id", None)
+    src = geod.to_json_dict()
+    js.update({k: src[k] for k in ("datum", "datum_ensemble") if k in src})
+    return CRS.from_json_dict(js)
 
 
 @dataclass
@@ -87,7 +95,7 @@ class ChunkFrame:
 
     def heights(self, ecef: np.ndarray) -> np.ndarray:
         """Ellipsoidal heights (m, on the chunk's datum) of geocentric points (N, 3)."""
-        geod = _unbound(horizontal(self.crs)).geodetic_crs
+        geod = unbound(horizontal(self.crs)).geodetic_crs
         assert geod is not None  # geocentric_of checked it
         tr = Transformer.from_crs(self.geocentric, geod.to_3d(), always_xy=True)
         p = np.asarray(ecef, dtype=np.float64).reshape(-1, 3)
@@ -100,7 +108,7 @@ class ChunkFrame:
 
     def lonlat(self, ecef: np.ndarray) -> tuple[float, float]:
         """Mean longitude, latitude (degrees, on the chunk's datum) of geocentric points."""
-        geod = _unbound(horizontal(self.crs)).geodetic_crs
+        geod = unbound(horizontal(self.crs)).geodetic_crs
         assert geod is not None
         tr = Transformer.from_crs(self.geocentric, geod.to_3d(), always_xy=True)
         c = np.asarray(ecef, dtype=np.float64).reshape(-1, 3).mean(0)
@@ -114,13 +122,13 @@ class ChunkFrame:
         ``target`` with the chunk CRS's own definition, so PROJ finds its datum shift. A vertical
         CRS whose geoid grid PROJ lacks is refused in one line.
         """
-        geod = _unbound(horizontal(self.crs)).geodetic_crs
+        geod = unbound(horizontal(self.crs)).geodetic_crs
         assert geod is not None
         p = np.asarray(ecef, dtype=np.float64).reshape(-1, 3)
         tgt = target
-        same = _unbound(horizontal(target)).geodetic_crs
+        same = unbound(horizontal(target)).geodetic_crs
         if same is not None and same.datum == geod.datum:  # same datum: conversions only
-            tgt = target if target.is_compound else _unbound(target)
+            tgt = target if target.is_compound else unbound(target)
         try:
             step1 = Transformer.from_crs(self.geocentric, geod.to_3d(), always_xy=True)
             lon, lat, h = step1.transform(p[:, 0], p[:, 1], p[:, 2], errcheck=True)

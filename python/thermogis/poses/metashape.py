@@ -245,14 +245,14 @@ def _import_chunk(chunk: ET.Element, img_dir: Path | None,
 
 def _to_projected(cams: CameraSet, frame: ChunkFrame, given: CRS | None) -> CameraSet:
     """The cameras moved from the chunk's geocentric frame into a projected CRS (module doc)."""
-    from .chunkcrs import horizontal
+    from .chunkcrs import horizontal, unbound
     from .georef import GeorefResult, apply_to_cameras, robust_similarity, umeyama, utm_crs
 
     ecef = np.array([im.center for im in cams.images])
     if given is not None:
         target = given
     elif horizontal(frame.crs).is_projected:
-        target = frame.crs
+        target = unbound(frame.crs)
     else:
         target = utm_crs(*frame.lonlat(ecef))
     proj = frame.to(target, ecef)
