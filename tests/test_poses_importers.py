@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import cv2
 import numpy as np
 import pytest
@@ -562,3 +565,101 @@ def test_metashape_labels_with_folders_and_repeated_file_names_stay_distinct(tmp
     m = metashape.import_metashape(p, images=tmp_path / "img")
     assert [im.id for im in m.cameras.images] == labels
     assert m.cameras.images[1].path == str(tmp_path / "img" / labels[1])
+
+
+# --- real exports in tests/data ---------------------------------------------------------------
+
+DATA = Path(__file__).resolve().parent / "data"
+
+
+def test_metashape_real_m3m_export_refuses_b2_k4_in_one_line():
+    p = DATA / "metashape-geograypher" / "m3m_portion.xml"
+    with pytest.raises(FormatError, match="uses b2, k4") as e:
+        metashape.import_metashape(p)
+    assert "\n" not in str(e.value)
+
+
+def test_metashape_real_m3m_component_transform_alone_lands_on_its_rtk_reference(tmp_path):
+    """The real Metashape 2.0 export: component transform, no chunk transform, no CRS (d)."""
+    text = (DATA / "metashape-geograypher" / "m3m_portion.xml").read_text()
+    # b2 (skew) and k4 have no Brown–Conrady counterpart: drop them, nothing else changed
+    text = re.sub(r"<b2>[^<]*</b2>|<k4>[^<]*</k4>", "", text)
+    p = tmp_path / "m3m.xml"
+    p.write_text(text)
+    with pytest.raises(FormatError, match="geocentric .* names no coordinate system"):
+        metashape.import_metashape(p)
+    m = metashape.import_metashape(p, crs="EPSG:32610")
+    assert m.cameras.crs == "EPSG:32610" and len(m.cameras.images) == 1
+    im = m.cameras.images[0]
+    assert im.id == "000001-01_00001.JPG"
+    s = m.cameras.sensors["M3M (12.29mm)"]
+    assert s.fx == pytest.approx(3705.4728792737214 + 0.5262024073)
+    assert s.cx == pytest.approx(2640 + 11.6738523909 - 0.5)
+    assert (s.k1, s.p1, s.p2) == (-0.0919367147, 0.0001164035, -0.0003134847)
+    # the camera's own reference (lon, lat, ellipsoidal height), from the same file
+    ref = Transformer.from_crs("EPSG:4979", "EPSG:32610", always_xy=True).transform(
+        -120.417985477, 39.411917469999999, 2420.1089999999999)
+    d = np.array(ref) - (im.center + m.cameras.offset)
+    print("M3M camera − its reference:", d)
+    assert np.linalg.norm(d[:2]) < 0.1 and abs(d[2]) < 0.1
+    # nadir (the file's camera z axis points down within 1°)
+    assert np.degrees(np.arccos(-(im.R.T @ [0, 0, 1])[2])) < 1.0
+
+
+def test_colmap_real_binary_model_reprojects_to_colmaps_own_point_errors(shared_data):
+    """A real COLMAP model (tests/data/colmap-berlin): our errors equal COLMAP's stored ones."""
+    d = DATA / "colmap-berlin" / "sparse" / "0"
+    m = colmap.import_colmap(d, images=shared_data / "sfm" / "opensfm-berlin" / "images")
+    assert [im.id for im in m.cameras.images] == ["01.jpg", "02.jpg", "03.jpg"]
+    assert len(m.points) == 149 and len(m.observations) == 415
+    s = m.cameras.sensors[next(iter(m.cameras.sensors))]
+    assert (s.width, s.height, s.fx, s.cx, s.cy) == (3264, 2448, 3075.8421777965627, 1631.5,
+                                                     1223.5)
+    assert s.k1 == 0.1534069997344003
+    err = reprojection_errors(m)  # through the Rust core
+    per_point = np.bincount(m.observations[:, 0], err) / np.bincount(m.observations[:, 0])
+    stored = colmap.read_model(d).points.error  # COLMAP's own per-point mean errors
+    assert np.abs(per_point - stored).max() < 1e-9
+    assert per_point.mean() == pytest.approx(0.943325, abs=1e-6)  # COLMAP's summary
+    # gauge-free cross-check against OpenSfM's own reconstruction of the same images
+    o = opensfm.import_opensfm(shared_data / "sfm" / "opensfm-berlin" /
+                               "reconstruction_example.json")
+    oc = {im.id: im for im in o.cameras.images}
+    cc = {im.id: im for im in m.cameras.images}
+    for a, b in (("01.jpg", "02.jpg"), ("02.jpg", "03.jpg"), ("01.jpg", "03.jpg")):
+        assert rotation_angle_deg(oc[a].R @ oc[b].R.T, cc[a].R @ cc[b].R.T) < 1.0
+
+
+def cc_block(srs_definition: str) -> str:
+    return f"""<?xml version="1.0" encoding="utf-8"?>
+<BlocksExchange version="3.2"><SpatialReferenceSystems><SRS><Id>2</Id><Name>s</Name>
+ <Definition>{srs_definition}</Definition></SRS></SpatialReferenceSystems>
+ <Block><Name>Block_1 - AT</Name><SRSId>2</SRSId><Photogroups><Photogroup><Name>Photogroup 1</Name>
+  <ImageDimensions><Width>4856</Width><Height>3640</Height></ImageDimensions>
+  <CameraModelType>Perspective</CameraModelType><FocalLength>9.9</FocalLength>
+  <SensorSize>13.2</SensorSize><CameraOrientation>XRightYDown</CameraOrientation>
+  <PrincipalPoint><x>2406.36</x><y>1856.42</y></PrincipalPoint>
+  <Photo><Id>0</Id><ImagePath>D:/CC/DJI_0001.jpg</ImagePath><Pose><Rotation><M_00>1</M_00>
+   <M_01>0</M_01><M_02>0</M_02><M_10>0</M_10><M_11>-1</M_11><M_12>0</M_12><M_20>0</M_20>
+   <M_21>0</M_21><M_22>-1</M_22></Rotation><Center><x>29.935</x><y>4.364</y><z>127.39</z>
+   </Center></Pose></Photo></Photogroup></Photogroups></Block></BlocksExchange>"""
+
+
+def test_contextcapture_enu_block_is_local_not_a_bogus_crs(tmp_path):
+    """ContextCapture writes ENU blocks as ``ENU:lat,lon``, which is no CRS a reader accepts."""
+    p = tmp_path / "block.xml"
+    p.write_text(cc_block("ENU:39.97523,-83.00678"))
+    m = contextcapture.import_contextcapture(p)
+    assert m.cameras.crs is None
+    assert len(m.warnings) == 1 and "East-North-Up" in m.warnings[0]
+    assert np.allclose(m.cameras.images[0].center, [29.935, 4.364, 127.39])
+
+
+def test_contextcapture_geographic_block_is_refused_not_read_as_metres(tmp_path):
+    p = tmp_path / "block.xml"
+    p.write_text(cc_block("EPSG:4326+5773"))
+    with pytest.raises(FormatError, match="not projected") as e:
+        contextcapture.import_contextcapture(p)
+    assert str(e.value).startswith(f"{p}: ")
+    p.write_text(cc_block("EPSG:32617+5773"))  # projected + a vertical datum: kept as written
+    assert contextcapture.import_contextcapture(p).cameras.crs == "EPSG:32617+5773"

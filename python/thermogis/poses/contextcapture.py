@@ -15,6 +15,8 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+from pyproj import CRS
+from pyproj.exceptions import CRSError
 
 from ..atomic import atomic_path
 from ..camera import conventions as cv
@@ -40,6 +42,34 @@ def _name(path: str) -> str:
     return path.replace("\\", "/").rsplit("/", 1)[-1]
 
 
+def block_crs(definition: str) -> tuple[str | None, list[str]]:
+    """The CRS to write for a block SRS ``Definition``, and warnings.
+
+    Projected SRSs (``EPSG:32632``, WKT, ``EPSG:2056+5728``) are kept as written; a local
+    East-North-Up frame (``ENU:lat,lon``, which ContextCapture writes for ENU blocks) has no CRS
+    code: the cameras stay in it, local, with a warning. A geographic SRS (centres in degrees)
+    is refused: its coordinates are not metres.
+    """
+    from .chunkcrs import horizontal
+
+    d = definition.strip()
+    if not d:
+        return None, []
+    if d.upper().startswith("ENU:"):
+        return None, [f"the block is in a local East-North-Up frame ({d}): cameras written in "
+                      "it without a CRS — export the block in a projected SRS to georeference"]
+    try:
+        crs = CRS.from_user_input(d)
+    except CRSError:
+        raise FormatError(f"the block's SRS {d[:80]!r} cannot be read",
+                          fix="export the block in a projected SRS given as EPSG:code") from None
+    if not horizontal(crs).is_projected:
+        raise FormatError(f"the block's SRS {crs.name!r} is not projected (its coordinates are "
+                          "not metres)", fix="export the block in a projected SRS such as the "
+                          "survey's UTM zone, or in a local ENU frame")
+    return d, []
+
+
 def import_contextcapture(path: str | os.PathLike[str],
                           images: str | os.PathLike[str] | None = None) -> PoseModel:
     """Read a BlocksExchange XML file (first block) into our conventions."""
@@ -59,7 +89,10 @@ def import_contextcapture(path: str | os.PathLike[str],
         raise FormatError("no <Block>", path=p, fix="export a block with photos")
     srs = {s.findtext("Id", ""): s.findtext("Definition", "") for s in
            root.findall("SpatialReferenceSystems/SRS")}
-    crs = srs.get(block.findtext("SRSId", ""), None) or None
+    try:
+        crs, warnings = block_crs(srs.get(block.findtext("SRSId", ""), "") or "")
+    except FormatError as e:
+        raise FormatError(e.what, path=p, fix=e.fix) from None
     sensors: dict[str, Sensor] = {}
     entries: list[ImageEntry] = []
     index: dict[str, int] = {}
@@ -133,7 +166,8 @@ def import_contextcapture(path: str | os.PathLike[str],
     model = PoseModel(cams, points=np.array(pts, dtype=np.float64).reshape(-1, 3),
                      colors=np.clip(np.array(cols), 0, 255).astype(np.uint8).reshape(-1, 3),
                      observations=np.array(obs, dtype=np.int64).reshape(-1, 2),
-                     uv=np.array(uv, dtype=np.float64).reshape(-1, 2), skipped=skipped)
+                     uv=np.array(uv, dtype=np.float64).reshape(-1, 2), skipped=skipped,
+                     warnings=warnings)
     localize(model)
     return model
 
