@@ -37,7 +37,9 @@ def poses() -> None:
               help="Bundler image list (default list.txt beside bundle.out).")
 @click.option("--tracks", type=click.Path(path_type=Path),
               help="OpenSfM tracks.csv (default: beside reconstruction.json).")
-@click.option("--crs", help="Projected CRS for georeferenced Metashape chunks (default UTM).")
+@click.option("--crs", help="Metashape: projected CRS to write (default: the chunk's, if "
+              "projected, else UTM); needed, and taken as the chunk's CRS, when a file's "
+              "positions are geocentric but it names no CRS.")
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="cameras.json")
 @click.option("--points", type=click.Path(path_type=Path),
               help="Also write the suite's sparse points as LAS.")

@@ -19,7 +19,9 @@ def import_poses(path: PathLike, format: str, images: PathLike | None = None,  #
 
     ``list_file`` is Bundler's image list (default ``list.txt`` beside ``bundle.out``),
     ``tracks`` OpenSfM's tracks.csv, ``crs`` the projected CRS for georeferenced Metashape
-    chunks (default UTM); each is ignored by the other formats.
+    chunks (default: the chunk's if projected, else UTM; also taken as the chunk's CRS for a
+    file that names none); each is ignored by the other formats. Warnings for the user are in
+    the returned model's ``warnings``.
     """
     from . import bundler, colmap, contextcapture, metashape, opensfm
 

@@ -36,7 +36,9 @@ class Algorithm(ThermogisAlgorithm):
         "BlocksExchange XML, Metashape cameras XML, Bundler bundle.out, or OpenSfM "
         "reconstruction.json.<br><b>Format</b>: the suite that wrote it.<br>"
         "<b>Images folder</b>: where the images are (optional; paths are kept relative).<br>"
-        "<b>CRS</b>: projected CRS for georeferenced Metashape chunks (default: UTM).<br>"
+        "<b>CRS</b>: projected CRS for georeferenced Metashape chunks (default: the chunk's, "
+        "if projected, else UTM); needed when the file's positions are geocentric but it names "
+        "no CRS.<br>"
         + positions.HELP
     )
 
@@ -85,6 +87,7 @@ class Algorithm(ThermogisAlgorithm):
         model = guard.thermogis("poses.importers").import_poses(
             path, fmt, self.parameterAsFile(parameters, self.IMAGES, context) or None,
             crs=(crs.authid() or crs.toWkt()) if crs.isValid() else None)
+        self.warn(feedback, model.warnings)
         guard.thermogis("poses.model").relative_to_json(model.cameras, out)
         guard.thermogis("cameras").write_cameras(out, model.cameras)
         feedback.pushInfo(f"{out}: {len(model.cameras.images)} posed images, "
