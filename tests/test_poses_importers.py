@@ -663,3 +663,12 @@ def test_contextcapture_geographic_block_is_refused_not_read_as_metres(tmp_path)
     assert str(e.value).startswith(f"{p}: ")
     p.write_text(cc_block("EPSG:32617+5773"))  # projected + a vertical datum: kept as written
     assert contextcapture.import_contextcapture(p).cameras.crs == "EPSG:32617+5773"
+
+
+def test_metashape_chunk_transform_off_the_earth_is_refused(tmp_path):
+    """Composing two geocentric transforms put cameras 7.2e7 m out: such a file is refused."""
+    enu, o, cam_enu = lv95_survey()
+    p = tmp_path / "cams.xml"
+    p.write_text(chunk_xml(cam_enu, chunk=(enu, 12.0 * o, 1.0), reference=LV95_WKT))
+    with pytest.raises(FormatError, match="km from the Earth's surface"):
+        metashape.import_metashape(p)

@@ -227,7 +227,7 @@ def _import_chunk(chunk: ET.Element, img_dir: Path | None,
                               "Earth's surface, whether the component transform is taken alone "
                               "or after the chunk's",
                               fix="export the cameras again from the georeferenced chunk")
-        warnings.append(f"the chunk names {ref_crs.name!r} but is not georeferenced: cameras "
+        warnings.append(f"the chunk names {frame.crs.name!r} but is not georeferenced: cameras "
                         "written in its local frame, without a CRS")
         frame = None
     entries = []
