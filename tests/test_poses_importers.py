@@ -672,3 +672,20 @@ def test_metashape_chunk_transform_off_the_earth_is_refused(tmp_path):
     p.write_text(chunk_xml(cam_enu, chunk=(enu, 12.0 * o, 1.0), reference=LV95_WKT))
     with pytest.raises(FormatError, match="km from the Earth's surface"):
         metashape.import_metashape(p)
+
+
+def test_colmap_real_model_written_as_text_by_colmap_reads_the_same(tmp_path):
+    """COLMAP's own text writer (pycolmap) on the real model: text and binary readers agree."""
+    pycolmap = pytest.importorskip("pycolmap")
+    d = DATA / "colmap-berlin" / "sparse" / "0"
+    rec = pycolmap.Reconstruction(str(d))
+    (tmp_path / "txt").mkdir()
+    rec.write_text(str(tmp_path / "txt"))
+    a, b = colmap.import_colmap(d), colmap.import_colmap(tmp_path / "txt")
+    same_cameras(a.cameras, b.cameras)
+    def rows(m):  # each observation: its point, image and pixel (point order may differ)
+        r = np.column_stack([m.points[m.observations[:, 0]], m.observations[:, 1], m.uv])
+        return r[np.lexsort(r.T[::-1])]
+
+    assert len(a.observations) == len(b.observations) == 415
+    assert np.abs(rows(a) - rows(b)).max() < 1e-9

@@ -214,7 +214,7 @@ def _import_chunk(chunk: ET.Element, img_dir: Path | None,
     if frame is None and on_earth:
         if given is None:
             raise FormatError("the camera positions are geocentric (Earth-centred) but the file "
-                              "names no coordinate system (no chunk <reference>)",
+                              "names no coordinate system (no chunk <reference>, or a local one)",
                               fix="export the cameras with the chunk's coordinate system, or "
                                   "give --crs with the chunk's coordinate system")
         frame = ChunkFrame(given)
