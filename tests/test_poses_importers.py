@@ -373,6 +373,9 @@ LV95_LN02_GRID_WKT = (
     f'COMPD_CS["CH1903+ / LV95 + LN02 height",{LV95_WKT},VERT_CS["LN02 height",VERT_DATUM['
     '"Landesnivellement 1902",2005,EXTENSION["PROJ4_GRIDS","chgeo2004_htrans_LN02.gtx"],'
     'AUTHORITY["EPSG","5127"]],UNIT["metre",1,AUTHORITY["EPSG","9001"]],AUTHORITY["EPSG","5728"]]]')
+# the same without a grid: PROJ passes heights through as they are ("ballpark" vertical)
+LV95_LN02_WKT = LV95_LN02_GRID_WKT.replace(
+    'EXTENSION["PROJ4_GRIDS","chgeo2004_htrans_LN02.gtx"],', "")
 E0, N0, H0 = 2683500.0, 1247800.0, 480.0  # LV95 origin of the synthetic survey (Zurich)
 CAM_ENU = [(0.0, 0.0, 60.0), (50.0, 0.0, 60.0), (0.0, 70.0, 62.0), (40.0, 40.0, 61.0)]
 
@@ -689,3 +692,13 @@ def test_colmap_real_model_written_as_text_by_colmap_reads_the_same(tmp_path):
 
     assert len(a.observations) == len(b.observations) == 415
     assert np.abs(rows(a) - rows(b)).max() < 1e-9
+
+
+def test_metashape_compound_crs_without_geoid_model_warns_heights_are_ellipsoidal(tmp_path):
+    enu, o, cam_enu = lv95_survey()
+    p = tmp_path / "cams.xml"
+    p.write_text(chunk_xml(cam_enu, chunk=(enu, o, 1.0), reference=LV95_LN02_WKT))
+    m = metashape.import_metashape(p)
+    assert np.abs(centres(m) - expected_lv95()).max() < 0.005
+    assert m.cameras.crs == "EPSG:2056"  # not labelled LN02: the heights are not LN02
+    assert len(m.warnings) == 1 and "heights written are ellipsoidal" in m.warnings[0]

@@ -13,7 +13,7 @@ in CH1903+/LV95 (issue 12), whose cameras match only in the Bessel geocentric fr
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pyproj import CRS, Transformer
@@ -87,6 +87,7 @@ class ChunkFrame:
     """A chunk CRS with its geocentric frame; converts geocentric positions to a target CRS."""
 
     crs: CRS  # as the file (or --crs) gives it
+    notes: list[str] = field(default_factory=list)  # what :meth:`to` had to approximate
 
     @property
     def geocentric(self) -> CRS:
@@ -135,6 +136,11 @@ class ChunkFrame:
             step2 = Transformer.from_crs(geod.to_3d(), tgt if tgt.is_compound else tgt.to_3d(),
                                          always_xy=True)
             x, y, z = step2.transform(lon, lat, h, errcheck=True)
+            if "ballpark vertical" in step2.description:
+                note = (f"PROJ knows no geoid model for the heights of {target.name!r}: "
+                        f"heights written are ellipsoidal, in {horizontal(target).name!r}")
+                if note not in self.notes:
+                    self.notes.append(note)
         except ProjError as e:
             raise FormatError(
                 f"PROJ cannot transform to {target.name!r} ({_short(e)})",

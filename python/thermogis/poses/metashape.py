@@ -239,6 +239,7 @@ def _import_chunk(chunk: ET.Element, img_dir: Path | None,
     model = PoseModel(cams, skipped=skipped, warnings=warnings)
     if frame is not None and on_earth:
         model.cameras = _to_projected(cams, frame, given)
+        model.warnings.extend(frame.notes)
         localize(model)
     return model
 
@@ -256,6 +257,9 @@ def _to_projected(cams: CameraSet, frame: ChunkFrame, given: CRS | None) -> Came
     else:
         target = utm_crs(*frame.lonlat(ecef))
     proj = frame.to(target, ecef)
+    if frame.notes and target.is_compound:  # no geoid model: ellipsoidal heights, so say so
+        target = unbound(horizontal(target))
+        proj = frame.to(target, ecef)
     if len(ecef) >= 3:
         S, inl = robust_similarity(ecef, proj, threshold=np.inf)
     else:  # one or two cameras: a local tangent frame from three nearby probe points
