@@ -6,9 +6,10 @@ chunk CRS's own datum — not necessarily WGS 84: a CH1903+/LV95 chunk is geocen
 geocentric CRS is built from the datum of the chunk CRS's geodetic CRS (pyproj's
 ``GeocentricCRS(datum=…)``); going from it to the chunk CRS is then a pure conversion (same datum),
 and to any other CRS PROJ applies the datum transformation the chunk CRS defines (its TOWGS84 or
-the EPSG registry). Sources: Agisoft Metashape Python API reference (``Chunk.transform``: internal
-→ geocentric coordinates of the chunk's coordinate system); the datum: a real Metashape 1.7 project
-in CH1903+/LV95 (issue 12), whose cameras match only in the Bessel geocentric frame.
+the EPSG registry). Sources: Agisoft Metashape Python API reference (``Chunk.transform``, a
+``ChunkTransform``: chunk ↔ world coordinates, the world being geocentric for a georeferenced
+chunk); the datum: a real Metashape 1.7 project in CH1903+/LV95 (issue 12), whose cameras match
+only in the Bessel geocentric frame.
 """
 
 from __future__ import annotations
