@@ -80,6 +80,17 @@ class Fuser:
         translations: list[npt.NDArray[np.float64]],
     ) -> list[list[int]]:
         """Fuse a batch of images; observations per threshold and image (``[j][f]``)."""
+    def add_frames_observed(
+        self,
+        images: list[npt.NDArray[np.float32]],
+        sensors: list[npt.NDArray[np.float64]],
+        rotations: list[npt.NDArray[np.float64]],
+        translations: list[npt.NDArray[np.float64]],
+    ) -> tuple[list[list[int]], dict[str, npt.NDArray[np.generic]]]:
+        """``add_frames`` and the batch's single observations: ``point`` (uint32, input order),
+        ``image`` (uint32, position in the batch), ``value`` (°C), ``gap`` (m, the distance
+        ``max_distance`` is compared with, unthresholded), ``angle`` (degrees), ``range`` (m);
+        those counted for the widest threshold."""
     def result(self, index: int = 0) -> dict[str, npt.NDArray[np.generic]]:
         """count, mean, sd, min, max, angle, range per point for threshold ``index``."""
     def spacing(self) -> npt.NDArray[np.float32]:

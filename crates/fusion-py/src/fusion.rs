@@ -89,19 +89,32 @@ impl PyFuser {
         rotations: Vec<PyReadonlyArray2<'_, f64>>,
         translations: Vec<PyReadonlyArray1<'_, f64>>,
     ) -> PyResult<Vec<Vec<u64>>> {
-        let n = images.len();
-        if sensors.len() != n || rotations.len() != n || translations.len() != n {
-            return Err(PyValueError::new_err("images, sensors, rotations and translations differ in length"));
-        }
-        let mut frames = Vec::with_capacity(n);
-        for i in 0..n {
-            let cam = camera(&sensors[i], &rotations[i], &translations[i])?;
-            let shape = images[i].shape();
-            let image = ImageView { width: shape[1], height: shape[0], data: images[i].as_slice()? };
-            frames.push(Frame { camera: cam, image });
-        }
+        let frames = frames(&images, &sensors, &rotations, &translations)?;
         let inner = &mut self.inner;
         py.allow_threads(|| inner.add_frames(&frames)).map_err(to_py_err)
+    }
+
+    /// `add_frames`, and also the batch's single observations as arrays: point (input order),
+    /// image (position in the batch), value, gap (m), angle (degrees), range (m).
+    fn add_frames_observed<'py>(
+        &mut self,
+        py: Python<'py>,
+        images: Vec<PyReadonlyArray2<'py, f32>>,
+        sensors: Vec<PyReadonlyArray1<'py, f64>>,
+        rotations: Vec<PyReadonlyArray2<'py, f64>>,
+        translations: Vec<PyReadonlyArray1<'py, f64>>,
+    ) -> PyResult<(Vec<Vec<u64>>, Bound<'py, PyDict>)> {
+        let frames = frames(&images, &sensors, &rotations, &translations)?;
+        let inner = &mut self.inner;
+        let (counts, o) = py.allow_threads(|| inner.add_frames_observed(&frames)).map_err(to_py_err)?;
+        let d = PyDict::new(py);
+        d.set_item("point", o.point.into_pyarray(py))?;
+        d.set_item("image", o.image.into_pyarray(py))?;
+        d.set_item("value", o.value.into_pyarray(py))?;
+        d.set_item("gap", o.gap.into_pyarray(py))?;
+        d.set_item("angle", o.angle.into_pyarray(py))?;
+        d.set_item("range", o.range.into_pyarray(py))?;
+        Ok((counts, d))
     }
 
     /// Per-point results of threshold `index`: count, mean, sd, min, max, angle, range (NaN
@@ -137,6 +150,27 @@ impl PyFuser {
         let flat: Vec<f64> = self.inner.normals().into_iter().flatten().collect();
         flat.into_pyarray(py).reshape([n, 3])
     }
+}
+
+/// The frames of a batch (borrowing the images).
+fn frames<'a>(
+    images: &'a [PyReadonlyArray2<'_, f32>],
+    sensors: &[PyReadonlyArray1<'_, f64>],
+    rotations: &[PyReadonlyArray2<'_, f64>],
+    translations: &[PyReadonlyArray1<'_, f64>],
+) -> PyResult<Vec<Frame<'a>>> {
+    let n = images.len();
+    if sensors.len() != n || rotations.len() != n || translations.len() != n {
+        return Err(PyValueError::new_err("images, sensors, rotations and translations differ in length"));
+    }
+    let mut frames = Vec::with_capacity(n);
+    for i in 0..n {
+        let cam = camera(&sensors[i], &rotations[i], &translations[i])?;
+        let shape = images[i].shape();
+        let image = ImageView { width: shape[1], height: shape[0], data: images[i].as_slice()? };
+        frames.push(Frame { camera: cam, image });
+    }
+    Ok(frames)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -4,7 +4,9 @@
 //! 640×512 cameras on a ring 20 m out and 60 m up looking at its centre (the scene of
 //! `benchmarks/bench_fusion.py`, simplified). Prints the best of five runs of the whole kernel
 //! (point–image pairs per second) and of the splatting pass alone on one thread (ns per point);
-//! `KERNEL_ONLY=1` skips the latter (for profiling), `RAYON_NUM_THREADS` sets the threads.
+//! `KERNEL_ONLY=1` skips the latter (for profiling), `RAYON_NUM_THREADS` sets the threads,
+//! `KEEP_OBSERVATIONS=1` times the kernel returning every single observation
+//! (`Fuser::add_frames_observed`).
 
 use std::time::Instant;
 
@@ -61,15 +63,23 @@ fn main() {
     let pairs = (pts.len() * frames.len()) as f64;
     let mut best = f64::INFINITY;
     let mut observed = 0;
+    let keep = std::env::var("KEEP_OBSERVATIONS").is_ok();
     for _ in 0..5 {
         let t = Instant::now();
         observed = 0;
         for batch in frames.chunks(8) {
-            observed += fuser.add_frames(batch).unwrap()[0].iter().sum::<u64>();
+            observed += if keep {
+                let (counts, obs) = fuser.add_frames_observed(batch).unwrap();
+                assert_eq!(obs.len() as u64, counts[0].iter().sum::<u64>());
+                obs.len() as u64
+            } else {
+                fuser.add_frames(batch).unwrap()[0].iter().sum::<u64>()
+            };
         }
         best = best.min(t.elapsed().as_secs_f64());
     }
-    println!("kernel: best {best:.3} s → {:.3e} pairs/s ({observed} observations per run)", pairs / best);
+    let what = if keep { "kernel keeping the observations" } else { "kernel" };
+    println!("{what}: best {best:.3} s → {:.3e} pairs/s ({observed} observations per run)", pairs / best);
 
     if std::env::var("KERNEL_ONLY").is_ok() {
         return;

@@ -244,6 +244,71 @@ impl FusedArrays {
     }
 }
 
+/// Single observations (a point seen in an image), kept when asked for
+/// ([`crate::Fuser::add_frames_observed`]), as structure-of-arrays: one entry per observation.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Observations {
+    /// Point index, in the order the points were given.
+    pub point: Vec<u32>,
+    /// Image index within the batch (the position of its frame in the batch).
+    pub image: Vec<u32>,
+    /// Sampled temperature, °C.
+    pub value: Vec<f32>,
+    /// Distance between the point and the surface the pixel sees (m): the quantity
+    /// `max_distance` is compared with.
+    pub gap: Vec<f32>,
+    /// Incidence angle between the view ray and the normal, degrees.
+    pub angle: Vec<f32>,
+    /// Camera-to-point distance, m.
+    pub range: Vec<f32>,
+}
+
+impl Observations {
+    /// Number of observations.
+    pub fn len(&self) -> usize {
+        self.point.len()
+    }
+
+    /// True when there is none.
+    pub fn is_empty(&self) -> bool {
+        self.point.is_empty()
+    }
+
+    /// Add one observation.
+    #[inline]
+    pub fn push(&mut self, point: u32, image: u32, value: f32, gap: f32, angle: f32, range: f32) {
+        self.point.push(point);
+        self.image.push(image);
+        self.value.push(value);
+        self.gap.push(gap);
+        self.angle.push(angle);
+        self.range.push(range);
+    }
+
+    /// Add the observations of a run of points seen in image `image`: entry `k` of the slices
+    /// (point `points[k]`) is kept when `gap[k] ≤ limit` (NaN = no observation), the test
+    /// [`Columns::add_within`] makes, so the kept records are those the statistics counted.
+    #[allow(clippy::too_many_arguments)]
+    pub fn extend_within(&mut self, limit: f64, image: u32, points: &[u32], gap: &[f32], value: &[f32], angle: &[f32], range: &[f32]) {
+        let limit = crate::simd::f32_at_most(limit);
+        for (k, &g) in gap.iter().enumerate().take(points.len()) {
+            if g <= limit {
+                self.push(points[k], image, value[k], g, angle[k], range[k]);
+            }
+        }
+    }
+
+    /// Move the observations of `other` to the end of these.
+    pub fn append(&mut self, other: &mut Observations) {
+        self.point.append(&mut other.point);
+        self.image.append(&mut other.image);
+        self.value.append(&mut other.value);
+        self.gap.append(&mut other.gap);
+        self.angle.append(&mut other.angle);
+        self.range.append(&mut other.range);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -324,5 +389,23 @@ mod tests {
         let mut empty = Stats::default();
         empty.merge(&all);
         assert_eq!(empty, all);
+    }
+
+    #[test]
+    fn observations_keep_what_the_columns_count() {
+        let dist = [0.0f32, f32::NAN, 0.25, 0.300_001, 2.0];
+        let value = [1.0f32, 2.0, 3.0, 4.0, 5.0];
+        let (angle, range) = ([10.0f32; 5], [50.0f32; 5]);
+        let mut cols = Columns::new(5);
+        let added = cols.add_within(0.3, &dist, &value, &angle, &range);
+        let mut obs = Observations::default();
+        obs.extend_within(0.3, 7, &[40, 41, 42, 43, 44], &dist, &value, &angle, &range);
+        assert_eq!(obs.len() as u64, added);
+        assert_eq!((obs.point.as_slice(), obs.value.as_slice()), ([40, 42].as_slice(), [1.0, 3.0].as_slice()));
+        assert_eq!((obs.image.as_slice(), obs.gap.as_slice()), ([7, 7].as_slice(), [0.0, 0.25].as_slice()));
+        let mut more = obs.clone();
+        obs.append(&mut more);
+        assert_eq!(obs.len(), 4);
+        assert!(more.is_empty());
     }
 }

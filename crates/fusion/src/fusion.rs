@@ -19,13 +19,17 @@
 //! ([`crate::sampling`]) and the accumulation into the tile's column statistics
 //! ([`crate::accumulate::Columns`]), each a branch-free loop compiled for AVX-512 or AVX2 where
 //! the CPU has them; the next frame's pixels are prefetched while one frame is sampled.
+//!
+//! Optionally ([`Fuser::add_frames_observed`]) a batch also returns its single observations
+//! (point, image, value, distance to the visible surface, incidence angle, range) as
+//! [`Observations`], for corrections and studies; the plain [`Fuser::add_frames`] keeps none.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
-use crate::accumulate::{Columns, FusedArrays, Stats};
+use crate::accumulate::{Columns, FusedArrays, Observations, Stats};
 use crate::camera::Camera;
 use crate::depthmap::{DepthMap, SplatPoints};
 use crate::error::{FusionError, Result};
@@ -246,6 +250,20 @@ impl Fuser {
     /// Fuse a batch of frames; returns the number of observations each frame gave, per
     /// threshold: `counts[j][f]` for threshold `j` and frame `f`.
     pub fn add_frames(&mut self, frames: &[Frame]) -> Result<Vec<Vec<u64>>> {
+        self.add_frames_kept(frames, false).map(|(counts, _)| counts)
+    }
+
+    /// [`Fuser::add_frames`], and also return the batch's single observations: every one that
+    /// counted for the widest threshold (and passed the incidence and range limits), with its
+    /// unthresholded distance to the visible surface so that a tighter threshold is a mask.
+    /// Image indices are positions in `frames`; point indices are in input order. Memory:
+    /// 24 bytes per observation of the batch. The order is deterministic (z-buffer: tile by
+    /// tile, frame by frame; ray: frame by frame, pixel row by row).
+    pub fn add_frames_observed(&mut self, frames: &[Frame]) -> Result<(Vec<Vec<u64>>, Observations)> {
+        self.add_frames_kept(frames, true)
+    }
+
+    fn add_frames_kept(&mut self, frames: &[Frame], keep: bool) -> Result<(Vec<Vec<u64>>, Observations)> {
         for f in frames {
             let (w, h) = (f.camera.intr.width as usize, f.camera.intr.height as usize);
             if f.image.width != w || f.image.height != h || f.image.data.len() != w * h {
@@ -255,13 +273,15 @@ impl Fuser {
                 )));
             }
         }
-        let flat = match self.opts.method {
-            Method::ZBuffer => self.add_zbuffer(frames),
-            Method::Ray => self.add_ray(frames),
+        let (flat, kept) = match self.opts.method {
+            // one copy of the kernel without the records, one with them
+            Method::ZBuffer if keep => self.add_zbuffer::<true>(frames),
+            Method::ZBuffer => self.add_zbuffer::<false>(frames),
+            Method::Ray => self.add_ray(frames, keep),
         };
         // flat is frame-major: flat[f · k + j]
         let k = self.limits.len();
-        Ok((0..k).map(|j| (0..frames.len()).map(|f| flat[f * k + j]).collect()).collect())
+        Ok(((0..k).map(|j| (0..frames.len()).map(|f| flat[f * k + j]).collect()).collect(), kept))
     }
 
     /// The largest limit: observations beyond it count for no threshold.
@@ -303,7 +323,7 @@ impl Fuser {
         Some((angle as f32, range as f32))
     }
 
-    fn add_zbuffer(&mut self, frames: &[Frame]) -> Vec<u64> {
+    fn add_zbuffer<const KEEP: bool>(&mut self, frames: &[Frame]) -> (Vec<u64>, Observations) {
         let vis = self.visibility(frames);
         let depth = self.depth_maps(frames, &vis);
         let nl = self.limits.len();
@@ -314,11 +334,14 @@ impl Fuser {
             self.opts.max_incidence.unwrap_or(f64::INFINITY),
             self.opts.max_range.unwrap_or(f64::INFINITY),
         );
-        stats.par_iter_mut().zip(self.tiles.par_iter()).enumerate().for_each(|(ti, (st, tile))| {
+        let widest = self.widest();
+        let tile_pass = |(ti, (st, tile)): (usize, (&mut Vec<Columns>, &Tile))| -> Observations {
             let seen: Vec<usize> = (0..frames.len()).filter(|&fi| vis[fi][ti]).collect();
             // Project (and prefetch the pixels of) the next frame while sampling this one.
             let (mut cur, mut next) = (Projected::default(), Projected::default());
             let mut obs = Observed::default();
+            let mut records = Observations::default();
+            let order = &self.order[tile.start..tile.end];
             if let Some(&first) = seen.first() {
                 self.prepare(tile, &frames[first], &depth[first], &mut cur);
             }
@@ -331,11 +354,24 @@ impl Fuser {
                     let added = cols.add_within(limit, &obs.dist, &obs.value, &cur.angle, &cur.range);
                     counts[fi * nl + j].fetch_add(added, Ordering::Relaxed);
                 }
+                if KEEP {
+                    records.extend_within(widest, fi as u32, order, &obs.dist, &obs.value, &cur.angle, &cur.range);
+                }
                 std::mem::swap(&mut cur, &mut next);
             }
-        });
+            records
+        };
+        let tiles = stats.par_iter_mut().zip(self.tiles.par_iter()).enumerate();
+        let kept: Vec<Observations> = if KEEP {
+            tiles.map(tile_pass).collect()
+        } else {
+            tiles.for_each(|t| {
+                tile_pass(t);
+            });
+            Vec::new()
+        };
         self.stats = stats;
-        counts.into_iter().map(AtomicU64::into_inner).collect()
+        (counts.into_iter().map(AtomicU64::into_inner).collect(), concat(kept))
     }
 
     /// Project a tile into frame `f` and prefetch the depth and image pixels it falls on.
@@ -347,7 +383,7 @@ impl Fuser {
         }
     }
 
-    fn add_ray(&mut self, frames: &[Frame]) -> Vec<u64> {
+    fn add_ray(&mut self, frames: &[Frame], keep: bool) -> (Vec<u64>, Observations) {
         let depth = if self.mesh.is_none() {
             let vis = self.visibility(frames);
             Some(self.depth_maps(frames, &vis))
@@ -361,9 +397,14 @@ impl Fuser {
             .collect();
         let nl = self.limits.len();
         let mut counts = vec![0u64; frames.len() * nl];
+        let mut kept = Observations::default();
         for (fi, frame_obs) in obs.iter().enumerate() {
             let n = &mut counts[fi * nl..(fi + 1) * nl];
             for o in frame_obs {
+                if keep {
+                    let p = self.order[o.point as usize];
+                    kept.push(p, fi as u32, o.value, o.dist as f32, o.angle, o.range);
+                }
                 let (t, k) = (o.point as usize / TILE, o.point as usize % TILE);
                 for ((cols, &limit), c) in self.stats[t].iter_mut().zip(&self.limits).zip(n.iter_mut()) {
                     if o.dist <= limit {
@@ -373,7 +414,7 @@ impl Fuser {
                 }
             }
         }
-        counts
+        (counts, kept)
     }
 
     fn ray_frame(&self, f: &Frame, depth: Option<&DepthMap>) -> Vec<Obs> {
@@ -437,6 +478,25 @@ impl Fuser {
         }
         FusedArrays::from_stats(stats.iter())
     }
+}
+
+/// The observations of several runs, one after the other.
+fn concat(parts: Vec<Observations>) -> Observations {
+    let mut out = Observations::default();
+    let n: usize = parts.iter().map(Observations::len).sum();
+    if n == 0 {
+        return out;
+    }
+    for v in [&mut out.point, &mut out.image] {
+        v.reserve_exact(n);
+    }
+    for v in [&mut out.value, &mut out.gap, &mut out.angle, &mut out.range] {
+        v.reserve_exact(n);
+    }
+    for mut p in parts {
+        out.append(&mut p);
+    }
+    out
 }
 
 #[cfg(test)]
@@ -560,6 +620,57 @@ mod tests {
             // Tighter limits keep fewer observations, and the sweep does cut some.
             assert!(totals[3] <= totals[0] && totals[0] <= totals[1] && totals[1] <= totals[4]);
             assert!(totals[4] <= totals[2] && totals[3] < totals[2], "{method:?} {totals:?}");
+        }
+    }
+
+    #[test]
+    fn kept_observations_are_the_ones_the_statistics_count() {
+        // Per method: the records of a sweep fuser, masked by their gap, give each threshold's
+        // counts, means, min and max; they carry input-order point and in-batch image indices.
+        let (mut pts, cams, images) = step_scene();
+        pts.reverse(); // input order ≠ Morton order
+        let frames: Vec<Frame> = cams
+            .iter()
+            .zip(&images)
+            .map(|(c, d)| Frame { camera: *c, image: ImageView { width: 64, height: 48, data: d } })
+            .collect();
+        for method in [Method::ZBuffer, Method::Ray] {
+            let opts = FusionOptions { method, max_incidence: Some(70.0), ..Default::default() };
+            let thresholds = [Some(0.05), None];
+            let mut fu = Fuser::with_thresholds(&pts, None, None, opts, &thresholds).unwrap();
+            let (c1, mut obs) = fu.add_frames_observed(&frames[..2]).unwrap();
+            let (c2, mut more) = fu.add_frames_observed(&frames[2..]).unwrap();
+            assert!(more.image.iter().all(|&i| i == 0), "{method:?}: in-batch image index");
+            more.image.iter_mut().for_each(|i| *i += 2);
+            obs.append(&mut more);
+            assert!(obs.angle.iter().all(|&a| (0.0..=70.0).contains(&a)));
+            for (j, t) in thresholds.iter().enumerate() {
+                let lim = t.unwrap_or(f64::INFINITY);
+                let mut per_image = [0u64; 3];
+                let mut stats = vec![Stats::default(); pts.len()];
+                for k in 0..obs.len() {
+                    if f64::from(obs.gap[k]) <= lim {
+                        per_image[obs.image[k] as usize] += 1;
+                        stats[obs.point[k] as usize].push(obs.value[k], obs.angle[k], obs.range[k]);
+                    }
+                }
+                assert_eq!(per_image.to_vec(), [&c1[j][..], &c2[j][..]].concat(), "{method:?} {t:?}");
+                let r = fu.result_at(j);
+                let mine = FusedArrays::from_stats(stats.iter());
+                assert_eq!(mine.count, r.count, "{method:?} {t:?}");
+                for i in (0..pts.len()).filter(|&i| r.count[i] > 0) {
+                    assert!((mine.mean[i] - r.mean[i]).abs() < 1e-4, "{method:?} {t:?} {i}");
+                    assert_eq!((mine.min[i], mine.max[i]), (r.min[i], r.max[i]));
+                    assert!((mine.range[i] - r.range[i]).abs() < 1e-3);
+                }
+            }
+            // The tighter threshold is a real cut, and each record's range is its point's.
+            assert!(obs.gap.iter().any(|&g| g > 0.05), "{method:?}");
+            for k in (0..obs.len()).step_by(53) {
+                let c = cams[obs.image[k] as usize].center();
+                let d = (c - Point3::from(pts[obs.point[k] as usize])).norm();
+                assert!((f64::from(obs.range[k]) - d).abs() < 1e-4, "{method:?}");
+            }
         }
     }
 

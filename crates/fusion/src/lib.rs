@@ -20,7 +20,7 @@ pub mod simd;
 pub mod surfel;
 pub mod tiles;
 
-pub use accumulate::{FusedArrays, Stats};
+pub use accumulate::{FusedArrays, Observations, Stats};
 pub use camera::{Camera, Intrinsics, Projection};
 pub use error::{FusionError, Result};
 pub use fusion::{Frame, Fuser, FusionOptions, Method};
