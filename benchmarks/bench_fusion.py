@@ -26,9 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
+# The analytic scene and the NumPy oracle are test support, outside the installed package.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
 
 def build(out: Path, n_points: int, n_images: int) -> None:
-    from thermogis.scene import GROUND_HALF, make_box_scene
+    from support.scene import GROUND_HALF, make_box_scene
 
     area = (2 * GROUND_HALF) ** 2 + 2 * 8 * 6 + 2 * 6 * 6 + 8 * 6
     spacing = float(np.sqrt(area / n_points))
@@ -83,8 +86,8 @@ def time_rust(out: Path, method: str, passes: int) -> dict:
 
 def time_reference(out: Path, method: str, n_images: int) -> dict:
     import thermogis
+    from support.reference import fuse_reference
     from thermogis.cameras import CameraSet
-    from thermogis.reference import fuse_reference
 
     cloud = thermogis.read_cloud(out / "cloud.laz")
     cams = thermogis.read_cameras(out / "cameras.json")

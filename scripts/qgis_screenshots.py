@@ -115,7 +115,8 @@ def main() -> None:
         cloud, cameras = survey["CLOUD"], survey["CAMERAS"]
     except Exception as e:  # noqa: BLE001 - simulator not installed: the analytic scene
         print(f"demo survey unavailable ({e}); using the box scene")
-        from thermogis.scene import make_box_scene
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+        from support.scene import make_box_scene
 
         make_box_scene(work / "survey", spacing=0.15, n_cameras=16)
         cloud, cameras = str(work / "survey" / "cloud.laz"), str(work / "survey" / "cameras.json")

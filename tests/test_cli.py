@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from support.scene import make_box_scene
 from thermogis.cli import main
-from thermogis.scene import make_box_scene
 
 
 @pytest.fixture(scope="module")

@@ -7,11 +7,8 @@ import pytest
 import tifffile
 
 import thermogis
-from thermogis.cameras import CameraSet, ImageEntry
-from thermogis.cloud import Cloud
-from thermogis.errors import Cancelled, InputError
-from thermogis.reference import fuse_reference
-from thermogis.scene import (
+from support.reference import fuse_reference
+from support.scene import (
     BOX_HI,
     BOX_LO,
     GROUND,
@@ -22,6 +19,9 @@ from thermogis.scene import (
     make_box_scene,
     render,
 )
+from thermogis.cameras import CameraSet, ImageEntry
+from thermogis.cloud import Cloud
+from thermogis.errors import Cancelled, InputError
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import thermogis
+from support.scene import box_mesh, make_box_scene, thermal_sensor
 from thermogis.errors import InputError
 from thermogis.fusion import fuse, fuse_sweep
-from thermogis.scene import box_mesh, make_box_scene, thermal_sensor
 
 ARRAYS = ("mean", "sd", "count", "min", "max", "angle", "range")
 

@@ -15,7 +15,7 @@ from qgis.core import (  # noqa: E402
 
 import thermogis  # noqa: E402
 from conftest import run_alg  # noqa: E402
-from thermogis.scene import make_box_scene  # noqa: E402
+from support.scene import make_box_scene  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .cameras import CameraSet, Sensor
-from .fusion import DEFAULT_SPLAT_SCALE, _load, _selected_images
+from thermogis.cameras import CameraSet, Sensor
+from thermogis.fusion import DEFAULT_SPLAT_SCALE, _load, _selected_images
 
 MAX_HALF = 6.5
 SURFEL_REACH = 4.0

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .cameras import CameraSet, ImageEntry, Sensor, write_cameras
-from .cloud import Cloud, write_cloud
+from thermogis.cameras import CameraSet, ImageEntry, Sensor, write_cameras
+from thermogis.cloud import Cloud, write_cloud
 
 CRS = "EPSG:25832"
 OFFSET = np.array([456000.0, 5428000.0, 110.0])
