@@ -120,9 +120,9 @@ def synthetic_observations(seed=0, n_points=400, n_images=12, offset_sigma=0.5, 
     p, i = np.concatenate(pts), np.concatenate(ims)
     v = g[i] * true_t[p] + off[i] + rng.normal(0, 0.01, len(p))
     n = len(p)
-    obs = Observations(point=p, image=i.astype(np.int32), value=v,
-                       behind=rng.uniform(0, 0.6, n).astype(np.float32),
-                       cos_incidence=rng.uniform(0.2, 1, n).astype(np.float32),
+    obs = Observations(point=p, image=i.astype(np.uint32), value=v,
+                       gap=rng.uniform(0, 0.6, n).astype(np.float32),
+                       angle=np.degrees(np.arccos(rng.uniform(0.2, 1, n))).astype(np.float32),
                        range=rng.uniform(30, 80, n).astype(np.float32), n_points=n_points,
                        image_ids=[str(k) for k in range(n_images)], image_times=[None] * n_images)
     return obs, true_t, off
@@ -130,31 +130,23 @@ def synthetic_observations(seed=0, n_points=400, n_images=12, offset_sigma=0.5, 
 
 def test_drift_offsets_recover_the_per_image_offsets():
     obs, true_t, off = synthetic_observations()
-    est, gain = drift_offsets(obs, None)
-    assert np.allclose(gain, 1.0)
-    assert np.abs(est - off).max() < 0.01
+    est = drift_offsets(obs, None)
+    # gauges differ (the simulation's mean offset is 0, the estimate's median): compare shapes
+    assert np.abs((est - est.mean()) - off).max() < 0.01
     plain = fuse_observations(obs, None)
-    fixed = fuse_observations(obs, None, values=obs.value - est[obs.image])
+    # in the simulation's gauge (mean offset 0)
+    fixed = fuse_observations(obs, None, values=obs.value - (est - est.mean())[obs.image])
     err_plain = np.abs(plain.mean - true_t).mean()
     err_fixed = np.abs(fixed.mean - true_t).mean()
     assert err_fixed < 0.01 < err_plain
     assert fixed.sav < plain.sav / 5
 
 
-def test_drift_gain_is_recovered():
-    gain = np.linspace(0.95, 1.05, 12)
-    gain /= gain.mean()
-    obs, true_t, off = synthetic_observations(seed=1, gain=gain)
-    est_off, est_gain = drift_offsets(obs, None, gain=True, iterations=200, tol=1e-12)
-    # the gauge (mean gain 1, mean offset 0) is the simulation's, so values match directly
-    assert np.abs(est_gain - gain).max() < 0.005
-
-
 def test_weighted_and_robust_means():
     # one point, three observations 0, 1, 10 with weights 1, 1, 0
-    obs = Observations(point=np.zeros(3, np.int64), image=np.arange(3, dtype=np.int32),
-                       value=np.array([0.0, 1.0, 10.0]), behind=np.array([0, 0.2, 0.4], np.float32),
-                       cos_incidence=np.ones(3, np.float32), range=np.ones(3, np.float32),
+    obs = Observations(point=np.zeros(3, np.uint32), image=np.arange(3, dtype=np.uint32),
+                       value=np.array([0.0, 1.0, 10.0]), gap=np.array([0, 0.2, 0.4], np.float32),
+                       angle=np.zeros(3, np.float32), range=np.ones(3, np.float32),
                        n_points=1, image_ids=["a", "b", "c"], image_times=[None] * 3)
     assert fuse_observations(obs, None).mean[0] == pytest.approx(11 / 3)
     assert fuse_observations(obs, None, robust=True).mean[0] == pytest.approx(1.0)
@@ -177,5 +169,7 @@ def test_corrected_fusion_removes_drift_and_rejects_an_outlier():
     assert abs(plain.mean[0] - true_t[0]) > 3.0
     assert abs(best.mean[0] - true_t[0]) < 0.3
     others = np.arange(len(true_t)) != 0
-    assert np.abs(best.mean[others] - true_t[others]).mean() < \
+    # up to the gauge (the median image's offset is 0, the simulation's mean offset is)
+    dev = best.mean[others] - true_t[others]
+    assert np.abs(dev - np.median(dev)).mean() < \
         0.5 * np.abs(plain.mean[others] - true_t[others]).mean()

@@ -8,9 +8,9 @@ import pytest
 from click.testing import CliRunner
 
 import thermogis
+from support.scene import make_box_scene, thermal_sensor
 from thermogis.cli import main
 from thermogis.evaluate import THRESHOLDS, observe, sweep
-from thermogis.scene import make_box_scene, thermal_sensor
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +22,7 @@ def scene(tmp_path_factory):
     # other oriented splats there).
     from scipy.spatial import cKDTree
 
-    from thermogis.reference import spacing_normals
+    from support.reference import spacing_normals
 
     _, normals = spacing_normals(scene.local, cKDTree(scene.local))
     scene.cloud.normals = normals
@@ -39,8 +39,8 @@ def swept(scene):
 def test_sweep_equals_separate_fusions(scene, swept, threshold):
     _, results = swept
     a = results[threshold]
-    # observe() keeps every incidence: compare with the core's unfiltered fusion
-    r = thermogis.fuse(scene.cloud, scene.cameras, max_distance=threshold, max_incidence=None)
+    # observe() and fuse() share the core and its defaults (incidence limit 70°)
+    r = thermogis.fuse(scene.cloud, scene.cameras, max_distance=threshold)
     same = r.count == a.count
     assert same.mean() > 0.999
     both = same & (r.count > 0)
@@ -87,7 +87,7 @@ def test_core_fuse_sweep_equals_the_observation_sweep(scene, swept):
     from thermogis.fusion import fuse_sweep
 
     _, results = swept
-    core = fuse_sweep(scene.cloud, scene.cameras, THRESHOLDS, max_incidence=None)
+    core = fuse_sweep(scene.cloud, scene.cameras, THRESHOLDS)
     assert list(core) == list(THRESHOLDS)
     for t in THRESHOLDS:
         a, r = results[t], core[t]

@@ -1,14 +1,16 @@
-"""``fuse`` and ``fuse_sweep``: project thermal images onto a point cloud (DESIGN.md §3 "Fusion").
+"""``fuse``, ``fuse_sweep`` and ``observe``: thermal images onto a point cloud (DESIGN.md §3).
 
 The work happens in the Rust core (``thermogis._fusion.Fuser``); this module checks inputs,
 streams images in batches (memory O(points + batch)), reports progress and packs the result.
+``observe`` / ``iter_observations`` also return the core's single observations (point, image,
+value, gap, incidence angle, range) for corrections (:mod:`thermogis.corrections`) and studies.
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -20,6 +22,7 @@ from .cameras import CameraSet
 from .cloud import Cloud
 from .errors import InputError
 from .images import read_temperature
+from .observations import Observations
 from .progress import ProgressCallback, report
 
 Method = Literal["zbuffer", "ray"]
@@ -55,6 +58,7 @@ class FusionResult:
     method: str
     max_distance: float | None
     observations_per_image: dict[str, int] = field(default_factory=dict)
+    corrections: tuple[str, ...] = ()
 
     @property
     def n_observed(self) -> int:
@@ -81,6 +85,7 @@ class FusionResult:
             "emd": _num(self.emd),
             "mean_temperature": _num(float(np.nanmean(self.mean))) if seen.any() else None,
             "images": len(self.observations_per_image),
+            "corrections": list(self.corrections),
         }
 
 
@@ -111,6 +116,7 @@ def fuse(
     splat_scale: float = DEFAULT_SPLAT_SCALE,
     max_incidence: float | None = DEFAULT_MAX_INCIDENCE,
     max_range: float | None = None,
+    corrections: Sequence[str] | str = (),
 ) -> FusionResult:
     """Fuse the thermal images of ``cameras`` onto ``cloud``.
 
@@ -133,10 +139,22 @@ def fuse(
     max_incidence, max_range
         Drop observations seen more obliquely than this many degrees from the normal (default
         70°; ``None`` keeps all, as the seed did) or from farther than this many metres.
+    corrections
+        Any of ``"drift"`` (remove a robust per-image offset), ``"cos-weight"`` (weight each
+        observation by the cosine of its incidence angle) and ``"median"`` (the point's value is
+        the (weighted) median of its observations); see :mod:`thermogis.corrections`. With
+        corrections the observations of all images are kept until the end (24 bytes each).
     """
-    return _fuse(cloud, cameras, method, [_check_distance(max_distance)], progress, mesh=mesh,
-                 sensors=sensors, batch_size=batch_size, splat_scale=splat_scale,
-                 max_incidence=max_incidence, max_range=max_range)[0]
+    from . import corrections as corr
+
+    names = corr.check(corrections)
+    distance = _check_distance(max_distance)
+    opts = dict(mesh=mesh, sensors=sensors, batch_size=batch_size, splat_scale=splat_scale,
+                max_incidence=max_incidence, max_range=max_range)
+    if not names:
+        return _fuse(cloud, cameras, method, [distance], progress, **opts)[0]  # type: ignore[arg-type]
+    obs = observe(cloud, cameras, method, distance, progress, **opts)  # type: ignore[arg-type]
+    return corr.apply(obs, names, distance)
 
 
 SWEEP_THRESHOLDS: tuple[float | None, ...] = (0.1, 0.2, 0.3, 0.4, 0.5, None)
@@ -199,6 +217,96 @@ def _fuse(
     max_range: float | None,
 ) -> list[FusionResult]:
     """One pass of the core over all images, statistics kept for each of ``thresholds``."""
+    fuser, images = _prepare(cloud, cameras, method, thresholds, mesh=mesh, sensors=sensors,
+                             splat_scale=splat_scale, max_incidence=max_incidence,
+                             max_range=max_range, progress=progress)
+    per_image: list[dict[str, int]] = [{} for _ in thresholds]
+    for batch, counts, _ in _stream(fuser, cameras, images, batch_size, progress, keep=False):
+        for j, per_threshold in enumerate(counts):
+            for im, c in zip(batch, per_threshold, strict=True):
+                per_image[j][im.id] = int(c)
+    results = []
+    for j, max_distance in enumerate(thresholds):
+        r = fuser.result(j)
+        count = r["count"]
+        results.append(FusionResult(
+            mean=r["mean"], sd=r["sd"], count=count, min=r["min"], max=r["max"],
+            angle=r["angle"], range=r["range"],
+            sav=metrics.sav(r["sd"], count), emd=metrics.emd(r["sd"], count),
+            method=method, max_distance=max_distance, observations_per_image=per_image[j],
+        ))
+    report(progress, 1.0, "done")
+    return results
+
+
+def iter_observations(
+    cloud: Cloud,
+    cameras: CameraSet,
+    method: Method = "zbuffer",
+    max_distance: float | None = None,
+    progress: ProgressCallback | None = None,
+    *,
+    mesh: tuple[np.ndarray, np.ndarray] | None = None,
+    sensors: list[str] | None = None,
+    batch_size: int = DEFAULT_BATCH,
+    splat_scale: float = DEFAULT_SPLAT_SCALE,
+    max_incidence: float | None = DEFAULT_MAX_INCIDENCE,
+    max_range: float | None = None,
+) -> Iterator[Observations]:
+    """The core's single observations, one :class:`Observations` per batch of images.
+
+    The parameters are those of :func:`fuse`; the records are the observations ``fuse`` with
+    them counts (``max_distance`` defaults to ``None`` here: every observation, each with its
+    gap, so that any threshold is a mask). Image indices are global: positions in
+    ``image_ids``, the fused images in cameras.json order. Memory: O(points + one batch's
+    observations).
+    """
+    distance = _check_distance(max_distance)
+    fuser, images = _prepare(cloud, cameras, method, [distance], mesh=mesh, sensors=sensors,
+                             splat_scale=splat_scale, max_incidence=max_incidence,
+                             max_range=max_range, progress=progress)
+    ids, times = [im.id for im in images], [im.time for im in images]
+    start = 0
+    for batch, _, rec in _stream(fuser, cameras, images, batch_size, progress, keep=True):
+        assert rec is not None
+        image = rec["image"] + np.uint32(start)
+        start += len(batch)
+        yield Observations(point=rec["point"], image=image, value=rec["value"], gap=rec["gap"],
+                           angle=rec["angle"], range=rec["range"], n_points=len(fuser),
+                           image_ids=ids, image_times=times, method=method)
+    report(progress, 1.0, "done")
+
+
+def observe(
+    cloud: Cloud,
+    cameras: CameraSet,
+    method: Method = "zbuffer",
+    max_distance: float | None = None,
+    progress: ProgressCallback | None = None,
+    **kwargs: Any,
+) -> Observations:
+    """All the observations of :func:`iter_observations` in one set (24 bytes each)."""
+    parts = list(iter_observations(cloud, cameras, method, max_distance, progress, **kwargs))
+    if not parts:  # pragma: no cover - _prepare refuses a fusion without images
+        raise InputError("no images to fuse", fix="add posed thermal images to cameras.json")
+    return Observations.concatenate(parts, parts[0].n_points, parts[0].image_ids,
+                                    parts[0].image_times, method)
+
+
+def _prepare(
+    cloud: Cloud,
+    cameras: CameraSet,
+    method: Method,
+    thresholds: list[float | None],
+    *,
+    mesh: tuple[np.ndarray, np.ndarray] | None,
+    sensors: list[str] | None,
+    splat_scale: float,
+    max_incidence: float | None,
+    max_range: float | None,
+    progress: ProgressCallback | None,
+) -> tuple[Any, list]:
+    """Check the inputs; the core's fuser over the cloud, and the images to fuse."""
     from . import _fusion
 
     if method not in ("zbuffer", "ray"):
@@ -226,36 +334,34 @@ def _fuse(
                               thresholds=thresholds)
     except ValueError as e:
         raise InputError(str(e), path=cloud.path) from None
-    per_image: list[dict[str, int]] = [{} for _ in thresholds]
+    return fuser, images
+
+
+def _stream(fuser: Any, cameras: CameraSet, images: list, batch_size: int,
+            progress: ProgressCallback | None, keep: bool
+            ) -> Iterator[tuple[list, list[list[int]], dict[str, np.ndarray] | None]]:
+    """Feed the images to ``fuser`` in batches: per batch its images, the core's counts
+    (``[threshold][image]``) and, with ``keep``, the batch's observation records."""
     batch_size = max(1, int(batch_size))
     for start in range(0, len(images), batch_size):
         batch = images[start:start + batch_size]
         arrays = [_load(cameras, im) for im in batch]
-        sens = [sensor_array(cameras.sensor_of(im)) for im in batch]
-        counts = fuser.add_frames(arrays, sens, [np.ascontiguousarray(im.R) for im in batch],
-                                  [np.ascontiguousarray(im.t) for im in batch])
-        for j, per_threshold in enumerate(counts):
-            for im, c in zip(batch, per_threshold, strict=True):
-                per_image[j][im.id] = int(c)
+        args = (arrays, [sensor_array(cameras.sensor_of(im)) for im in batch],
+                [np.ascontiguousarray(im.R) for im in batch],
+                [np.ascontiguousarray(im.t) for im in batch])
+        rec = None
+        if keep:
+            counts, rec = fuser.add_frames_observed(*args)
+        else:
+            counts = fuser.add_frames(*args)
         # A camera that sees nothing even with the widest threshold has a bad pose.
         for k, im in enumerate(batch):
             if max(c[k] for c in counts) == 0:
                 warnings.warn(f"{cameras.image_path(im)}: this camera sees no point of the cloud "
-                              "(check its pose)", stacklevel=3)
+                              "(check its pose)", stacklevel=4)
         done = start + len(batch)
         report(progress, 0.05 + 0.9 * done / len(images), f"fused {done}/{len(images)} images")
-    results = []
-    for j, max_distance in enumerate(thresholds):
-        r = fuser.result(j)
-        count = r["count"]
-        results.append(FusionResult(
-            mean=r["mean"], sd=r["sd"], count=count, min=r["min"], max=r["max"],
-            angle=r["angle"], range=r["range"],
-            sav=metrics.sav(r["sd"], count), emd=metrics.emd(r["sd"], count),
-            method=method, max_distance=max_distance, observations_per_image=per_image[j],
-        ))
-    report(progress, 1.0, "done")
-    return results
+        yield batch, counts, rec
 
 
 def _selected_images(cameras: CameraSet, sensors: list[str] | None) -> list:

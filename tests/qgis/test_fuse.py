@@ -77,6 +77,25 @@ def test_fuse_ray_method_without_threshold(scene, tmp_path, project):
     assert (np.asarray(fused.thermal_count) > 0).sum() == results["OBSERVED"] > 0
 
 
+def test_fuse_corrections_parameter_reaches_the_api(scene, tmp_path):
+    folder, _ = scene
+    results, _ = run_alg("thermogis:fuse", {
+        "CLOUD": str(folder / "cloud.laz"), "CAMERAS": str(folder / "cameras.json"),
+        "CORRECTIONS": [0, 2], "LOAD": False, "OUTPUT": str(tmp_path / "corrected.laz")})
+    fused = laspy.read(tmp_path / "corrected.laz")
+    direct = thermogis.fuse(thermogis.read_cloud(folder / "cloud.laz"),
+                            thermogis.read_cameras(folder / "cameras.json"),
+                            corrections=("drift", "median"))
+    plain = thermogis.fuse(thermogis.read_cloud(folder / "cloud.laz"),
+                           thermogis.read_cameras(folder / "cameras.json"))
+    seen = direct.count > 0
+    np.testing.assert_allclose(np.asarray(fused.thermal_mean)[seen], direct.mean[seen],
+                               rtol=0, atol=1e-6)
+    # the median differs from the plain mean somewhere: the parameter did reach the API
+    assert np.abs(direct.mean[seen] - plain.mean[seen]).max() > 1e-3
+    assert results["SAV"] == pytest.approx(direct.sav)
+
+
 def test_crs_parameter_reaches_the_api(scene, tmp_path):
     folder, _ = scene
     # Overriding the cloud's CRS with one the cameras do not use: the API's one-line message.

@@ -54,19 +54,25 @@ def parse_angle(value: str) -> float | None:
                    "or 'none'.")
 @click.option("--max-range", type=click.FloatRange(min=0, min_open=True), default=None,
               help="Drop observations from cameras farther than this (m).")
+@click.option("--correct", "correct", default="", metavar="LIST",
+              help="Corrections, comma-separated: drift (robust per-image offset), cos-weight "
+                   "(weight observations by the cosine of their incidence angle), median "
+                   "(robust per-point value); recorded in the run summary.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: str,
                  max_distance: str, mesh_path: Path | None, max_incidence: str,
-                 max_range: float | None, quiet: bool) -> None:
+                 max_range: float | None, correct: str, quiet: bool) -> None:
     """Fuse thermal images onto a point cloud (per point: mean, SD, count, min, max)."""
     from .. import __version__
     from ..atomic import refuse_overwrite
     from ..cameras import read_cameras
     from ..cloud import read_cloud, read_mesh, write_cloud
+    from ..corrections import check
     from ..fusion import fuse
 
     distance = parse_distance(max_distance)
     incidence = parse_angle(max_incidence)
+    corrections = check(correct, option="--correct")
     refuse_overwrite(out_path, [cloud_path, cameras_path])
     cloud = read_cloud(cloud_path)
     cameras = read_cameras(cameras_path)
@@ -74,7 +80,8 @@ def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: s
     with warnings.catch_warnings(record=True) as caught, progress_bar("fusing", quiet=quiet) as cb:
         warnings.simplefilter("always")
         result = fuse(cloud, cameras, method=method, max_distance=distance, progress=cb,
-                      mesh=mesh, max_incidence=incidence, max_range=max_range)
+                      mesh=mesh, max_incidence=incidence, max_range=max_range,
+                      corrections=corrections)
     for w in caught:
         click.echo(f"warning: {w.message}", err=True)
     summary = {"software": f"thermogis {__version__}", "inputs": {

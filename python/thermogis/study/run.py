@@ -1,9 +1,12 @@
 """``study``: the seed's flight-configuration experiments on simulated districts, with the truth.
 
-For each experiment: simulate the survey (same seed and noise for all), project the cloud once
-(:func:`thermogis.evaluate.observe`), sweep the thresholds, evaluate every subgroup (SAV, EMD and
-its readings, errors against the true temperatures), try the corrections beyond the seed (per-image
-drift offset / gain, incidence and range weights, a robust mean) and draw the seed's figures.
+For each experiment: simulate the survey (same seed and noise for all), fuse it once per method
+with the product's core and defaults (:func:`thermogis.fusion.observe`: z-buffer and the seed's
+ray method, splat scale and incidence limit of :func:`thermogis.fuse`), keeping every observation
+with its gap so that each threshold of the sweep is a mask; evaluate every subgroup (SAV, EMD and
+its readings, errors against the true temperatures), try the corrections beyond the seed (those
+of :mod:`thermogis.corrections` — per-image drift offset, cos θ weight, robust median — and a
+range weight) and draw the seed's figures.
 Then the seed-style tables and a recommendation: the configuration with the lowest error per
 flight minute (RMSE of the building envelope × flight minutes).
 """
@@ -18,23 +21,20 @@ from typing import Any
 
 import numpy as np
 
+from ..corrections import apply, corrected_values, cos_weights, drift_offsets, fuse_observations
 from ..evaluate import figures
-from ..evaluate.observations import Observations, observe
-from ..evaluate.pointstats import (
-    THRESHOLDS,
-    corrected_fusion,
-    corrected_values,
-    drift_offsets,
-    fuse_observations,
-)
+from ..evaluate.pointstats import THRESHOLDS
 from ..evaluate.quality import ALL, BUILDINGS, evaluate_groups, subgroups, truth_errors
 from ..evaluate.report import component_groups, write_report
+from ..fusion import DEFAULT_MAX_INCIDENCE, DEFAULT_SPLAT_SCALE, observe
+from ..observations import Observations
 from ..progress import ProgressCallback, report, scaled
 from .experiments import QUICK_THERMAL_SCALE, SEED_EXPERIMENTS, Experiment, thermal_resolution
 from .tables import markdown
 
 DEFAULT_THRESHOLD = 0.3
-MAX_INCIDENCE_DEG = 70.0
+METHODS = ("zbuffer", "ray")
+"""Both fusion methods are studied; the first (the product's default) fills the main tables."""
 
 
 def tkey(t: float | None) -> str:
@@ -44,24 +44,20 @@ def tkey(t: float | None) -> str:
 
 def corrections(obs: Observations, truth: np.ndarray, groups: dict[str, np.ndarray],
                 max_distance: float | None = DEFAULT_THRESHOLD) -> dict[str, Any]:
-    """Truth errors of the building envelope and of everything, per correction (item 4)."""
-    off, gain = drift_offsets(obs, max_distance, gain=False)
-    off_g, gain_g = drift_offsets(obs, max_distance, gain=True)
-    fixed = corrected_values(obs, off, gain)
-    cos = obs.cos_incidence.astype(np.float64)
-    steep = np.cos(np.radians(MAX_INCIDENCE_DEG))
+    """Truth errors of the building envelope and of everything, per correction (item 4).
+
+    The observations already obey the product's incidence limit (``DEFAULT_MAX_INCIDENCE``).
+    """
+    off = drift_offsets(obs, max_distance)
     r = obs.range.astype(np.float64)
     variants = {
         "plain mean (seed)": fuse_observations(obs, max_distance),
-        "drift offset": fuse_observations(obs, max_distance, values=fixed),
-        "drift offset + gain": fuse_observations(obs, max_distance,
-                                                 values=corrected_values(obs, off_g, gain_g)),
-        "incidence weight cos θ": fuse_observations(obs, max_distance, weights=cos),
-        f"incidence ≤ {MAX_INCIDENCE_DEG:g}°": fuse_observations(
-            obs, max_distance, weights=(cos >= steep).astype(float)),
+        "drift offset": fuse_observations(obs, max_distance, values=corrected_values(obs, off)),
+        "incidence weight cos θ": fuse_observations(obs, max_distance, weights=cos_weights(obs)),
         "range weight 1/r²": fuse_observations(obs, max_distance, weights=1.0 / r ** 2),
         "robust (median)": fuse_observations(obs, max_distance, robust=True),
-        "drift offset + cos θ + median": corrected_fusion(obs, max_distance),
+        "drift offset + cos θ + median": apply(obs, ("drift", "cos-weight", "median"),
+                                               max_distance),
     }
     out: dict[str, Any] = {"max_distance_m": max_distance, "drift_offset_k": off.tolist(),
                            "variants": {}}
@@ -111,8 +107,6 @@ def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = Fals
     cloud = read_cloud(survey.cloud_path)
     cameras = read_cameras(survey.cameras_path)
     truth_pts = load_truth(survey_dir)
-    obs = observe(cloud, cameras, scaled(progress, 0.6, 0.85))
-    t_obs = time.perf_counter() - t0 - t_sim
     truth = truth_pts["temperature"].astype(np.float64)
     comp = truth_pts["component"]
     groups = subgroups(len(truth), truth_pts["building"].astype(np.int64), comp)
@@ -121,24 +115,26 @@ def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = Fals
              spacing_m=cfg.spacing)
     doc: dict[str, Any] = {"experiment": x, "survey": survey_dir.name,
                            "images": survey.n_images, "points": int(len(truth)),
-                           "observations": int(len(obs)),
                            "flight_min": float(survey.flight.times[-1]) / 60.0,
-                           "sweep": {}}
+                           "fusion": {"splat_scale": DEFAULT_SPLAT_SCALE,
+                                      "max_incidence_deg": DEFAULT_MAX_INCIDENCE},
+                           "method": METHODS[0], "methods": {}}
+    t_obs = 0.0
     default = None
-    for k, t in enumerate(thresholds):
-        res = fuse_observations(obs, t)
-        main = {g: m for g, m in groups.items() if not g.startswith("building ")}
-        each = {g: m for g, m in groups.items() if g.startswith("building ")}
-        doc["sweep"][tkey(t)] = {
-            **evaluate_groups(res.sd, res.count, main, mean=res.mean, truth=truth),
-            **evaluate_groups(res.sd, res.count, each, mean=res.mean, truth=truth,
-                              readings=False)}
-        if t == DEFAULT_THRESHOLD or (default is None and k == len(thresholds) - 1):
-            default = res
-        report(progress, 0.85 + 0.1 * (k + 1) / len(thresholds), f"threshold {tkey(t)}")
-    doc["corrections"] = corrections(obs, truth, groups)
-    doc["corrections"]["drift_estimate"] = drift_check(survey_dir, obs,
-                                                       doc["corrections"]["drift_offset_k"])
+    for mi, method in enumerate(METHODS):
+        lo = 0.6 + 0.35 * mi / len(METHODS)
+        step = scaled(progress, lo, lo + 0.35 / len(METHODS))
+        t1 = time.perf_counter()
+        obs = observe(cloud, cameras, method, None, scaled(step, 0.0, 0.7),
+                      splat_scale=DEFAULT_SPLAT_SCALE, max_incidence=DEFAULT_MAX_INCIDENCE)
+        t_obs += time.perf_counter() - t1
+        part, res0 = _study_method(obs, survey_dir, truth, groups, thresholds,
+                                   scaled(step, 0.7, 1.0))
+        if default is None:  # the product's default method fills the seed-style tables
+            default = res0
+            doc.update(part)
+        else:
+            doc["methods"][method] = part
     assert default is not None
     comps = component_groups(comp, len(truth))
     figures.stacked_histogram(out / f"{slug}_sd_histogram.png", default.sd, default.count, comps,
@@ -155,6 +151,30 @@ def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = Fals
                         "total": time.perf_counter() - t0}
     report(progress, 1.0, f"{exp.name} done")
     return doc
+
+
+def _study_method(obs: Observations, survey_dir: Path, truth: np.ndarray,
+                  groups: dict[str, np.ndarray], thresholds: Sequence[float | None],
+                  progress: ProgressCallback | None) -> tuple[dict[str, Any], Any]:
+    """Sweep, corrections and drift check of one method's observations; and the result at the
+    default threshold (else the last) for the figures."""
+    part: dict[str, Any] = {"observations": int(len(obs)), "sweep": {}}
+    main = {g: m for g, m in groups.items() if not g.startswith("building ")}
+    each = {g: m for g, m in groups.items() if g.startswith("building ")}
+    default = None
+    for k, t in enumerate(thresholds):
+        res = fuse_observations(obs, t)
+        part["sweep"][tkey(t)] = {
+            **evaluate_groups(res.sd, res.count, main, mean=res.mean, truth=truth),
+            **evaluate_groups(res.sd, res.count, each, mean=res.mean, truth=truth,
+                              readings=False)}
+        if t == DEFAULT_THRESHOLD or (default is None and k == len(thresholds) - 1):
+            default = res
+        report(progress, (k + 1) / (len(thresholds) + 1), f"{obs.method}: threshold {tkey(t)}")
+    part["corrections"] = corrections(obs, truth, groups)
+    part["corrections"]["drift_estimate"] = drift_check(survey_dir, obs,
+                                                        part["corrections"]["drift_offset_k"])
+    return part, default
 
 
 def recommend(experiments: list[dict[str, Any]]) -> dict[str, Any]:

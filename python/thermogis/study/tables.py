@@ -1,5 +1,5 @@
 """The study's report.md: the seed-style tables (subgroup × threshold, SAV and EMD), truth errors,
-corrections and the recommendation."""
+corrections, both fusion methods side by side and the recommendation."""
 
 from __future__ import annotations
 
@@ -55,6 +55,18 @@ def study_tables(doc: dict[str, Any]) -> dict[str, list[str]]:
             v = e["corrections"]["variants"][n][BUILDINGS]
             cells.append(f"{fmt(v['rmse'])} / {fmt(v['bias'])}")
         co.append(f"| {n} | " + " | ".join(cells) + " |")
+    me = ["| experiment | method | observations | building RMSE (K) | bias (K) | coverage | "
+          "SAV (K) | corrected RMSE (K) |", "|---|---|---|---|---|---|---|---|"]
+    t0 = f"{doc['default_threshold_m']:g}"
+    for e in doc["experiments"]:
+        for m, part in [(e.get("method", "zbuffer"), e), *e.get("methods", {}).items()]:
+            q = part["sweep"].get(t0, {}).get(BUILDINGS)
+            if q is None:
+                continue
+            c = part["corrections"]["variants"]["drift offset + cos θ + median"][BUILDINGS]
+            me.append(f"| {e['experiment']['name']} | {m} | {part['observations']} | "
+                      f"{fmt(q['truth']['rmse'])} | {fmt(q['truth']['bias'])} | "
+                      f"{fmt(q['truth']['coverage'])} | {fmt(q['sav'])} | {fmt(c['rmse'])} |")
     rec = doc["recommendation"]
     rc = ["| experiment | district | building RMSE (K) | flight (min) | RMSE × min |",
           "|---|---|---|---|---|"]
@@ -72,7 +84,7 @@ def study_tables(doc: dict[str, Any]) -> dict[str, list[str]]:
                   f"{fmt(x['residual_rms_k'])} | {fmt(x['correlation'], 2)} |")
     return {"experiments": t1, "sav": metric_table(doc, "sav"), "emd": metric_table(doc, "emd"),
             "emd_both": metric_table(doc, "emd", "both_masses"), "truth": tr,
-            "corrections": co, "drift": dr, "recommendation": rc}
+            "corrections": co, "drift": dr, "methods": me, "recommendation": rc}
 
 
 def markdown(doc: dict[str, Any]) -> str:
@@ -94,6 +106,8 @@ def markdown(doc: dict[str, Any]) -> str:
         *t["corrections"], "",
         "Per-image drift offsets estimated from the 3D redundancy against the simulator's drift:",
         "", *t["drift"], "",
+        f"## Methods at {doc['default_threshold_m']} m (the product's core and defaults; "
+        "corrected = drift offset + cos θ + median)", "", *t["methods"], "",
         "## Recommendation", "", *t["recommendation"], "",
         "![SAV and EMD against the threshold](sav_emd_threshold.png)", ""]
     for e in doc["experiments"]:

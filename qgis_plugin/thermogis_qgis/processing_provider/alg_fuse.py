@@ -24,6 +24,7 @@ from . import compat, guard, layers
 from .base import ThermogisAlgorithm
 
 METHODS = ("zbuffer", "ray")
+CORRECTIONS = ("drift", "cos-weight", "median")  # thermogis.corrections.CORRECTIONS
 
 
 class Algorithm(ThermogisAlgorithm):
@@ -43,6 +44,9 @@ class Algorithm(ThermogisAlgorithm):
         "thermal pixel is a ray; the nearest point to its hit takes the value).<br>"
         "<b>Maximum distance</b>: largest distance in metres between a point and the surface the "
         "pixel sees (0.3 m by default); leave empty for no threshold.<br>"
+        "<b>Corrections</b> (optional, any of): drift (a robust per-image offset from the "
+        "points seen several times), cos-weight (observations weighted by the cosine of their "
+        "incidence angle), median (the point's value is the median of its observations).<br>"
         "<b>Fused cloud</b>: LAS 1.4/LAZ output with the thermal extra bytes.<br>"
         "<b>EPT copy</b>: QGIS without PDAL (Debian's 3.22) shows point clouds only as EPT; "
         "when empty there, one is written beside the fused cloud and added to the project, "
@@ -54,6 +58,7 @@ class Algorithm(ThermogisAlgorithm):
     CRS = "CRS"
     METHOD = "METHOD"
     MAX_DISTANCE = "MAX_DISTANCE"
+    CORRECTIONS = "CORRECTIONS"
     LOAD = "LOAD"
     OUTPUT = "OUTPUT"
     EPT = "EPT"
@@ -80,6 +85,9 @@ class Algorithm(ThermogisAlgorithm):
             type=compat.NUMBER_DOUBLE, defaultValue=0.3, minValue=0.0, optional=True)
         distance.setMetadata({"widget_wrapper": {"decimals": 2}})
         self.addParameter(distance)
+        self.addParameter(QgsProcessingParameterEnum(
+            self.CORRECTIONS, "Corrections", options=list(CORRECTIONS), allowMultiple=True,
+            defaultValue=[], optional=True))
         self.addParameter(QgsProcessingParameterBoolean(
             self.LOAD, "Add the fused cloud to the project", defaultValue=True))
         self.addParameter(QgsProcessingParameterFileDestination(
@@ -131,14 +139,17 @@ class Algorithm(ThermogisAlgorithm):
             self.parameterAsDouble(parameters, self.MAX_DISTANCE, context)
         method = METHODS[self.parameterAsEnum(parameters, self.METHOD, context)]
         load = self.parameterAsBool(parameters, self.LOAD, context)
+        corrections = [CORRECTIONS[i]
+                       for i in self.parameterAsEnums(parameters, self.CORRECTIONS, context)]
 
-        feedback.pushInfo(f"fusing {cloud_path} ({method}, max_distance={max_distance})")
+        feedback.pushInfo(f"fusing {cloud_path} ({method}, max_distance={max_distance}, "
+                          f"corrections: {', '.join(corrections) or 'none'})")
         crs = self.parameterAsCrs(parameters, self.CRS, context)
         crs_text = (crs.authid() or crs.toWkt()) if crs.isValid() else None
         cloud = tg.read_cloud(cloud_path, crs=crs_text)
         cameras = tg.read_cameras(self.parameterAsFile(parameters, self.CAMERAS, context))
         result = tg.fuse(cloud, cameras, method=method, max_distance=max_distance,
-                         progress=progress.scaled(callback, 0.0, 0.8))
+                         progress=progress.scaled(callback, 0.0, 0.8), corrections=corrections)
         callback(0.8, "writing the fused cloud")
         if feedback.isCanceled():
             raise guard.thermogis("errors").Cancelled()
