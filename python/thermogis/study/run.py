@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -125,9 +126,14 @@ def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = Fals
         lo = 0.6 + 0.35 * mi / len(METHODS)
         step = scaled(progress, lo, lo + 0.35 / len(METHODS))
         t1 = time.perf_counter()
-        obs = observe(cloud, cameras, method, None, scaled(step, 0.0, 0.7),
-                      splat_scale=DEFAULT_SPLAT_SCALE, max_incidence=DEFAULT_MAX_INCIDENCE)
+        # a simulated image that sees no point (looking past the district) is no user mistake:
+        # recorded, not warned about
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            obs = observe(cloud, cameras, method, None, scaled(step, 0.0, 0.7),
+                          splat_scale=DEFAULT_SPLAT_SCALE, max_incidence=DEFAULT_MAX_INCIDENCE)
         t_obs += time.perf_counter() - t1
+        doc.setdefault("blind_images", len(caught))
         part, res0 = _study_method(obs, survey_dir, truth, groups, thresholds,
                                    scaled(step, 0.7, 1.0))
         if default is None:  # the product's default method fills the seed-style tables
