@@ -120,3 +120,34 @@ def test_own_experiments_are_parsed_and_bad_ones_refused(tmp_path):
         parse_experiment("campus:45:spiral:60")
     res = CliRunner().invoke(main, ["study", "--out", str(tmp_path), "--experiment", "x:1"])
     assert res.exit_code == 2 and "STYLE:ANGLE:PATTERN:ALTITUDE" in res.output
+
+
+@pytest.mark.parametrize("method", ["zbuffer", "ray"])
+def test_the_study_measures_the_products_fusion_for_both_methods(study, method):
+    # issue 12 item 5: the study's numbers are those of thermogis.fuse with its defaults
+    import numpy as np
+
+    import thermogis
+    from thermogis.fusion import DEFAULT_MAX_INCIDENCE, DEFAULT_SPLAT_SCALE
+
+    out, doc = study
+    e = doc["experiments"][-1]  # E5, the smallest survey
+    assert e["fusion"] == {"splat_scale": DEFAULT_SPLAT_SCALE,
+                           "max_incidence_deg": DEFAULT_MAX_INCIDENCE}
+    part = e if method == e["method"] == "zbuffer" else e["methods"][method]
+    assert list(part["sweep"]) == THRESHOLDS and part["observations"] > 0
+    survey = out / "surveys" / e["survey"]
+    cloud = thermogis.read_cloud(survey / "cloud.laz")
+    cameras = thermogis.read_cameras(survey / "cameras.json")
+    with np.load(survey / "truth" / "points.npz") as z:
+        truth = z["temperature"].astype(np.float64)
+    for t in ("0.3", "none"):
+        r = thermogis.fuse(cloud, cameras, method=method,
+                           max_distance=None if t == "none" else float(t))
+        got = part["sweep"][t][ALL]
+        assert got["coverage"] == pytest.approx(float((r.count > 0).mean()), abs=1e-9)
+        assert got["sav"] == pytest.approx(r.sav, abs=1e-4)
+        seen = r.count > 0
+        rmse = float(np.sqrt(np.mean((r.mean[seen] - truth[seen]) ** 2)))
+        assert got["truth"]["rmse"] == pytest.approx(rmse, rel=1e-3)
+    assert "## Methods at 0.3 m" in (out / "report.md").read_text()
