@@ -177,3 +177,20 @@ def test_cli_fuse_correct_is_recorded_in_the_run_summary(box, tmp_path):
         "error: --correct: unknown 'foo' — choose from drift, cos-weight, median "
         "(comma-separated)"]
     assert not bad.exists()
+
+
+def test_weighted_median_matches_its_definition_on_random_groups():
+    # the smallest value whose cumulative weight reaches half the group's (no ties here), and
+    # equal non-integer weights in pairs after a large running sum: the mean of the pair
+    rng = np.random.default_rng(0)
+    g, v, w = rng.integers(0, 300, 4000), rng.normal(size=4000), rng.uniform(0.1, 2, 4000)
+    got = corrections.grouped_median(g, v, 300, w)
+    for k in range(300):
+        o = np.argsort(v[g == k])
+        x, c = v[g == k][o], np.cumsum(w[g == k][o])
+        assert got[k] == x[np.searchsorted(c, c[-1] / 2)]
+    n = 100_000
+    pairs = rng.normal(size=2 * n)
+    m = corrections.grouped_median(np.repeat(np.arange(n), 2), pairs, n,
+                                   np.repeat(rng.uniform(0.2, 1, n), 2))
+    np.testing.assert_allclose(m, 0.5 * (pairs[0::2] + pairs[1::2]), rtol=0, atol=1e-15)

@@ -64,7 +64,8 @@ def grouped_median(group: np.ndarray, values: np.ndarray, n: int,
     base = np.maximum.accumulate(np.where(first, cum - w, 0.0))  # weight before each group
     within = cum - base
     half = 0.5 * total[g]
-    eps = 1e-12 * total[g]
+    # ties within rounding: relative to the group's weight and to the running sum's magnitude
+    eps = 1e-9 * total[g] + 1e-13 * cum
     reach = np.flatnonzero(within >= half - eps)
     gr = g[reach]
     k = reach[np.r_[True, gr[1:] != gr[:-1]]]  # first index per group reaching half
