@@ -164,9 +164,9 @@ def test_copc_input_fuses_and_writes_laz(shared_data, tmp_path):
     # (test_units.py); here its horizontal CRS, EPSG:2991 (NAD83 / Oregon LCC (m)), is given.
     import tifffile
 
+    from support.scene import look_at
     from thermogis.cameras import CameraSet, ImageEntry, Sensor
     from thermogis.fusion import fuse
-    from thermogis.scene import look_at
 
     cloud = read_cloud(shared_data / "las" / "simple.copc.laz", crs="EPSG:2991")
     offset = np.floor(cloud.xyz.mean(axis=0))

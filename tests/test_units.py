@@ -14,12 +14,12 @@ import pytest
 import tifffile
 from click.testing import CliRunner
 
+from support.scene import look_at
 from thermogis.cameras import CameraSet, ImageEntry, Sensor, write_cameras
 from thermogis.cli import main
 from thermogis.cloud import Cloud, read_cloud
 from thermogis.errors import InputError
 from thermogis.fusion import fuse, fuse_sweep
-from thermogis.scene import look_at
 from thermogis.units import crs_units
 
 FT = 0.3048  # international foot, m (EPSG:9002)
@@ -94,6 +94,19 @@ def test_max_distance_in_metres_is_converted_to_feet_on_autzen(shared_data, tmp_
     swept = fuse_sweep(cloud, feet, thresholds=(0.3, 0.3 * FT), max_incidence=None)
     np.testing.assert_array_equal(swept[0.3].count, in_feet.count)
     assert swept[0.3 * FT].count.sum() < 0.99 * in_feet.count.sum()
+
+
+def test_corrections_on_a_feet_cloud_keep_metres(shared_data, tmp_path):
+    # The corrections work on the core's single observations: their gaps and ranges come back
+    # in metres too, so 0.3 m keeps what the plain fusion keeps and ranges read in metres.
+    cloud, feet, cloud_m, metric = _autzen_scene(shared_data, tmp_path)
+    plain = fuse(cloud, feet, max_distance=0.3, max_incidence=None)
+    med = fuse(cloud, feet, max_distance=0.3, max_incidence=None, corrections="median")
+    np.testing.assert_array_equal(med.count, plain.count)
+    seen = plain.count > 0
+    np.testing.assert_allclose(med.range[seen], plain.range[seen], rtol=1e-4)
+    assert med.summary()["crs_units"]["horizontal"] == "foot"
+    assert med.summary()["corrections"] == ["median"]
 
 
 def test_fuse_cli_writes_the_crs_unit_and_metre_ranges_for_a_feet_cloud(shared_data, tmp_path):
