@@ -29,16 +29,36 @@ def distort(s: Sensor, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.nda
     return xd, yd
 
 
-def undistort(s: Sensor, xd: np.ndarray, yd: np.ndarray, iterations: int = 30) -> tuple:
-    """Invert :func:`distort` by fixed-point iteration (converges for moderate distortion)."""
-    x, y = xd.copy(), yd.copy()
-    for _ in range(iterations):
-        r2 = x * x + y * y
-        radial = 1 + r2 * (s.k1 + r2 * (s.k2 + r2 * s.k3))
-        dx = 2 * s.p1 * x * y + s.p2 * (r2 + 2 * x * x)
-        dy = s.p1 * (r2 + 2 * y * y) + 2 * s.p2 * x * y
-        x, y = (xd - dx) / radial, (yd - dy) / radial
-    return x, y
+def fold_r2(s: Sensor) -> float:
+    """The lens model's fold: the first r² where d(r) = r (1 + k1 r² + k2 r⁴ + k3 r⁶) stops
+    increasing, i.e. the smallest positive root of 1 + 3 k1 s + 5 k2 s² + 7 k3 s³ (∞ = none).
+
+    Points at or beyond it are no physical rays (the polynomial folds them back into the frame).
+    """
+    roots = np.roots([7 * s.k3, 5 * s.k2, 3 * s.k1, 1.0]) if (s.k1, s.k2, s.k3) != (0, 0, 0) else []
+    real = [r.real for r in roots if abs(r.imag) <= 1e-12 * max(1.0, abs(r)) and r.real > 0]
+    return min(real, default=np.inf)
+
+
+def undistort(s: Sensor, xd: np.ndarray, yd: np.ndarray, iterations: int = 50) -> tuple:
+    """Invert :func:`distort` by Newton's method; NaN where it does not converge or lands at
+    or beyond the fold (:func:`fold_r2`)."""
+    x, y = np.array(xd, np.float64), np.array(yd, np.float64)
+    with np.errstate(all="ignore"):
+        for _ in range(iterations):
+            r2 = x * x + y * y
+            radial = 1 + r2 * (s.k1 + r2 * (s.k2 + r2 * s.k3))
+            dr = s.k1 + r2 * (2 * s.k2 + 3 * r2 * s.k3)  # d radial / d r²
+            ex, ey = distort(s, x, y)
+            ex, ey = ex - xd, ey - yd
+            j11 = radial + 2 * x * x * dr + 2 * s.p1 * y + 6 * s.p2 * x
+            j12 = 2 * x * y * dr + 2 * s.p1 * x + 2 * s.p2 * y
+            j22 = radial + 2 * y * y * dr + 6 * s.p1 * y + 2 * s.p2 * x
+            det = j11 * j22 - j12 * j12
+            x, y = x - (j22 * ex - j12 * ey) / det, y - (j11 * ey - j12 * ex) / det
+        ex, ey = distort(s, x, y)
+        ok = (np.abs(ex - xd) < 1e-10) & (np.abs(ey - yd) < 1e-10) & (x * x + y * y < fold_r2(s))
+    return np.where(ok, x, np.nan), np.where(ok, y, np.nan)
 
 
 def spacing_normals(points: np.ndarray, tree: cKDTree, k: int = 12) -> tuple:
@@ -57,12 +77,17 @@ def spacing_normals(points: np.ndarray, tree: cKDTree, k: int = 12) -> tuple:
 
 
 def _project(s: Sensor, R: np.ndarray, t: np.ndarray, p: np.ndarray):
+    """Pixel ``u, v`` (NaN at or behind the camera plane or at or beyond the lens's fold,
+    :func:`fold_r2`), depth ``z`` and undistorted normalised ``x, y``."""
     c = p @ R.T + t
     z = c[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         x, y = c[:, 0] / z, c[:, 1] / z
-    xd, yd = distort(s, x, y)
-    return s.fx * xd + s.cx, s.fy * yd + s.cy, z, x, y
+        front = (z > 1e-9) & (x * x + y * y < fold_r2(s))
+        xd, yd = distort(s, x, y)
+    u = np.where(front, s.fx * xd + s.cx, np.nan)
+    v = np.where(front, s.fy * yd + s.cy, np.nan)
+    return u, v, z, x, y
 
 
 def _depth_map(s: Sensor, R: np.ndarray, u: np.ndarray, v: np.ndarray, z: np.ndarray,
@@ -78,6 +103,7 @@ def _depth_map(s: Sensor, R: np.ndarray, u: np.ndarray, v: np.ndarray, z: np.nda
     """
     w, h = s.width, s.height
     f = max(s.fx, s.fy)
+    front = front & np.isfinite(u) & np.isfinite(v)  # NaN beyond the lens's fold
     inv = np.zeros(h * w, np.float32)
     # The core keeps depth, 1/depth and spacing as f32: round alike so splat sizes agree.
     zs = np.where(front, z, 1.0)
@@ -153,7 +179,7 @@ def fuse_reference(points: np.ndarray, cameras: CameraSet, method: str = "zbuffe
         s = cameras.sensor_of(im)
         img = _load(cameras, im)
         u, v, z, x, y = _project(s, im.R, im.t, points)
-        front = z > 1e-9
+        front = np.isfinite(u)
         centre = -im.R.T @ im.t
         if method == "zbuffer":
             inside = front & (u >= -0.5) & (v >= -0.5) & (u < s.width - 0.5) & (v < s.height - 0.5)
@@ -170,6 +196,8 @@ def fuse_reference(points: np.ndarray, cameras: CameraSet, method: str = "zbuffe
             depth = _depth_map(s, im.R, u, v, z, spacing, normals, front, splat_scale)
             vv, uu = np.nonzero(np.isfinite(img) & np.isfinite(depth))
             xn, yn = undistort(s, (uu - s.cx) / s.fx, (vv - s.cy) / s.fy)
+            ray_ok = np.isfinite(xn)
+            vv, uu, xn, yn = vv[ray_ok], uu[ray_ok], xn[ray_ok], yn[ray_ok]
             stretch = np.sqrt(1 + xn ** 2 + yn ** 2)
             d = np.column_stack([xn, yn, np.ones_like(xn)]) @ im.R / stretch[:, None]
             hit = centre + d * (depth[vv, uu] * stretch)[:, None]

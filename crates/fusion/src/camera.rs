@@ -103,6 +103,19 @@ impl Intrinsics {
         self.k1 == 0.0 && self.k2 == 0.0 && self.p1 == 0.0 && self.p2 == 0.0 && self.k3 == 0.0
     }
 
+    /// The lens model's fold: the largest undistorted `r² = x² + y²` (exclusive) the model
+    /// maps one-to-one, `f64::INFINITY` when it never folds.
+    ///
+    /// The radial mapping `d(r) = r (1 + k1 r² + k2 r⁴ + k3 r⁶)` of Brown–Conrady (as in
+    /// `cv2.projectPoints`) is increasing from r = 0 until its first stationary point, where
+    /// `d'(r) = 1 + 3 k1 s + 5 k2 s² + 7 k3 s³ = 0` with `s = r²`; beyond it rays fold back into
+    /// the frame (a strong barrel lens "sees" points 60° off its axis near its centre). This is
+    /// the smallest positive root of that cubic in `s`. Every projection (f64 and f32) and
+    /// [`Intrinsics::undistort`] reject points at or beyond it.
+    pub fn fold_r2(&self) -> f64 {
+        smallest_positive_root([1.0, 3.0 * self.k1, 5.0 * self.k2, 7.0 * self.k3])
+    }
+
     /// Apply the distortion to normalised coordinates.
     #[inline]
     pub fn distort(&self, x: f64, y: f64) -> (f64, f64) {
@@ -140,13 +153,8 @@ impl Intrinsics {
             }
         }
         let (fx_, fy_) = self.distort(x, y);
-        // A root beyond the model's fold (radial factor ≤ 0, or where the mapping stops being
-        // one-to-one) is no physical ray.
-        let r2 = x * x + y * y;
-        let radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));
-        let dr = self.k1 + r2 * (2.0 * self.k2 + 3.0 * r2 * self.k3);
-        let monotonic = radial + 2.0 * r2 * dr > 0.0;
-        let ok = (fx_ - xd).abs() < 1e-10 && (fy_ - yd).abs() < 1e-10 && radial > 0.0 && monotonic;
+        // A root at or beyond the model's fold is no physical ray.
+        let ok = (fx_ - xd).abs() < 1e-10 && (fy_ - yd).abs() < 1e-10 && x * x + y * y < self.fold_r2();
         ok.then_some((x, y))
     }
 
@@ -172,6 +180,50 @@ impl Intrinsics {
     }
 }
 
+/// The smallest positive root of `c[0] + c[1] s + c[2] s² + c[3] s³` with `c[0] > 0`
+/// (`f64::INFINITY` when none): bisection on the first interval, between the roots of the
+/// derivative, where the sign changes.
+fn smallest_positive_root(c: [f64; 4]) -> f64 {
+    let g = |s: f64| c[0] + s * (c[1] + s * (c[2] + s * c[3]));
+    let deg = (1..4).rev().find(|&k| c[k] != 0.0).unwrap_or(0);
+    if deg == 0 {
+        return f64::INFINITY;
+    }
+    // Every root lies below Cauchy's bound 1 + max |c_k / c_deg|.
+    let bound = 1.0 + (0..deg).map(|k| (c[k] / c[deg]).abs()).fold(0.0, f64::max);
+    // Stationary points of g: roots of c1 + 2 c2 s + 3 c3 s².
+    let (a, b, q) = (3.0 * c[3], 2.0 * c[2], c[1]);
+    let mut ends = vec![];
+    if a != 0.0 {
+        let disc = b * b - 4.0 * a * q;
+        if disc >= 0.0 {
+            let sq = disc.sqrt();
+            ends.extend([(-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a)]);
+        }
+    } else if b != 0.0 {
+        ends.push(-q / b);
+    }
+    ends.retain(|&s| s > 0.0 && s < bound);
+    ends.sort_by(f64::total_cmp);
+    ends.push(bound);
+    let mut lo = 0.0;
+    for hi in ends {
+        if g(hi) <= 0.0 {
+            // g(lo) > 0 ≥ g(hi) and g is monotonic between: bisect to the last bit.
+            let (mut a, mut b) = (lo, hi);
+            loop {
+                let m = 0.5 * (a + b);
+                if m <= a || m >= b {
+                    return b;
+                }
+                if g(m) > 0.0 { a = m } else { b = m }
+            }
+        }
+        lo = hi;
+    }
+    f64::INFINITY
+}
+
 /// A posed camera.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
@@ -180,6 +232,8 @@ pub struct Camera {
     pub r: Matrix3<f64>,
     /// World→camera translation.
     pub t: Vector3<f64>,
+    /// [`Intrinsics::fold_r2`] of `intr`, computed once by [`Camera::new`].
+    fold_r2: f64,
 }
 
 impl Camera {
@@ -191,7 +245,13 @@ impl Camera {
                 "a camera pose needs a rotation matrix (orthonormal, det +1) and a finite t".into(),
             ));
         }
-        Ok(Self { intr, r, t })
+        Ok(Self { intr, r, t, fold_r2: intr.fold_r2() })
+    }
+
+    /// The largest undistorted `r²` this camera projects ([`Intrinsics::fold_r2`]).
+    #[inline]
+    pub fn fold_r2(&self) -> f64 {
+        self.fold_r2
     }
 
     /// Camera centre in world coordinates, `−Rᵀ t`.
@@ -204,7 +264,8 @@ impl Camera {
         self.r.row(2).transpose()
     }
 
-    /// Project a world point; `None` when it lies at or behind the camera plane.
+    /// Project a world point; `None` when it lies at or behind the camera plane or at or
+    /// beyond the lens model's fold ([`Intrinsics::fold_r2`]).
     #[inline]
     pub fn project(&self, p: &Point3<f64>) -> Option<Projection> {
         let c = self.r * p.coords + self.t;
@@ -213,6 +274,9 @@ impl Camera {
         }
         let iz = 1.0 / c.z;
         let (x, y) = (c.x * iz, c.y * iz);
+        if x * x + y * y >= self.fold_r2 {
+            return None;
+        }
         let (u, v) = self.intr.to_pixel(x, y);
         Some(Projection { u, v, depth: c.z, x, y })
     }
@@ -282,6 +346,50 @@ mod tests {
         let along = (p - o).dot(&d);
         let miss = ((p - o) - d * along).norm();
         assert!(miss < 1e-9, "ray misses by {miss}");
+    }
+
+    fn lens(k1: f64, k2: f64, k3: f64) -> Intrinsics {
+        Intrinsics { k1, k2, k3, ..Intrinsics::pinhole(640, 512, 500.0) }
+    }
+
+    #[test]
+    fn the_fold_is_the_first_stationary_point_of_the_radial_model() {
+        // d'(r) = 1 + 3 k1 s + 5 k2 s² + 7 k3 s³: barrel k1 = −0.25 folds at s = 4/3; pincushion
+        // k1 = 0.25, k2 = −0.05 at s = 4 (1 + 0.75 s − 0.25 s² = 0).
+        assert!((lens(-0.25, 0.0, 0.0).fold_r2() - 4.0 / 3.0).abs() < 1e-15);
+        assert!((lens(0.25, -0.05, 0.0).fold_r2() - 4.0).abs() < 1e-14);
+        for (k1, k2, k3) in [(0.0, 0.0, 0.0), (0.25, 0.0, 0.0), (-0.12, 0.03, 0.0), (0.1, 0.02, 0.001)] {
+            assert_eq!(lens(k1, k2, k3).fold_r2(), f64::INFINITY, "{k1} {k2} {k3}");
+        }
+        // (1 − s)(1 − s/2)(1 − s/3): three positive roots, the first is 1.
+        assert!((smallest_positive_root([1.0, -11.0 / 6.0, 1.0, -1.0 / 6.0]) - 1.0).abs() < 1e-15);
+        // The test lens: d' vanishes at its fold and is positive below it.
+        let i = cam().intr;
+        let s = i.fold_r2();
+        let dprime = |s: f64| 1.0 + 3.0 * i.k1 * s + 5.0 * i.k2 * s * s + 7.0 * i.k3 * s * s * s;
+        assert!(s.is_finite() && dprime(s).abs() < 1e-12, "{s}");
+        assert!((0..1000).all(|k| dprime(s * f64::from(k) / 1000.0) > 0.0));
+    }
+
+    #[test]
+    fn points_beyond_the_fold_do_not_project() {
+        // k1 = −0.25 (fold at r = 1.1547, 49° off the axis): a point at x/z = 2.05 (64°) would
+        // land at u = 267, inside the frame, by the polynomial; the camera refuses it.
+        let c = Camera::new(lens(-0.25, 0.0, 0.0), Matrix3::identity(), Vector3::zeros()).unwrap();
+        let (u, v) = c.intr.to_pixel(2.05, 0.0);
+        assert!(c.intr.contains(u, v) && (u - 267.5).abs() < 1.0, "{u} {v}");
+        assert!(c.project(&Point3::new(20.5, 0.0, 10.0)).is_none());
+        let near = c.project(&Point3::new(11.5, 0.0, 10.0)).unwrap();
+        assert!((near.u - (319.5 + 500.0 * 1.15 * (1.0 - 0.25 * 1.15 * 1.15))).abs() < 1e-9);
+        // Undistortion never returns a ray beyond it: every pixel maps inside.
+        for u in (0..640).step_by(7) {
+            if let Some((x, y)) = c.intr.from_pixel(f64::from(u), 3.0) {
+                assert!(x * x + y * y < c.fold_r2());
+            }
+        }
+        // A pincushion lens with no fold projects far off-axis points (off the frame).
+        let p = Camera::new(lens(0.25, 0.0, 0.0), Matrix3::identity(), Vector3::zeros()).unwrap();
+        assert!(p.project(&Point3::new(20.5, 0.0, 10.0)).is_some_and(|q| q.u > 640.0));
     }
 
     #[test]

@@ -118,11 +118,11 @@ impl SplatCamera {
     }
 
     /// `(front, u, v, depth, 1 / depth)` of a point at offset `(x, y, z)` from the tile's centre;
-    /// `front` is false at or behind the camera plane.
+    /// `front` is false at or behind the camera plane or beyond the lens model's fold.
     #[inline(always)]
     fn project<const DISTORT: bool>(&self, x: f32, y: f32, z: f32) -> (bool, f32, f32, f32, f32) {
-        let (u, v, qz, iz) = self.lens.project::<DISTORT>(x, y, z);
-        (qz > 1e-9, u, v, qz, iz)
+        let (u, v, qz, iz, unfolded) = self.lens.project::<DISTORT>(x, y, z);
+        (qz > 1e-9 && unfolded, u, v, qz, iz)
     }
 
     /// Half-width in pixels of the splat of a point of `spacing` at inverse depth `iz`.
@@ -395,6 +395,28 @@ mod tests {
         for z in d.z.iter().filter(|z| z.is_finite()) {
             let z = f64::from(*z);
             assert!(z >= 10.0 / (1.0 + reach) - 1e-4 && z <= 10.0 / (1.0 - reach) + 1e-4, "{z}");
+        }
+    }
+
+    #[test]
+    fn points_beyond_the_lens_fold_splat_nothing() {
+        // k1 = −0.25 folds at x/z = 1.1547; by the polynomial x/z = 2.05 lands 5 px left of
+        // the principal point. Small (2×2) and large splats of such points must stay off the
+        // buffer, while a point inside the fold still splats.
+        let intr = Intrinsics { k1: -0.25, ..Intrinsics::pinhole(64, 48, 50.0) };
+        let cam = Camera::new(intr, Matrix3::identity(), Vector3::zeros()).unwrap();
+        let (u, _) = cam.intr.to_pixel(2.05, 0.0);
+        assert!((u - 26.3).abs() < 0.1, "{u}");
+        let run = |pts: &[[f64; 3]], spacing: f32| {
+            let normals = vec![Vector3::new(0.0, 0.0, -1.0); pts.len()];
+            let soa = PointsSoA::new(pts, &normals);
+            let tiles = make_tiles(pts);
+            let sp = SplatPoints::new(&soa, &tiles, &vec![spacing; pts.len()]);
+            DepthMap::splat(&cam, &sp, &soa, &tiles, &vec![true; tiles.len()], 2.0)
+        };
+        for spacing in [0.1, 2.0] {
+            assert!(covered(&run(&[[20.5, 0.3, 10.0], [-20.5, -0.4, 10.0]], spacing)).is_empty(), "{spacing}");
+            assert!(!covered(&run(&[[5.0, 0.3, 10.0]], spacing)).is_empty());
         }
     }
 

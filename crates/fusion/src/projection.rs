@@ -14,7 +14,7 @@ use nalgebra::Vector3;
 use crate::camera::{brown_conrady, Camera};
 use crate::fusion::acos_deg;
 use crate::image::Taps;
-use crate::simd::multiversion;
+use crate::simd::{f32_at_most, multiversion};
 
 /// The cloud as structure-of-arrays, in sorted order.
 #[derive(Clone, Debug, Default)]
@@ -42,7 +42,7 @@ impl PointsSoA {
 }
 
 /// The arithmetic a [`Lens`] projects in: f64 for sampled values, f32 for depth buffers.
-pub trait Real: Copy + Add<Output = Self> + Mul<Output = Self> + Div<Output = Self> + From<f32> {}
+pub trait Real: Copy + PartialOrd + Add<Output = Self> + Mul<Output = Self> + Div<Output = Self> + From<f32> {}
 impl Real for f32 {}
 impl Real for f64 {}
 
@@ -58,6 +58,9 @@ pub struct Lens<T> {
     pub cy: T,
     pub k: [T; 3],
     pub p: [T; 2],
+    /// The lens model's fold ([`crate::camera::Intrinsics::fold_r2`]): points whose
+    /// undistorted `r²` is not below it are rejected (`∞` = none).
+    pub fold: T,
 }
 
 impl Lens<f64> {
@@ -72,6 +75,7 @@ impl Lens<f64> {
             cy: i.cy,
             k: [i.k1, i.k2, i.k3],
             p: [i.p1, i.p2],
+            fold: cam.fold_r2(),
         }
     }
 
@@ -88,6 +92,8 @@ impl Lens<f64> {
             cy: f(self.cy),
             k: self.k.map(f),
             p: self.p.map(f),
+            // rounded down, so that the f32 projections never accept more than the f64 ones
+            fold: f32_at_most(self.fold),
         }
     }
 
@@ -99,11 +105,12 @@ impl Lens<f64> {
 }
 
 impl<T: Real> Lens<T> {
-    /// `(u, v, z, 1 / z)` of a point: pixel coordinates (meaningless unless the camera-frame
-    /// depth `z` is positive), depth and inverse depth (Brown–Conrady as in
-    /// `Intrinsics::distort` when `DISTORT`).
+    /// `(u, v, z, 1 / z, unfolded)` of a point: pixel coordinates (meaningless unless the
+    /// camera-frame depth `z` is positive and `unfolded`), depth, inverse depth (Brown–Conrady
+    /// as in `Intrinsics::distort` when `DISTORT`) and whether the point lies inside the lens
+    /// model's fold (always true without `DISTORT`, where the model has none).
     #[inline(always)]
-    pub fn project<const DISTORT: bool>(&self, x: T, y: T, z: T) -> (T, T, T, T) {
+    pub fn project<const DISTORT: bool>(&self, x: T, y: T, z: T) -> (T, T, T, T, bool) {
         let (r, t) = (&self.r, &self.t);
         let qx = r[0] * x + r[1] * y + r[2] * z + t[0];
         let qy = r[3] * x + r[4] * y + r[5] * z + t[1];
@@ -111,10 +118,12 @@ impl<T: Real> Lens<T> {
         let one = T::from(1.0);
         let iz = one / qz;
         let (mut a, mut b) = (qx * iz, qy * iz);
+        let mut unfolded = true;
         if DISTORT {
+            unfolded = a * a + b * b < self.fold;
             (a, b) = brown_conrady(a, b, self.k, self.p, one);
         }
-        (self.fx * a + self.cx, self.fy * b + self.cy, qz, iz)
+        (self.fx * a + self.cx, self.fy * b + self.cy, qz, iz, unfolded)
     }
 }
 
@@ -142,7 +151,7 @@ impl FlatCamera {
 }
 
 /// Projections of one tile's points (scratch reused across tiles and cameras). `u`, `v` are NaN
-/// for points at or behind the camera plane; `range` and `angle` are filled only by
+/// for points at or behind the camera plane or beyond the lens model's fold; `range` and `angle` are filled only by
 /// [`project`] with `geometry = true`.
 #[derive(Clone, Debug, Default)]
 pub struct Projected {
@@ -237,8 +246,8 @@ fn pixels<const DISTORT: bool>(cam: &FlatCamera, pts: &PointsSoA, idx: Range<usi
     let lens = cam.lens;
     let (mut c0, mut c1, mut r0, mut r1) = (u32::MAX, 0, u32::MAX, 0);
     for i in 0..n {
-        let (u, v, qz, iz) = lens.project::<DISTORT>(xs[i], ys[i], zs[i]);
-        let front = qz > 1e-9;
+        let (u, v, qz, iz, unfolded) = lens.project::<DISTORT>(xs[i], ys[i], zs[i]);
+        let front = qz > 1e-9 && unfolded;
         let (u, v) = if front { (u, v) } else { (f64::NAN, f64::NAN) };
         let t = Taps::new(u, v, w, h);
         // On the image, the taps' nearest pixel is the one containing (u, v).
@@ -326,6 +335,39 @@ mod tests {
                 }
             }
             assert!(seen > 1000, "{seen}");
+        }
+    }
+
+    #[test]
+    fn points_beyond_the_lens_fold_are_off_the_image() {
+        // A strong barrel (k1 = −0.25, fold at 49° off the axis) and a pincushion with a fold
+        // (k1 = 0.25, k2 = −0.05, at 63°) look straight down from 4 m on a ±20 m ground
+        // plane: the polynomial wraps points 55–70° off the axis back into the frame.
+        let pts: Vec<[f64; 3]> =
+            (0..161 * 161).map(|i| [f64::from(i % 161) * 0.25 - 20.0, f64::from(i / 161) * 0.25 - 20.0, 0.0]).collect();
+        let local = PointsSoA::new(&pts, &vec![Vector3::z(); pts.len()]);
+        let r = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0);
+        for (k1, k2) in [(-0.25, 0.0), (0.25, -0.05)] {
+            let intr = Intrinsics { k1, k2, ..Intrinsics::pinhole(64, 48, 50.0) };
+            let cam = Camera::new(intr, r, -(r * Vector3::new(0.3, -0.2, 4.0))).unwrap();
+            let mut out = Projected::default();
+            project(&FlatCamera::new(&cam), &local, 0..pts.len(), &mut out, false);
+            let (mut wrapped, mut seen) = (0, 0);
+            for (k, p) in pts.iter().enumerate() {
+                let q = cam.r * Vector3::from(*p) + cam.t;
+                let (x, y) = (q.x / q.z, q.y / q.z);
+                let (u, v) = cam.intr.to_pixel(x, y);
+                let beyond = x * x + y * y >= cam.fold_r2();
+                wrapped += usize::from(beyond && cam.intr.contains(u, v));
+                assert_eq!(cam.project(&Point3::from(*p)).is_none(), beyond);
+                if beyond {
+                    assert!(out.u[k].is_nan() && out.pix[k] == u32::MAX, "{k1}: point {k}");
+                } else if cam.intr.contains(u, v) {
+                    seen += 1;
+                    assert_eq!(out.pix[k], (nearest_pixel(v) * 64 + nearest_pixel(u)) as u32);
+                }
+            }
+            assert!(wrapped > 100 && seen > 100, "{k1}: {wrapped} wrapped, {seen} seen");
         }
     }
 
