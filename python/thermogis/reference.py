@@ -157,11 +157,75 @@ def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(val), val, near)
 
 
+def _ray_observations(s: Sensor, R: np.ndarray, centre: np.ndarray, img: np.ndarray,
+                      depth: np.ndarray, tree: cKDTree, points: np.ndarray, proj: tuple,
+                      spacing: np.ndarray, splat_scale: float) -> tuple:
+    """The ray method's observations of one image: (point, value, distance behind the seen
+    surface) per pixel that reaches a point.
+
+    Each pixel's ray meets the seen surface (``depth``) at a hit; the pixel goes to the nearest
+    of the 8 points nearest to the hit that lies on the image and whose footprint (the splat's
+    square, uncapped) covers the pixel; its distance is how far it lies behind ``depth`` at its
+    own pixel along its line of sight, as the z-buffer method measures it.
+    """
+    u, v, z = proj
+    h, w = depth.shape
+    vv, uu = np.nonzero(np.isfinite(img) & np.isfinite(depth))
+    xn, yn = undistort(s, (uu - s.cx) / s.fx, (vv - s.cy) / s.fy)
+    ok = np.isfinite(xn)
+    vv, uu, xn, yn = vv[ok], uu[ok], xn[ok], yn[ok]
+    hit = centre + (np.column_stack([xn, yn, np.ones_like(xn)]) @ R) * depth[vv, uu][:, None]
+    _, cand = tree.query(hit, k=min(8, len(points)))
+    cand = cand.reshape(len(hit), -1)
+    cu, cv, cz = u[cand], v[cand], z[cand]
+    sp = np.asarray(spacing, np.float32).astype(np.float64)[cand]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        half = np.maximum(splat_scale * max(s.fx, s.fy) * 0.5 * sp / cz, 0.5)
+        on_image = (cu >= -0.5) & (cv >= -0.5) & (cu < w - 0.5) & (cv < h - 0.5)  # False for NaN
+        covers = (on_image & (cu - half < uu[:, None]) & (uu[:, None] <= cu + half)
+                  & (cv - half < vv[:, None]) & (vv[:, None] <= cv + half))
+    has = covers.any(axis=1)
+    rows = np.nonzero(has)[0]
+    idx = cand[rows, np.argmax(covers[has], axis=1)]
+    zb = depth[np.floor(v[idx] + 0.5).astype(int), np.floor(u[idx] + 0.5).astype(int)]
+    behind = np.maximum(z[idx] - zb, 0) * np.linalg.norm(points[idx] - centre, axis=1) / z[idx]
+    return idx, img[vv[rows], uu[rows]].astype(np.float64), behind
+
+
+def _mesh_depth(s: Sensor, R: np.ndarray, t: np.ndarray, mesh: tuple) -> np.ndarray:
+    """Camera-z depth of the first mesh hit per pixel (∞ where none): the mesh's depth buffer."""
+    vertices, triangles = mesh
+    w, h = s.width, s.height
+    uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    xn, yn = undistort(s, (uu.ravel() - s.cx) / s.fx, (vv.ravel() - s.cy) / s.fy)
+    d = np.column_stack([xn, yn, np.ones_like(xn)]) @ R  # camera z of o + d · λ is λ
+    o = -R.T @ t
+    best = np.full(len(d), np.inf)
+    # Möller–Trumbore ray–triangle intersection, one triangle at a time over all rays
+    for tri in np.asarray(triangles):
+        a, b, c = (np.asarray(vertices[k], np.float64) for k in tri)
+        e1, e2 = b - a, c - a
+        pv = np.cross(d, e2)
+        det = pv @ e1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / det
+            tv = o - a
+            bu = (pv @ tv) * inv
+            qv = np.cross(tv, e1)
+            bv = (d @ qv) * inv
+            lam = (qv @ e2) * inv
+            hit = (np.abs(det) > 1e-12) & (bu >= 0) & (bv >= 0) & (bu + bv <= 1) & (lam > 0)
+        best = np.where(hit & (lam < best), lam, best)
+    return best.astype(np.float32).astype(np.float64).reshape(h, w)
+
+
 def fuse_reference(points: np.ndarray, cameras: CameraSet, method: str = "zbuffer",
                    max_distance: float | None = 0.3,
                    normals: np.ndarray | None = None,
-                   splat_scale: float = DEFAULT_SPLAT_SCALE) -> dict[str, np.ndarray]:
-    """Fuse with NumPy; ``points`` are local coordinates.
+                   splat_scale: float = DEFAULT_SPLAT_SCALE,
+                   mesh: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+    """Fuse with NumPy; ``points`` (and the ``mesh`` vertices, used by the ray method) are
+    local coordinates.
 
     Returns count, mean, sd, min, max, angle and range per point.
     """
@@ -193,17 +257,12 @@ def fuse_reference(points: np.ndarray, cameras: CameraSet, method: str = "zbuffe
             ok = np.isfinite(val)
             idx, val = idx[ok], val[ok]
         else:
-            depth = _depth_map(s, im.R, u, v, z, spacing, normals, front, splat_scale)
-            vv, uu = np.nonzero(np.isfinite(img) & np.isfinite(depth))
-            xn, yn = undistort(s, (uu - s.cx) / s.fx, (vv - s.cy) / s.fy)
-            ray_ok = np.isfinite(xn)
-            vv, uu, xn, yn = vv[ray_ok], uu[ray_ok], xn[ray_ok], yn[ray_ok]
-            stretch = np.sqrt(1 + xn ** 2 + yn ** 2)
-            d = np.column_stack([xn, yn, np.ones_like(xn)]) @ im.R / stretch[:, None]
-            hit = centre + d * (depth[vv, uu] * stretch)[:, None]
-            dist, idx = tree.query(hit)
-            keep = np.ones(len(idx), bool) if max_distance is None else dist <= max_distance
-            idx, val = idx[keep], img[vv[keep], uu[keep]].astype(np.float64)
+            depth = (_depth_map(s, im.R, u, v, z, spacing, normals, front, splat_scale)
+                     if mesh is None else _mesh_depth(s, im.R, im.t, mesh))
+            idx, val, behind = _ray_observations(s, im.R, centre, img, depth, tree, points,
+                                                 (u, v, z), spacing, splat_scale)
+            keep = np.ones(len(idx), bool) if max_distance is None else behind <= max_distance
+            idx, val = idx[keep], val[keep]
         ray = centre - points[idx]
         r = np.linalg.norm(ray, axis=1)
         cosang = np.minimum(np.abs(np.einsum("ij,ij->i", normals[idx], ray)) / r, 1.0)

@@ -3,11 +3,19 @@
 //! Two methods (DESIGN.md §3 "Fusion"):
 //! * [`Method::ZBuffer`]: each point is projected into each image; a depth buffer of splatted
 //!   points decides occlusion; the value is sampled bilinearly.
-//! * [`Method::Ray`] (the seed's): each thermal pixel's ray meets the surface (the mesh when
-//!   given, else the cloud's splatted depth buffer); the nearest cloud point takes the value.
+//! * [`Method::Ray`] (the seed's): each thermal pixel's ray meets the surface the camera sees
+//!   (the mesh when given, else the cloud's splatted depth buffer) at a hit point; the pixel's
+//!   value goes to the point nearest to the hit, among the [`RAY_CANDIDATES`] nearest, that
+//!   lies on the image and whose splat footprint ([`ray_footprint`]: the depth buffer's square
+//!   of `splat_scale` spacings, uncapped) covers the pixel; none such, no observation.
 //!
 //! `max_distance` is, in both, the largest distance allowed between a point and the surface the
-//! pixel actually sees; `None` keeps every observation. A threshold sweep
+//! pixel actually sees, measured as the z-buffer test does: how far the point lies behind that
+//! surface's depth buffer at the point's own pixel, along its line of sight
+//! (`max(z − z_buffer, 0) · range / z`); the ray method's buffer is the cloud's splats or the
+//! mesh's per-pixel depth. A point on the seen surface is at distance ≈ 0 however far it is
+//! from the pixel's ray, so the kept fraction does not depend on the point spacing. `None`
+//! keeps every observation. A threshold sweep
 //! ([`Fuser::with_thresholds`]) keeps statistics for several such limits in one pass: each
 //! observation's distance is compared with every limit, and it counts for each limit ≥ it.
 //!
@@ -88,6 +96,38 @@ pub fn acos_deg(x: f64) -> f64 {
     ((1.0 - x).max(0.0).sqrt() * p).to_degrees()
 }
 
+/// How many of the points nearest to a pixel's hit the ray method considers.
+pub const RAY_CANDIDATES: usize = 8;
+
+/// Half-width in pixels of the square a point of `spacing` at camera depth `depth` takes
+/// pixels from in the ray method: the depth buffer's splat (`splat_scale` spacings across,
+/// at least the point's own pixel) without the cap on its size, which only bounds the cost of
+/// filling the buffer.
+#[inline]
+pub fn ray_footprint(splat_scale: f64, cam: &Camera, spacing: f32, depth: f64) -> f64 {
+    (splat_scale * cam.intr.fx.max(cam.intr.fy) * 0.5 * f64::from(spacing) / depth).max(0.5)
+}
+
+/// The mesh's depth buffer seen by `cam`: per pixel the camera-z depth at which its ray first
+/// meets the mesh (∞ where it meets nothing or has no ray).
+fn mesh_depth_map(mesh: &MeshScene, cam: &Camera) -> DepthMap {
+    let (w, h) = (cam.intr.width as usize, cam.intr.height as usize);
+    let c = cam.center();
+    let rt = cam.r.transpose();
+    let z = (0..h)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            (0..w).map(move |x| {
+                let Some((nx, ny)) = cam.intr.from_pixel(x as f64, y as f64) else { return f32::INFINITY };
+                let stretch = (1.0 + nx * nx + ny * ny).sqrt();
+                let dir = rt * Vector3::new(nx, ny, 1.0) / stretch;
+                mesh.cast(&c, &dir, f64::MAX).map_or(f32::INFINITY, |hit| (hit.toi / stretch) as f32)
+            })
+        })
+        .collect();
+    DepthMap { width: w, height: h, z }
+}
+
 /// One thermal image with the pose of the camera that took it.
 #[derive(Clone, Copy)]
 pub struct Frame<'a> {
@@ -127,7 +167,7 @@ struct Obs {
     value: f32,
     angle: f32,
     range: f32,
-    /// Distance between the point and the surface the pixel sees (m).
+    /// How far the point lies behind the surface the camera sees, along its line of sight (m).
     dist: f64,
 }
 
@@ -376,11 +416,23 @@ impl Fuser {
         counts
     }
 
+    /// The observations of one frame by the ray method (see the module documentation):
+    /// every pixel's ray meets the seen surface — the cloud's splats (`depth`) or the mesh —
+    /// and the pixel goes to [`Fuser::pixel_point`].
     fn ray_frame(&self, f: &Frame, depth: Option<&DepthMap>) -> Vec<Obs> {
         let cam = &f.camera;
         let c = cam.center();
         let rt = cam.r.transpose();
         let (w, h) = (f.image.width, f.image.height);
+        let mesh_depth;
+        let seen = match (&self.mesh, depth) {
+            (Some(mesh), _) => {
+                mesh_depth = mesh_depth_map(mesh, cam);
+                &mesh_depth
+            }
+            (None, Some(d)) => d,
+            (None, None) => return Vec::new(),
+        };
         let widest = self.widest();
         (0..h)
             .into_par_iter()
@@ -388,28 +440,15 @@ impl Fuser {
                 let mut row = Vec::new();
                 for x in 0..w {
                     let value = f.image.at(x, y);
-                    if !value.is_finite() {
+                    let z = seen.z[y * w + x];
+                    if !value.is_finite() || !z.is_finite() {
                         continue;
                     }
                     let Some((nx, ny)) = cam.intr.from_pixel(x as f64, y as f64) else { continue };
-                    let stretch = (1.0 + nx * nx + ny * ny).sqrt();
-                    let dir = rt * Vector3::new(nx, ny, 1.0) / stretch;
-                    let toi = match (&self.mesh, depth) {
-                        (Some(mesh), _) => match mesh.cast(&c, &dir, f64::MAX) {
-                            Some(hit) => hit.toi,
-                            None => continue,
-                        },
-                        (None, Some(d)) => {
-                            let z = d.z[y * w + x];
-                            if !z.is_finite() {
-                                continue;
-                            }
-                            f64::from(z) * stretch
-                        }
-                        (None, None) => continue,
-                    };
-                    let hit = c + dir * toi;
-                    let (i, dist) = self.neighbours.nearest(&[hit.x, hit.y, hit.z]);
+                    // the ray's unit direction and where it meets the surface (at depth z)
+                    let dir = rt * Vector3::new(nx, ny, 1.0);
+                    let hit = c + dir * f64::from(z);
+                    let Some((i, dist)) = self.pixel_point(cam, &hit, (x, y), seen) else { continue };
                     if dist > widest {
                         continue;
                     }
@@ -421,6 +460,31 @@ impl Fuser {
             .collect()
     }
 
+    /// The point pixel `(x, y)` goes to, its ray meeting the seen surface (`seen`) at `hit`:
+    /// the nearest to `hit` of the [`RAY_CANDIDATES`] nearest points that lies on the image
+    /// and whose splat footprint covers the pixel; with how far it lies behind the seen surface
+    /// along its own line of sight (as the z-buffer method measures it).
+    fn pixel_point(&self, cam: &Camera, hit: &Point3<f64>, (x, y): (usize, usize), seen: &DepthMap) -> Option<(u32, f64)> {
+        let q = [hit.x, hit.y, hit.z];
+        let (first, _) = self.neighbours.nearest(&q);
+        let covering = |i: u32| {
+            let p = Point3::from(self.points[i as usize]);
+            let pr = cam.project(&p).filter(|pr| cam.intr.contains(pr.u, pr.v))?;
+            let half = ray_footprint(self.opts.splat_scale, cam, self.splat_points.spacing[i as usize], pr.depth);
+            let (px, py) = (x as f64, y as f64);
+            let covers = pr.u - half < px && px <= pr.u + half && pr.v - half < py && py <= pr.v + half;
+            covers.then(|| {
+                let behind = (pr.depth - f64::from(seen.at(pr.u, pr.v))).max(0.0);
+                (i, behind * (p - cam.center()).norm() / pr.depth)
+            })
+        };
+        if first == u32::MAX {
+            return None;
+        }
+        covering(first).or_else(|| {
+            self.neighbours.knn(&q, RAY_CANDIDATES).into_iter().skip(1).find_map(|(i, _)| covering(i))
+        })
+    }
     /// The per-point statistics of the first threshold, in input order.
     pub fn result(&self) -> FusedArrays {
         self.result_at(0)
@@ -560,6 +624,37 @@ mod tests {
             // Tighter limits keep fewer observations, and the sweep does cut some.
             assert!(totals[3] <= totals[0] && totals[0] <= totals[1] && totals[1] <= totals[4]);
             assert!(totals[4] <= totals[2] && totals[3] < totals[2], "{method:?} {totals:?}");
+        }
+    }
+
+    #[test]
+    fn max_distance_keeps_the_visible_points_of_a_sparse_cloud() {
+        // A 1 m grid on the ground seen obliquely (about 45°) from 11 m: every pixel sees the
+        // ground, and the point it goes to lies on it, however far from the pixel's ray. So a
+        // 0.3 m threshold keeps (nearly) every observation in both methods, with and without a
+        // mesh; the ray method used to measure the 3-D distance from the hit to the nearest
+        // point, which is up to 0.7 m here.
+        let pts: Vec<[f64; 3]> = (0..41 * 41).map(|i| [f64::from(i % 41) - 20.0, f64::from(i / 41) - 20.0, 0.0]).collect();
+        let c = Vector3::new(0.0, -8.0, 8.0);
+        let z = (-c).normalize();
+        let xa = Vector3::z().cross(&z).normalize();
+        let r = Matrix3::from_rows(&[xa.transpose(), z.cross(&xa).transpose(), z.transpose()]);
+        let cam = Camera::new(Intrinsics::pinhole(64, 48, 50.0), r, -(r * c)).unwrap();
+        let data: Vec<f32> = (0..64 * 48).map(|i| (i % 64) as f32).collect();
+        let frames = [Frame { camera: cam, image: ImageView { width: 64, height: 48, data: &data } }];
+        let ground = || {
+            let v = vec![[-30.0, -30.0, 0.0], [30.0, -30.0, 0.0], [30.0, 30.0, 0.0], [-30.0, 30.0, 0.0]];
+            MeshScene::new(v, vec![[0, 1, 2], [0, 2, 3]]).unwrap()
+        };
+        for (method, mesh) in [(Method::ZBuffer, None), (Method::Ray, None), (Method::Ray, Some(ground()))] {
+            let with_mesh = mesh.is_some();
+            let opts = FusionOptions { method, ..Default::default() };
+            let mut fu = Fuser::with_thresholds(&pts, None, mesh, opts, &[Some(0.3), None]).unwrap();
+            let counts = fu.add_frames(&frames).unwrap();
+            let (kept, all) = (counts[0][0], counts[1][0]);
+            eprintln!("{method:?} mesh {with_mesh}: {kept} of {all} observations within 0.3 m");
+            let want = if method == Method::ZBuffer { 60 } else { 64 * 48 / 2 };
+            assert!(all > want && kept as f64 >= 0.99 * all as f64, "{method:?} {with_mesh}: {kept} of {all}");
         }
     }
 
