@@ -26,13 +26,15 @@ def project(
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Project world points (N, 3) with a sensor's 11 numbers and a world→camera pose.
 
-    Returns pixel coordinates (N, 2), NaN behind the camera, and the camera depth (N,).
+    Returns pixel coordinates (N, 2), NaN behind the camera or beyond the lens model's fold
+    (where r·(1 + k1 r² + k2 r⁴ + k3 r⁶) stops rising), and the camera depth (N,).
     """
 
 def undistort(
     sensor: npt.NDArray[np.float64], uv: npt.NDArray[np.float64]
 ) -> npt.NDArray[np.float64]:
-    """Pixels (N, 2) to undistorted normalised coordinates (N, 2); NaN where Newton fails."""
+    """Pixels (N, 2) to undistorted normalised coordinates (N, 2); NaN where Newton fails
+    or lands beyond the lens model's fold."""
 
 def ept_octree(
     xyz: npt.NDArray[np.float64],

@@ -122,12 +122,14 @@ def fuse(
     method
         ``"zbuffer"`` (default) or ``"ray"`` (the seed's method; uses ``mesh`` when given).
     max_distance
-        Largest distance (m) between a point and the surface the pixel sees; ``None`` = none.
+        Largest distance (m) a point may lie behind the surface the camera sees, along its
+        line of sight (both methods; see the README's fusion paragraph); ``None`` = none.
     sensors
         Sensors whose images are fused (default: every sensor not used as a rig base, i.e. the
         thermal ones; all images when there is a single sensor).
     mesh
-        ``(vertices (N, 3) in CRS coordinates, triangles (M, 3))`` for the ray method.
+        ``(vertices (N, 3) in CRS coordinates, triangles (M, 3))`` for the ray method (the
+        zbuffer method ignores it, with a warning).
     splat_scale
         Splat size in local point spacings (oriented splats; see ``DEFAULT_SPLAT_SCALE``).
     max_incidence, max_range
@@ -158,9 +160,9 @@ def fuse_sweep(
 ) -> dict[float | None, FusionResult]:
     """Fuse once and keep the result for several ``max_distance`` thresholds (issue 7's sweep).
 
-    Every observation is projected once; its distance to the surface the pixel sees (zbuffer:
-    how far the point lies behind the depth buffer along the ray; ray: hit point ↔ nearest
-    point) is compared with every threshold, and it counts for each threshold ≥ that distance
+    Every observation is projected once; its distance to the surface the camera sees (in both
+    methods how far the point lies behind that surface's depth buffer, along its line of
+    sight) is compared with every threshold, and it counts for each threshold ≥ that distance
     (and for ``None``). Each result equals ``fuse(..., max_distance=t)`` exactly.
 
     Memory: the core keeps one set of running statistics (48 bytes) per point per threshold,
@@ -203,6 +205,10 @@ def _fuse(
 
     if method not in ("zbuffer", "ray"):
         raise InputError(f"unknown fusion method {method!r}", fix="use 'zbuffer' or 'ray'")
+    if mesh is not None and method == "zbuffer":
+        warnings.warn("the mesh is ignored: only the ray method uses one (the zbuffer method's "
+                      "visible surface is the cloud's splats); use method 'ray' to fuse with it",
+                      stacklevel=3)
     if cloud.crs is not None and cameras.crs:
         import pyproj
 

@@ -40,7 +40,8 @@ pub fn rows3(a: &PyReadonlyArray2<f64>, name: &str) -> PyResult<Vec<[f64; 3]>> {
 /// Pixel coordinates (N, 2) and camera depths (N,).
 type UvDepth<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
 
-/// project(sensor, R, t, points) -> (uv (N, 2), depth (N,)); NaN uv behind the camera.
+/// project(sensor, R, t, points) -> (uv (N, 2), depth (N,)); NaN uv behind the camera or
+/// beyond the lens model's fold.
 #[pyfunction]
 fn project<'py>(
     py: Python<'py>,

@@ -660,19 +660,28 @@ mod tests {
 
     #[test]
     fn every_instruction_set_gives_the_same_bits() {
-        // Small, 2×2 and large splats (scales 0.8, 2, 6), lens distortion, no-data pixels and
-        // an incidence limit: the AVX-512, AVX2 and baseline copies of the kernels must agree
-        // bit for bit (each level up to what this CPU has).
+        // Small, 2×2 and large splats (scales 0.8, 2, 6), lens distortion (a fourth camera
+        // 1.2 m over the plane with a strong barrel lens, whose fold the plane crosses),
+        // no-data pixels and an incidence limit: the AVX-512, AVX2 and baseline copies of the
+        // kernels must agree bit for bit. Levels this CPU lacks cannot run; the test says which.
         let (pts, cams, mut images) = step_scene();
         for (k, img) in images.iter_mut().enumerate() {
             for i in (k * 7..img.len()).step_by(97) {
                 img[i] = f32::NAN;
             }
         }
-        let cams: Vec<Camera> = cams
+        let mut cams: Vec<Camera> = cams
             .iter()
             .map(|c| Camera::new(Intrinsics { k1: -0.12, k2: 0.03, p1: 1e-3, p2: -5e-4, ..c.intr }, c.r, c.t).unwrap())
             .collect();
+        let low = nadir(-1.0, 0.2, 1.2);
+        cams.push(Camera::new(Intrinsics { k1: -0.25, p1: 2e-4, ..low.intr }, low.r, low.t).unwrap());
+        images.push((0..64 * 48).map(|i| (i % 64) as f32 * 0.07 - (i / 64) as f32 * 0.03).collect());
+        let beyond = pts.iter().filter(|p| {
+            let q = cams[3].r * Vector3::from(**p) + cams[3].t;
+            q.z > 0.0 && (q.x * q.x + q.y * q.y) / (q.z * q.z) >= cams[3].fold_r2()
+        });
+        assert!(beyond.count() > 100);
         let frames: Vec<Frame> = cams
             .iter()
             .zip(&images)
@@ -689,11 +698,15 @@ mod tests {
             (r.count.clone(), [&r.mean, &r.sd, &r.min, &r.max, &r.angle, &r.range].map(bits))
         };
         use crate::simd::Level;
+        let best = crate::simd::detected();
+        let (ran, missing): (Vec<Level>, Vec<Level>) =
+            [Level::Avx2, Level::Avx512].into_iter().partition(|&l| l <= best);
+        eprintln!("instruction sets compared with the baseline: {ran:?}; not on this CPU, not run: {missing:?}");
         for method in [Method::ZBuffer, Method::Ray] {
             for scale in [0.8, 2.0, 6.0] {
                 let base = run(method, scale, Level::Baseline);
                 assert!(base.0.iter().filter(|&&c| c > 0).count() > 1000, "{method:?} {scale}");
-                for level in [Level::Avx2, Level::Avx512] {
+                for &level in &ran {
                     assert!(run(method, scale, level) == base, "{method:?} {scale} {level:?}");
                 }
             }

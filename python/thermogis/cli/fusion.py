@@ -46,9 +46,11 @@ def parse_angle(value: str) -> float | None:
 @click.option("--method", type=click.Choice(["zbuffer", "ray"]), default="zbuffer",
               show_default=True, help="zbuffer: project points; ray: the seed's pixel rays.")
 @click.option("--max-distance", default="0.3", show_default=True,
-              help="Largest point-to-surface distance in metres, or 'none'.")
+              help="Largest distance (m) a point may lie behind the surface the camera "
+                   "sees, along its line of sight (both methods), or 'none'.")
 @click.option("--mesh", "mesh_path", type=click.Path(path_type=Path), default=None,
-              help="Triangle mesh (PLY) for the ray method; default: the cloud itself.")
+              help="Triangle mesh (PLY) for the ray method (ignored by zbuffer, with a "
+                   "warning); default: the cloud itself.")
 @click.option("--max-incidence", default="70", show_default=True,
               help="Drop observations seen more obliquely than this (degrees from the normal), "
                    "or 'none'.")
