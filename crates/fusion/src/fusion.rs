@@ -445,7 +445,7 @@ impl Fuser {
                         continue;
                     }
                     let Some((nx, ny)) = cam.intr.from_pixel(x as f64, y as f64) else { continue };
-                    // the ray's unit direction and where it meets the surface (at depth z)
+                    // the ray (its direction scaled to unit camera depth) meets the surface at depth z
                     let dir = rt * Vector3::new(nx, ny, 1.0);
                     let hit = c + dir * f64::from(z);
                     let Some((i, dist)) = self.pixel_point(cam, &hit, (x, y), seen) else { continue };
