@@ -5,7 +5,9 @@ scenes, and ``make bench`` as the baseline. It follows the same definitions (DES
 spacing = mean distance to the 4 nearest points at other positions, PCA normals over 12
 neighbours, square splats of side scale · spacing (in pixels at the point's depth; ≤ 13 px;
 oriented along the tangent plane when larger than a pixel), the distance behind the depth buffer
-measured along the pixel ray, bilinear sampling with a nearest-pixel fallback next to no-data.
+measured along the point's line of sight (both methods; the ray method's pixel goes to the point
+nearest its hit whose splat footprint covers it), no projection at or beyond the lens model's
+fold, bilinear sampling with a nearest-pixel fallback next to no-data.
 """
 
 from __future__ import annotations
