@@ -123,7 +123,8 @@ impl Intrinsics {
     }
 
     /// Invert [`Intrinsics::distort`] by Newton's method (converges to machine precision inside
-    /// the valid field of view). Returns `None` when the iteration does not converge.
+    /// the valid field of view). Returns `None` when the iteration does not converge or its
+    /// root lies at or beyond the fold ([`Intrinsics::fold_r2`]).
     pub fn undistort(&self, xd: f64, yd: f64) -> Option<(f64, f64)> {
         if self.is_pinhole() {
             return Some((xd, yd));
