@@ -10,11 +10,11 @@ import pytest
 import tifffile
 
 import thermogis
+from support.reference import fuse_reference
+from support.scene import ROOF, box_mesh, look_at, make_box_scene, render
 from thermogis.cameras import CameraSet, ImageEntry
 from thermogis.cloud import Cloud
 from thermogis.fusion import fuse_sweep
-from thermogis.reference import fuse_reference
-from thermogis.scene import ROOF, box_mesh, look_at, make_box_scene, render
 
 
 @pytest.fixture(scope="module")

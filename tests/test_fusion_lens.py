@@ -11,10 +11,10 @@ import pytest
 import tifffile
 
 import thermogis
+from support.reference import distort, fold_r2, fuse_reference, undistort
 from thermogis import _fusion
 from thermogis.cameras import CameraSet, ImageEntry
 from thermogis.cloud import Cloud
-from thermogis.reference import distort, fold_r2, fuse_reference, undistort
 
 W, H, F = 160, 128, 100.0
 HEIGHT = 5.0

@@ -7,9 +7,9 @@ import pytest
 from click.testing import CliRunner
 
 import thermogis
+from support.scene import box_mesh, make_box_scene
 from thermogis.cli import main
 from thermogis.ply import write_ply
-from thermogis.scene import box_mesh, make_box_scene
 
 
 @pytest.fixture(scope="module")
