@@ -22,29 +22,30 @@ def test_readings_on_ten_points_in_bin_three():
     # 10 points at SD 0.035 (bin 3); ideal: 10 at bin 0, add-one on bins 1–3 (mass 13).
     # Optimal cost 0.24 (one stays, one → bin 2, one → bin 1, seven → bin 0).
     sd, count = np.full(10, 0.035, np.float32), np.full(10, 2)
-    r = metrics.emd_readings(sd, count)
+    r = metrics.emd_readings(sd, count, smoothing="add-one")
     assert r["rubner"] == pytest.approx(0.024)
     assert r["larger_mass"] == pytest.approx(0.24 / 13)
     assert r["both_masses"] == pytest.approx(0.24 / 23)
     # density: p = δ(0.03), q = (10, 1, 1, 1)/13 → W1 = 0.03·10/13 + 0.02/13 + 0.01/13
     assert r["density"] == pytest.approx((0.3 + 0.02 + 0.01) / 13)
     h = metrics.sd_histogram(sd, count).astype(float)
-    q = metrics.ideal_histogram(len(h), 10.0)
+    q = metrics.ideal_histogram(len(h), 10.0, smoothing="add-one")
     assert r["larger_mass"] == pytest.approx(raw_cv2_emd(h, q), rel=1e-5)
     assert r["density"] == pytest.approx(raw_cv2_emd(h / h.sum(), q / q.sum()), rel=1e-4)
 
 
+@pytest.mark.parametrize("smoothing", ["relative", "add-one"])
 @pytest.mark.parametrize("seed", range(3))
-def test_readings_match_cv2_on_random_sd(seed):
+def test_readings_match_cv2_on_random_sd(seed, smoothing):
     rng = np.random.default_rng(seed)
     sd = np.abs(rng.normal(0, 0.15, 3000)).astype(np.float32)
     count = rng.integers(1, 6, 3000)
-    r = metrics.emd_readings(sd, count)
+    r = metrics.emd_readings(sd, count, smoothing=smoothing)
     h = metrics.sd_histogram(sd, count).astype(float)
-    q = metrics.ideal_histogram(len(h), h.sum())
+    q = metrics.ideal_histogram(len(h), h.sum(), smoothing)
     assert r["larger_mass"] == pytest.approx(raw_cv2_emd(h, q), rel=1e-4)
     assert r["density"] == pytest.approx(raw_cv2_emd(h / h.sum(), q / q.sum()), rel=1e-3)
-    assert r["rubner"] == pytest.approx(metrics.emd(sd, count))
+    assert r["rubner"] == pytest.approx(metrics.emd(sd, count, smoothing=smoothing))
 
 
 def test_both_masses_reading_gives_the_seeds_half_when_points_outnumber_bins():
@@ -54,22 +55,26 @@ def test_both_masses_reading_gives_the_seeds_half_when_points_outnumber_bins():
     sd = rng.uniform(0, 0.5, 100_000).astype(np.float32)
     count = np.full(len(sd), 4)
     s = metrics.sav(sd, count)
-    r = metrics.emd_readings(sd, count)
+    r = metrics.emd_readings(sd, count, smoothing="add-one")
     assert s == pytest.approx(0.25, abs=0.003)
     # bins start at their lower edge: the transport cost sees floor(SD / 0.01) · 0.01
     assert r["rubner"] == pytest.approx(s - 0.005, abs=0.001)
     assert r["both_masses"] / s == pytest.approx(0.5, abs=0.015)
     assert r["larger_mass"] / s == pytest.approx(0.98, abs=0.015)
+    # The relative smoothing (1 % of the mass on the other bins) absorbs a little more.
+    rel = metrics.emd_readings(sd, count)
+    assert rel["rubner"] == pytest.approx(s - 0.005, abs=0.004)
+    assert rel["both_masses"] / s == pytest.approx(0.5 / 1.005, abs=0.015)
 
 
 def test_add_one_ideal_absorbs_one_point_per_bin():
     # One point in each of bins 1..9: each stays on its add-one unit: EMD 0.
     sd = (np.arange(1, 10) * 0.01 + 0.005).astype(np.float32)
-    assert metrics.emd(sd, np.full(9, 2)) == pytest.approx(0.0, abs=1e-12)
+    assert metrics.emd(sd, np.full(9, 2), smoothing="add-one") == pytest.approx(0.0, abs=1e-12)
     # two per bin: the second of each moves; bins 1..9 hold one each → the nine extras go to
     # bin 0 (they cannot use a lower add-one unit, all taken): cost Σ k·0.01 = 0.45 over 18.
     sd2 = np.repeat(sd, 2)
-    assert metrics.emd(sd2, np.full(18, 2)) == pytest.approx(0.45 / 18)
+    assert metrics.emd(sd2, np.full(18, 2), smoothing="add-one") == pytest.approx(0.45 / 18)
 
 
 def test_sd_quality_counts_and_sav():
@@ -120,9 +125,9 @@ def synthetic_observations(seed=0, n_points=400, n_images=12, offset_sigma=0.5, 
     p, i = np.concatenate(pts), np.concatenate(ims)
     v = g[i] * true_t[p] + off[i] + rng.normal(0, 0.01, len(p))
     n = len(p)
-    obs = Observations(point=p, image=i.astype(np.int32), value=v,
-                       behind=rng.uniform(0, 0.6, n).astype(np.float32),
-                       cos_incidence=rng.uniform(0.2, 1, n).astype(np.float32),
+    obs = Observations(point=p, image=i.astype(np.uint32), value=v,
+                       gap=rng.uniform(0, 0.6, n).astype(np.float32),
+                       angle=np.degrees(np.arccos(rng.uniform(0.2, 1, n))).astype(np.float32),
                        range=rng.uniform(30, 80, n).astype(np.float32), n_points=n_points,
                        image_ids=[str(k) for k in range(n_images)], image_times=[None] * n_images)
     return obs, true_t, off
@@ -130,31 +135,23 @@ def synthetic_observations(seed=0, n_points=400, n_images=12, offset_sigma=0.5, 
 
 def test_drift_offsets_recover_the_per_image_offsets():
     obs, true_t, off = synthetic_observations()
-    est, gain = drift_offsets(obs, None)
-    assert np.allclose(gain, 1.0)
-    assert np.abs(est - off).max() < 0.01
+    est = drift_offsets(obs, None)
+    # gauges differ (the simulation's mean offset is 0, the estimate's median): compare shapes
+    assert np.abs((est - est.mean()) - off).max() < 0.01
     plain = fuse_observations(obs, None)
-    fixed = fuse_observations(obs, None, values=obs.value - est[obs.image])
+    # in the simulation's gauge (mean offset 0)
+    fixed = fuse_observations(obs, None, values=obs.value - (est - est.mean())[obs.image])
     err_plain = np.abs(plain.mean - true_t).mean()
     err_fixed = np.abs(fixed.mean - true_t).mean()
     assert err_fixed < 0.01 < err_plain
     assert fixed.sav < plain.sav / 5
 
 
-def test_drift_gain_is_recovered():
-    gain = np.linspace(0.95, 1.05, 12)
-    gain /= gain.mean()
-    obs, true_t, off = synthetic_observations(seed=1, gain=gain)
-    est_off, est_gain = drift_offsets(obs, None, gain=True, iterations=200, tol=1e-12)
-    # the gauge (mean gain 1, mean offset 0) is the simulation's, so values match directly
-    assert np.abs(est_gain - gain).max() < 0.005
-
-
 def test_weighted_and_robust_means():
     # one point, three observations 0, 1, 10 with weights 1, 1, 0
-    obs = Observations(point=np.zeros(3, np.int64), image=np.arange(3, dtype=np.int32),
-                       value=np.array([0.0, 1.0, 10.0]), behind=np.array([0, 0.2, 0.4], np.float32),
-                       cos_incidence=np.ones(3, np.float32), range=np.ones(3, np.float32),
+    obs = Observations(point=np.zeros(3, np.uint32), image=np.arange(3, dtype=np.uint32),
+                       value=np.array([0.0, 1.0, 10.0]), gap=np.array([0, 0.2, 0.4], np.float32),
+                       angle=np.zeros(3, np.float32), range=np.ones(3, np.float32),
                        n_points=1, image_ids=["a", "b", "c"], image_times=[None] * 3)
     assert fuse_observations(obs, None).mean[0] == pytest.approx(11 / 3)
     assert fuse_observations(obs, None, robust=True).mean[0] == pytest.approx(1.0)
@@ -177,5 +174,7 @@ def test_corrected_fusion_removes_drift_and_rejects_an_outlier():
     assert abs(plain.mean[0] - true_t[0]) > 3.0
     assert abs(best.mean[0] - true_t[0]) < 0.3
     others = np.arange(len(true_t)) != 0
-    assert np.abs(best.mean[others] - true_t[others]).mean() < \
+    # up to the gauge (the median image's offset is 0, the simulation's mean offset is)
+    dev = best.mean[others] - true_t[others]
+    assert np.abs(dev - np.median(dev)).mean() < \
         0.5 * np.abs(plain.mean[others] - true_t[others]).mean()

@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from support.scene import make_box_scene, thermal_sensor
 from thermogis.atomic import atomic_dir, atomic_path, check_file, check_folder, output_run
 from thermogis.cli import READ_ONLY, main
 from thermogis.errors import Cancelled, OutputError
-from thermogis.scene import make_box_scene, thermal_sensor
 
 
 def leaf_commands(group: click.Group, prefix: str = "") -> list[str]:

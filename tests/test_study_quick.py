@@ -53,10 +53,14 @@ def test_tables_have_the_seeds_shape(study):
                   "Corrections", "Recommendation"):
         assert title in md
     header = "| experiment | subgroup | 0.1 m | 0.2 m | 0.3 m | 0.4 m | 0.5 m | none |"
-    assert md.count(header) == 3  # SAV, EMD, EMD both-masses
+    assert md.count(header) == 4  # SAV, EMD, EMD both-masses, EMD add-one
     rows = sum(len(e["sweep"]["0.1"]) for e in doc["experiments"])
     sav_table = md.split("## Table 2")[1].split("## Table 3")[0]
     assert sav_table.count("\n| E") == rows
+    # Every SAV cell names its N (the points seen at least twice) in brackets.
+    e = doc["experiments"][0]
+    first = sav_table.split(f"| {e['experiment']['name']} | {ALL} | ")[1].split(" |")[0]
+    assert first.endswith(f"({e['sweep']['0.1'][ALL]['multi']})")
     for f in ["sav_emd_threshold.png"] + [f for e in doc["experiments"] for f in e["figures"]]:
         assert (out / f).stat().st_size > 1000
 
@@ -120,3 +124,34 @@ def test_own_experiments_are_parsed_and_bad_ones_refused(tmp_path):
         parse_experiment("campus:45:spiral:60")
     res = CliRunner().invoke(main, ["study", "--out", str(tmp_path), "--experiment", "x:1"])
     assert res.exit_code == 2 and "STYLE:ANGLE:PATTERN:ALTITUDE" in res.output
+
+
+@pytest.mark.parametrize("method", ["zbuffer", "ray"])
+def test_the_study_measures_the_products_fusion_for_both_methods(study, method):
+    # issue 12 item 5: the study's numbers are those of thermogis.fuse with its defaults
+    import numpy as np
+
+    import thermogis
+    from thermogis.fusion import DEFAULT_MAX_INCIDENCE, DEFAULT_SPLAT_SCALE
+
+    out, doc = study
+    e = doc["experiments"][-1]  # E5, the smallest survey
+    assert e["fusion"] == {"splat_scale": DEFAULT_SPLAT_SCALE,
+                           "max_incidence_deg": DEFAULT_MAX_INCIDENCE}
+    part = e if method == e["method"] == "zbuffer" else e["methods"][method]
+    assert list(part["sweep"]) == THRESHOLDS and part["observations"] > 0
+    survey = out / "surveys" / e["survey"]
+    cloud = thermogis.read_cloud(survey / "cloud.laz")
+    cameras = thermogis.read_cameras(survey / "cameras.json")
+    with np.load(survey / "truth" / "points.npz") as z:
+        truth = z["temperature"].astype(np.float64)
+    for t in ("0.3", "none"):
+        r = thermogis.fuse(cloud, cameras, method=method,
+                           max_distance=None if t == "none" else float(t))
+        got = part["sweep"][t][ALL]
+        assert got["coverage"] == pytest.approx(float((r.count > 0).mean()), abs=1e-9)
+        assert got["sav"] == pytest.approx(r.sav, abs=1e-4)
+        seen = r.count > 0
+        rmse = float(np.sqrt(np.mean((r.mean[seen] - truth[seen]) ** 2)))
+        assert got["truth"]["rmse"] == pytest.approx(rmse, rel=1e-3)
+    assert "## Methods at 0.3 m" in (out / "report.md").read_text()

@@ -26,13 +26,15 @@ def project(
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Project world points (N, 3) with a sensor's 11 numbers and a world→camera pose.
 
-    Returns pixel coordinates (N, 2), NaN behind the camera, and the camera depth (N,).
+    Returns pixel coordinates (N, 2), NaN behind the camera or beyond the lens model's fold
+    (where r·(1 + k1 r² + k2 r⁴ + k3 r⁶) stops rising), and the camera depth (N,).
     """
 
 def undistort(
     sensor: npt.NDArray[np.float64], uv: npt.NDArray[np.float64]
 ) -> npt.NDArray[np.float64]:
-    """Pixels (N, 2) to undistorted normalised coordinates (N, 2); NaN where Newton fails."""
+    """Pixels (N, 2) to undistorted normalised coordinates (N, 2); NaN where Newton fails
+    or lands beyond the lens model's fold."""
 
 def ept_octree(
     xyz: npt.NDArray[np.float64],
@@ -80,6 +82,17 @@ class Fuser:
         translations: list[npt.NDArray[np.float64]],
     ) -> list[list[int]]:
         """Fuse a batch of images; observations per threshold and image (``[j][f]``)."""
+    def add_frames_observed(
+        self,
+        images: list[npt.NDArray[np.float32]],
+        sensors: list[npt.NDArray[np.float64]],
+        rotations: list[npt.NDArray[np.float64]],
+        translations: list[npt.NDArray[np.float64]],
+    ) -> tuple[list[list[int]], dict[str, npt.NDArray[np.generic]]]:
+        """``add_frames`` and the batch's single observations: ``point`` (uint32, input order),
+        ``image`` (uint32, position in the batch), ``value`` (°C), ``gap`` (m, the distance
+        ``max_distance`` is compared with, unthresholded), ``angle`` (degrees), ``range`` (m);
+        those counted for the widest threshold."""
     def result(self, index: int = 0) -> dict[str, npt.NDArray[np.generic]]:
         """count, mean, sd, min, max, angle, range per point for threshold ``index``."""
     def spacing(self) -> npt.NDArray[np.float32]:

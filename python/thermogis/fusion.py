@@ -1,14 +1,16 @@
-"""``fuse`` and ``fuse_sweep``: project thermal images onto a point cloud (DESIGN.md §3 "Fusion").
+"""``fuse``, ``fuse_sweep`` and ``observe``: thermal images onto a point cloud (DESIGN.md §3).
 
 The work happens in the Rust core (``thermogis._fusion.Fuser``); this module checks inputs,
 streams images in batches (memory O(points + batch)), reports progress and packs the result.
+``observe`` / ``iter_observations`` also return the core's single observations (point, image,
+value, gap, incidence angle, range) for corrections (:mod:`thermogis.corrections`) and studies.
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -20,7 +22,9 @@ from .cameras import CameraSet
 from .cloud import Cloud
 from .errors import InputError
 from .images import read_temperature
+from .observations import Observations
 from .progress import ProgressCallback, report
+from .units import METRES, CrsUnits, crs_units
 
 Method = Literal["zbuffer", "ray"]
 DEFAULT_BATCH = 8
@@ -55,6 +59,9 @@ class FusionResult:
     method: str
     max_distance: float | None
     observations_per_image: dict[str, int] = field(default_factory=dict)
+    units: CrsUnits = METRES
+    """The CRS's length unit the core worked in (lengths here are metres all the same)."""
+    corrections: tuple[str, ...] = ()
 
     @property
     def n_observed(self) -> int:
@@ -75,12 +82,15 @@ class FusionResult:
             "points": int(len(self.count)),
             "observed": self.n_observed,
             "single_observation": self.n_single,
+            "sd_points": metrics.sd_points(self.count, self.sd),
             "coverage": float(seen.mean()) if len(seen) else 0.0,
             "observations": int(self.count.sum()),
             "sav": _num(self.sav),
             "emd": _num(self.emd),
             "mean_temperature": _num(float(np.nanmean(self.mean))) if seen.any() else None,
             "images": len(self.observations_per_image),
+            "crs_units": self.units.summary(),
+            "corrections": list(self.corrections),
         }
 
 
@@ -111,6 +121,7 @@ def fuse(
     splat_scale: float = DEFAULT_SPLAT_SCALE,
     max_incidence: float | None = DEFAULT_MAX_INCIDENCE,
     max_range: float | None = None,
+    corrections: Sequence[str] | str = (),
 ) -> FusionResult:
     """Fuse the thermal images of ``cameras`` onto ``cloud``.
 
@@ -122,21 +133,39 @@ def fuse(
     method
         ``"zbuffer"`` (default) or ``"ray"`` (the seed's method; uses ``mesh`` when given).
     max_distance
-        Largest distance (m) between a point and the surface the pixel sees; ``None`` = none.
+        Largest distance (m) a point may lie behind the surface the camera sees, along its
+        line of sight (both methods; see the README's fusion paragraph); ``None`` = none.
+        Lengths are metres whatever the CRS's unit (feet are converted; a geographic CRS or
+        heights in another unit than the plane are refused: :func:`thermogis.units.crs_units`).
     sensors
         Sensors whose images are fused (default: every sensor not used as a rig base, i.e. the
         thermal ones; all images when there is a single sensor).
     mesh
-        ``(vertices (N, 3) in CRS coordinates, triangles (M, 3))`` for the ray method.
+        ``(vertices (N, 3) in CRS coordinates, triangles (M, 3))`` for the ray method (the
+        zbuffer method ignores it, with a warning).
     splat_scale
         Splat size in local point spacings (oriented splats; see ``DEFAULT_SPLAT_SCALE``).
     max_incidence, max_range
         Drop observations seen more obliquely than this many degrees from the normal (default
         70°; ``None`` keeps all, as the seed did) or from farther than this many metres.
+    corrections
+        Any of ``"drift"`` (remove a robust per-image offset), ``"cos-weight"`` (weight each
+        observation by the cosine of its incidence angle) and ``"median"`` (the point's value is
+        the (weighted) median of its observations); see :mod:`thermogis.corrections`. With
+        corrections the observations of all images are kept until the end (24 bytes each).
     """
-    return _fuse(cloud, cameras, method, [_check_distance(max_distance)], progress, mesh=mesh,
-                 sensors=sensors, batch_size=batch_size, splat_scale=splat_scale,
-                 max_incidence=max_incidence, max_range=max_range)[0]
+    from . import corrections as corr
+
+    names = corr.check(corrections)
+    distance = _check_distance(max_distance)
+    opts = dict(mesh=mesh, sensors=sensors, batch_size=batch_size, splat_scale=splat_scale,
+                max_incidence=max_incidence, max_range=max_range)
+    if not names:
+        return _fuse(cloud, cameras, method, [distance], progress, **opts)[0]  # type: ignore[arg-type]
+    obs = observe(cloud, cameras, method, distance, progress, **opts)  # type: ignore[arg-type]
+    result = corr.apply(obs, names, distance)
+    result.units = _units(cloud, cameras)  # observations are in metres already
+    return result
 
 
 SWEEP_THRESHOLDS: tuple[float | None, ...] = (0.1, 0.2, 0.3, 0.4, 0.5, None)
@@ -158,9 +187,9 @@ def fuse_sweep(
 ) -> dict[float | None, FusionResult]:
     """Fuse once and keep the result for several ``max_distance`` thresholds (issue 7's sweep).
 
-    Every observation is projected once; its distance to the surface the pixel sees (zbuffer:
-    how far the point lies behind the depth buffer along the ray; ray: hit point ↔ nearest
-    point) is compared with every threshold, and it counts for each threshold ≥ that distance
+    Every observation is projected once; its distance to the surface the camera sees (in both
+    methods how far the point lies behind that surface's depth buffer, along its line of
+    sight) is compared with every threshold, and it counts for each threshold ≥ that distance
     (and for ``None``). Each result equals ``fuse(..., max_distance=t)`` exactly.
 
     Memory: the core keeps one set of running statistics (48 bytes) per point per threshold,
@@ -199,10 +228,109 @@ def _fuse(
     max_range: float | None,
 ) -> list[FusionResult]:
     """One pass of the core over all images, statistics kept for each of ``thresholds``."""
+    fuser, images, units = _prepare(cloud, cameras, method, thresholds, mesh=mesh,
+                                    sensors=sensors, splat_scale=splat_scale,
+                                    max_incidence=max_incidence, max_range=max_range,
+                                    progress=progress)
+    per_image: list[dict[str, int]] = [{} for _ in thresholds]
+    for batch, counts, _ in _stream(fuser, cameras, images, batch_size, progress, keep=False):
+        for j, per_threshold in enumerate(counts):
+            for im, c in zip(batch, per_threshold, strict=True):
+                per_image[j][im.id] = int(c)
+    results = []
+    for j, max_distance in enumerate(thresholds):
+        r = fuser.result(j)
+        count = r["count"]
+        results.append(FusionResult(
+            mean=r["mean"], sd=r["sd"], count=count, min=r["min"], max=r["max"],
+            angle=r["angle"], range=_to_metres(r["range"], units),
+            sav=metrics.sav(r["sd"], count), emd=metrics.emd(r["sd"], count),
+            method=method, max_distance=max_distance, observations_per_image=per_image[j],
+            units=units,
+        ))
+    report(progress, 1.0, "done")
+    return results
+
+
+def iter_observations(
+    cloud: Cloud,
+    cameras: CameraSet,
+    method: Method = "zbuffer",
+    max_distance: float | None = None,
+    progress: ProgressCallback | None = None,
+    *,
+    mesh: tuple[np.ndarray, np.ndarray] | None = None,
+    sensors: list[str] | None = None,
+    batch_size: int = DEFAULT_BATCH,
+    splat_scale: float = DEFAULT_SPLAT_SCALE,
+    max_incidence: float | None = DEFAULT_MAX_INCIDENCE,
+    max_range: float | None = None,
+) -> Iterator[Observations]:
+    """The core's single observations, one :class:`Observations` per batch of images.
+
+    The parameters are those of :func:`fuse`; the records are the observations ``fuse`` with
+    them counts (``max_distance`` defaults to ``None`` here: every observation, each with its
+    gap, so that any threshold is a mask). Image indices are global: positions in
+    ``image_ids``, the fused images in cameras.json order. Memory: O(points + one batch's
+    observations).
+    """
+    distance = _check_distance(max_distance)
+    fuser, images, units = _prepare(cloud, cameras, method, [distance], mesh=mesh,
+                                    sensors=sensors, splat_scale=splat_scale,
+                                    max_incidence=max_incidence, max_range=max_range,
+                                    progress=progress)
+    ids, times = [im.id for im in images], [im.time for im in images]
+    start = 0
+    for batch, _, rec in _stream(fuser, cameras, images, batch_size, progress, keep=True):
+        assert rec is not None
+        image = rec["image"] + np.uint32(start)
+        start += len(batch)
+        yield Observations(point=rec["point"], image=image, value=rec["value"],
+                           gap=_to_metres(rec["gap"], units), angle=rec["angle"],
+                           range=_to_metres(rec["range"], units), n_points=len(fuser),
+                           image_ids=ids, image_times=times, method=method)
+    report(progress, 1.0, "done")
+
+
+def observe(
+    cloud: Cloud,
+    cameras: CameraSet,
+    method: Method = "zbuffer",
+    max_distance: float | None = None,
+    progress: ProgressCallback | None = None,
+    **kwargs: Any,
+) -> Observations:
+    """All the observations of :func:`iter_observations` in one set (24 bytes each)."""
+    parts = list(iter_observations(cloud, cameras, method, max_distance, progress, **kwargs))
+    if not parts:  # pragma: no cover - _prepare refuses a fusion without images
+        raise InputError("no images to fuse", fix="add posed thermal images to cameras.json")
+    return Observations.concatenate(parts, parts[0].n_points, parts[0].image_ids,
+                                    parts[0].image_times, method)
+
+
+def _prepare(
+    cloud: Cloud,
+    cameras: CameraSet,
+    method: Method,
+    thresholds: list[float | None],
+    *,
+    mesh: tuple[np.ndarray, np.ndarray] | None,
+    sensors: list[str] | None,
+    splat_scale: float,
+    max_incidence: float | None,
+    max_range: float | None,
+    progress: ProgressCallback | None,
+) -> tuple[Any, list, CrsUnits]:
+    """Check the inputs; the core's fuser over the cloud, the images to fuse, and the CRS's
+    length unit (the core works in it; lengths given and returned here are metres)."""
     from . import _fusion
 
     if method not in ("zbuffer", "ray"):
         raise InputError(f"unknown fusion method {method!r}", fix="use 'zbuffer' or 'ray'")
+    if mesh is not None and method == "zbuffer":
+        warnings.warn("the mesh is ignored: only the ray method uses one (the zbuffer method's "
+                      "visible surface is the cloud's splats); use method 'ray' to fuse with it",
+                      stacklevel=3)
     if cloud.crs is not None and cameras.crs:
         import pyproj
 
@@ -211,6 +339,7 @@ def _fuse(
                 f"the cloud's CRS ({cloud.crs.to_string()}) differs from the cameras' "
                 f"({cameras.crs})", path=cloud.path,
                 fix="reproject one of them or fix the crs in cameras.json")
+    units = _units(cloud, cameras)
     images = _selected_images(cameras, sensors)
     local = np.ascontiguousarray(cloud.xyz - cameras.offset, dtype=np.float64)
     normals = None if cloud.normals is None else np.ascontiguousarray(cloud.normals, np.float64)
@@ -222,40 +351,55 @@ def _fuse(
     try:
         fuser = _fusion.Fuser(local, None, normals=normals, mesh_vertices=mesh_v,
                               mesh_triangles=mesh_t, method=method, splat_scale=splat_scale,
-                              max_incidence=max_incidence, max_range=max_range,
-                              thresholds=thresholds)
+                              max_incidence=max_incidence, max_range=units.to_crs(max_range),
+                              thresholds=[units.to_crs(t) for t in thresholds])
     except ValueError as e:
         raise InputError(str(e), path=cloud.path) from None
-    per_image: list[dict[str, int]] = [{} for _ in thresholds]
+    return fuser, images, units
+
+
+def _stream(fuser: Any, cameras: CameraSet, images: list, batch_size: int,
+            progress: ProgressCallback | None, keep: bool
+            ) -> Iterator[tuple[list, list[list[int]], dict[str, np.ndarray] | None]]:
+    """Feed the images to ``fuser`` in batches: per batch its images, the core's counts
+    (``[threshold][image]``) and, with ``keep``, the batch's observation records."""
     batch_size = max(1, int(batch_size))
     for start in range(0, len(images), batch_size):
         batch = images[start:start + batch_size]
         arrays = [_load(cameras, im) for im in batch]
-        sens = [sensor_array(cameras.sensor_of(im)) for im in batch]
-        counts = fuser.add_frames(arrays, sens, [np.ascontiguousarray(im.R) for im in batch],
-                                  [np.ascontiguousarray(im.t) for im in batch])
-        for j, per_threshold in enumerate(counts):
-            for im, c in zip(batch, per_threshold, strict=True):
-                per_image[j][im.id] = int(c)
+        args = (arrays, [sensor_array(cameras.sensor_of(im)) for im in batch],
+                [np.ascontiguousarray(im.R) for im in batch],
+                [np.ascontiguousarray(im.t) for im in batch])
+        rec = None
+        if keep:
+            counts, rec = fuser.add_frames_observed(*args)
+        else:
+            counts = fuser.add_frames(*args)
         # A camera that sees nothing even with the widest threshold has a bad pose.
         for k, im in enumerate(batch):
             if max(c[k] for c in counts) == 0:
                 warnings.warn(f"{cameras.image_path(im)}: this camera sees no point of the cloud "
-                              "(check its pose)", stacklevel=3)
+                              "(check its pose)", stacklevel=4)
         done = start + len(batch)
         report(progress, 0.05 + 0.9 * done / len(images), f"fused {done}/{len(images)} images")
-    results = []
-    for j, max_distance in enumerate(thresholds):
-        r = fuser.result(j)
-        count = r["count"]
-        results.append(FusionResult(
-            mean=r["mean"], sd=r["sd"], count=count, min=r["min"], max=r["max"],
-            angle=r["angle"], range=r["range"],
-            sav=metrics.sav(r["sd"], count), emd=metrics.emd(r["sd"], count),
-            method=method, max_distance=max_distance, observations_per_image=per_image[j],
-        ))
-    report(progress, 1.0, "done")
-    return results
+        yield batch, counts, rec
+
+
+def _units(cloud: Cloud, cameras: CameraSet) -> CrsUnits:
+    """The length unit of the cloud's CRS, else of the cameras' (metres when neither has one)."""
+    if cloud.crs is not None:
+        return crs_units(cloud.crs, cloud.path)
+    if cameras.crs:
+        import pyproj
+
+        return crs_units(pyproj.CRS.from_user_input(cameras.crs))
+    return METRES
+
+
+def _to_metres(lengths: np.ndarray, units: CrsUnits) -> np.ndarray:
+    if units.metres == 1.0:
+        return lengths
+    return (np.asarray(lengths, np.float64) * units.metres).astype(np.float32)
 
 
 def _selected_images(cameras: CameraSet, sensors: list[str] | None) -> list:
@@ -276,7 +420,7 @@ def _selected_images(cameras: CameraSet, sensors: list[str] | None) -> list:
 
 def _load(cameras: CameraSet, image: Any) -> np.ndarray:
     path = cameras.image_path(image)
-    a = read_temperature(path)
+    a = read_temperature(path, image.frame)
     s = cameras.sensor_of(image)
     if a.shape != (s.height, s.width):
         raise InputError(

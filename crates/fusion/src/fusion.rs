@@ -3,11 +3,19 @@
 //! Two methods (DESIGN.md §3 "Fusion"):
 //! * [`Method::ZBuffer`]: each point is projected into each image; a depth buffer of splatted
 //!   points decides occlusion; the value is sampled bilinearly.
-//! * [`Method::Ray`] (the seed's): each thermal pixel's ray meets the surface (the mesh when
-//!   given, else the cloud's splatted depth buffer); the nearest cloud point takes the value.
+//! * [`Method::Ray`] (the seed's): each thermal pixel's ray meets the surface the camera sees
+//!   (the mesh when given, else the cloud's splatted depth buffer) at a hit point; the pixel's
+//!   value goes to the point nearest to the hit, among the [`RAY_CANDIDATES`] nearest, that
+//!   lies on the image and whose splat footprint ([`ray_footprint`]: the depth buffer's square
+//!   of `splat_scale` spacings, uncapped) covers the pixel; none such, no observation.
 //!
 //! `max_distance` is, in both, the largest distance allowed between a point and the surface the
-//! pixel actually sees; `None` keeps every observation. A threshold sweep
+//! pixel actually sees, measured as the z-buffer test does: how far the point lies behind that
+//! surface's depth buffer at the point's own pixel, along its line of sight
+//! (`max(z − z_buffer, 0) · range / z`); the ray method's buffer is the cloud's splats or the
+//! mesh's per-pixel depth. A point on the seen surface is at distance ≈ 0 however far it is
+//! from the pixel's ray, so the kept fraction does not depend on the point spacing. `None`
+//! keeps every observation. A threshold sweep
 //! ([`Fuser::with_thresholds`]) keeps statistics for several such limits in one pass: each
 //! observation's distance is compared with every limit, and it counts for each limit ≥ it.
 //!
@@ -19,13 +27,17 @@
 //! ([`crate::sampling`]) and the accumulation into the tile's column statistics
 //! ([`crate::accumulate::Columns`]), each a branch-free loop compiled for AVX-512 or AVX2 where
 //! the CPU has them; the next frame's pixels are prefetched while one frame is sampled.
+//!
+//! Optionally ([`Fuser::add_frames_observed`]) a batch also returns its single observations
+//! (point, image, value, distance to the visible surface, incidence angle, range) as
+//! [`Observations`], for corrections and studies; the plain [`Fuser::add_frames`] keeps none.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
-use crate::accumulate::{Columns, FusedArrays, Stats};
+use crate::accumulate::{Columns, FusedArrays, Observations, Stats};
 use crate::camera::Camera;
 use crate::depthmap::{DepthMap, SplatPoints};
 use crate::error::{FusionError, Result};
@@ -88,6 +100,38 @@ pub fn acos_deg(x: f64) -> f64 {
     ((1.0 - x).max(0.0).sqrt() * p).to_degrees()
 }
 
+/// How many of the points nearest to a pixel's hit the ray method considers.
+pub const RAY_CANDIDATES: usize = 8;
+
+/// Half-width in pixels of the square a point of `spacing` at camera depth `depth` takes
+/// pixels from in the ray method: the depth buffer's splat (`splat_scale` spacings across,
+/// at least the point's own pixel) without the cap on its size, which only bounds the cost of
+/// filling the buffer.
+#[inline]
+pub fn ray_footprint(splat_scale: f64, cam: &Camera, spacing: f32, depth: f64) -> f64 {
+    (splat_scale * cam.intr.fx.max(cam.intr.fy) * 0.5 * f64::from(spacing) / depth).max(0.5)
+}
+
+/// The mesh's depth buffer seen by `cam`: per pixel the camera-z depth at which its ray first
+/// meets the mesh (∞ where it meets nothing or has no ray).
+fn mesh_depth_map(mesh: &MeshScene, cam: &Camera) -> DepthMap {
+    let (w, h) = (cam.intr.width as usize, cam.intr.height as usize);
+    let c = cam.center();
+    let rt = cam.r.transpose();
+    let z = (0..h)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            (0..w).map(move |x| {
+                let Some((nx, ny)) = cam.intr.from_pixel(x as f64, y as f64) else { return f32::INFINITY };
+                let stretch = (1.0 + nx * nx + ny * ny).sqrt();
+                let dir = rt * Vector3::new(nx, ny, 1.0) / stretch;
+                mesh.cast(&c, &dir, f64::MAX).map_or(f32::INFINITY, |hit| (hit.toi / stretch) as f32)
+            })
+        })
+        .collect();
+    DepthMap { width: w, height: h, z }
+}
+
 /// One thermal image with the pose of the camera that took it.
 #[derive(Clone, Copy)]
 pub struct Frame<'a> {
@@ -127,7 +171,7 @@ struct Obs {
     value: f32,
     angle: f32,
     range: f32,
-    /// Distance between the point and the surface the pixel sees (m).
+    /// How far the point lies behind the surface the camera sees, along its line of sight (m).
     dist: f64,
 }
 
@@ -246,6 +290,20 @@ impl Fuser {
     /// Fuse a batch of frames; returns the number of observations each frame gave, per
     /// threshold: `counts[j][f]` for threshold `j` and frame `f`.
     pub fn add_frames(&mut self, frames: &[Frame]) -> Result<Vec<Vec<u64>>> {
+        self.add_frames_kept(frames, false).map(|(counts, _)| counts)
+    }
+
+    /// [`Fuser::add_frames`], and also return the batch's single observations: every one that
+    /// counted for the widest threshold (and passed the incidence and range limits), with its
+    /// unthresholded distance to the visible surface so that a tighter threshold is a mask.
+    /// Image indices are positions in `frames`; point indices are in input order. Memory:
+    /// 24 bytes per observation of the batch. The order is deterministic (z-buffer: tile by
+    /// tile, frame by frame; ray: frame by frame, pixel row by row).
+    pub fn add_frames_observed(&mut self, frames: &[Frame]) -> Result<(Vec<Vec<u64>>, Observations)> {
+        self.add_frames_kept(frames, true)
+    }
+
+    fn add_frames_kept(&mut self, frames: &[Frame], keep: bool) -> Result<(Vec<Vec<u64>>, Observations)> {
         for f in frames {
             let (w, h) = (f.camera.intr.width as usize, f.camera.intr.height as usize);
             if f.image.width != w || f.image.height != h || f.image.data.len() != w * h {
@@ -255,13 +313,15 @@ impl Fuser {
                 )));
             }
         }
-        let flat = match self.opts.method {
-            Method::ZBuffer => self.add_zbuffer(frames),
-            Method::Ray => self.add_ray(frames),
+        let (flat, kept) = match self.opts.method {
+            // one copy of the kernel without the records, one with them
+            Method::ZBuffer if keep => self.add_zbuffer::<true>(frames),
+            Method::ZBuffer => self.add_zbuffer::<false>(frames),
+            Method::Ray => self.add_ray(frames, keep),
         };
         // flat is frame-major: flat[f · k + j]
         let k = self.limits.len();
-        Ok((0..k).map(|j| (0..frames.len()).map(|f| flat[f * k + j]).collect()).collect())
+        Ok(((0..k).map(|j| (0..frames.len()).map(|f| flat[f * k + j]).collect()).collect(), kept))
     }
 
     /// The largest limit: observations beyond it count for no threshold.
@@ -303,7 +363,7 @@ impl Fuser {
         Some((angle as f32, range as f32))
     }
 
-    fn add_zbuffer(&mut self, frames: &[Frame]) -> Vec<u64> {
+    fn add_zbuffer<const KEEP: bool>(&mut self, frames: &[Frame]) -> (Vec<u64>, Observations) {
         let vis = self.visibility(frames);
         let depth = self.depth_maps(frames, &vis);
         let nl = self.limits.len();
@@ -314,11 +374,14 @@ impl Fuser {
             self.opts.max_incidence.unwrap_or(f64::INFINITY),
             self.opts.max_range.unwrap_or(f64::INFINITY),
         );
-        stats.par_iter_mut().zip(self.tiles.par_iter()).enumerate().for_each(|(ti, (st, tile))| {
+        let widest = self.widest();
+        let tile_pass = |(ti, (st, tile)): (usize, (&mut Vec<Columns>, &Tile))| -> Observations {
             let seen: Vec<usize> = (0..frames.len()).filter(|&fi| vis[fi][ti]).collect();
             // Project (and prefetch the pixels of) the next frame while sampling this one.
             let (mut cur, mut next) = (Projected::default(), Projected::default());
             let mut obs = Observed::default();
+            let mut records = Observations::default();
+            let order = &self.order[tile.start..tile.end];
             if let Some(&first) = seen.first() {
                 self.prepare(tile, &frames[first], &depth[first], &mut cur);
             }
@@ -331,11 +394,24 @@ impl Fuser {
                     let added = cols.add_within(limit, &obs.dist, &obs.value, &cur.angle, &cur.range);
                     counts[fi * nl + j].fetch_add(added, Ordering::Relaxed);
                 }
+                if KEEP {
+                    records.extend_within(widest, fi as u32, order, &obs.dist, &obs.value, &cur.angle, &cur.range);
+                }
                 std::mem::swap(&mut cur, &mut next);
             }
-        });
+            records
+        };
+        let tiles = stats.par_iter_mut().zip(self.tiles.par_iter()).enumerate();
+        let kept: Vec<Observations> = if KEEP {
+            tiles.map(tile_pass).collect()
+        } else {
+            tiles.for_each(|t| {
+                tile_pass(t);
+            });
+            Vec::new()
+        };
         self.stats = stats;
-        counts.into_iter().map(AtomicU64::into_inner).collect()
+        (counts.into_iter().map(AtomicU64::into_inner).collect(), concat(kept))
     }
 
     /// Project a tile into frame `f` and prefetch the depth and image pixels it falls on.
@@ -347,7 +423,7 @@ impl Fuser {
         }
     }
 
-    fn add_ray(&mut self, frames: &[Frame]) -> Vec<u64> {
+    fn add_ray(&mut self, frames: &[Frame], keep: bool) -> (Vec<u64>, Observations) {
         let depth = if self.mesh.is_none() {
             let vis = self.visibility(frames);
             Some(self.depth_maps(frames, &vis))
@@ -361,9 +437,14 @@ impl Fuser {
             .collect();
         let nl = self.limits.len();
         let mut counts = vec![0u64; frames.len() * nl];
+        let mut kept = Observations::default();
         for (fi, frame_obs) in obs.iter().enumerate() {
             let n = &mut counts[fi * nl..(fi + 1) * nl];
             for o in frame_obs {
+                if keep {
+                    let p = self.order[o.point as usize];
+                    kept.push(p, fi as u32, o.value, o.dist as f32, o.angle, o.range);
+                }
                 let (t, k) = (o.point as usize / TILE, o.point as usize % TILE);
                 for ((cols, &limit), c) in self.stats[t].iter_mut().zip(&self.limits).zip(n.iter_mut()) {
                     if o.dist <= limit {
@@ -373,14 +454,26 @@ impl Fuser {
                 }
             }
         }
-        counts
+        (counts, kept)
     }
 
+    /// The observations of one frame by the ray method (see the module documentation):
+    /// every pixel's ray meets the seen surface — the cloud's splats (`depth`) or the mesh —
+    /// and the pixel goes to [`Fuser::pixel_point`].
     fn ray_frame(&self, f: &Frame, depth: Option<&DepthMap>) -> Vec<Obs> {
         let cam = &f.camera;
         let c = cam.center();
         let rt = cam.r.transpose();
         let (w, h) = (f.image.width, f.image.height);
+        let mesh_depth;
+        let seen = match (&self.mesh, depth) {
+            (Some(mesh), _) => {
+                mesh_depth = mesh_depth_map(mesh, cam);
+                &mesh_depth
+            }
+            (None, Some(d)) => d,
+            (None, None) => return Vec::new(),
+        };
         let widest = self.widest();
         (0..h)
             .into_par_iter()
@@ -388,28 +481,15 @@ impl Fuser {
                 let mut row = Vec::new();
                 for x in 0..w {
                     let value = f.image.at(x, y);
-                    if !value.is_finite() {
+                    let z = seen.z[y * w + x];
+                    if !value.is_finite() || !z.is_finite() {
                         continue;
                     }
                     let Some((nx, ny)) = cam.intr.from_pixel(x as f64, y as f64) else { continue };
-                    let stretch = (1.0 + nx * nx + ny * ny).sqrt();
-                    let dir = rt * Vector3::new(nx, ny, 1.0) / stretch;
-                    let toi = match (&self.mesh, depth) {
-                        (Some(mesh), _) => match mesh.cast(&c, &dir, f64::MAX) {
-                            Some(hit) => hit.toi,
-                            None => continue,
-                        },
-                        (None, Some(d)) => {
-                            let z = d.z[y * w + x];
-                            if !z.is_finite() {
-                                continue;
-                            }
-                            f64::from(z) * stretch
-                        }
-                        (None, None) => continue,
-                    };
-                    let hit = c + dir * toi;
-                    let (i, dist) = self.neighbours.nearest(&[hit.x, hit.y, hit.z]);
+                    // the ray (its direction scaled to unit camera depth) meets the surface at depth z
+                    let dir = rt * Vector3::new(nx, ny, 1.0);
+                    let hit = c + dir * f64::from(z);
+                    let Some((i, dist)) = self.pixel_point(cam, &hit, (x, y), seen) else { continue };
                     if dist > widest {
                         continue;
                     }
@@ -421,6 +501,31 @@ impl Fuser {
             .collect()
     }
 
+    /// The point pixel `(x, y)` goes to, its ray meeting the seen surface (`seen`) at `hit`:
+    /// the nearest to `hit` of the [`RAY_CANDIDATES`] nearest points that lies on the image
+    /// and whose splat footprint covers the pixel; with how far it lies behind the seen surface
+    /// along its own line of sight (as the z-buffer method measures it).
+    fn pixel_point(&self, cam: &Camera, hit: &Point3<f64>, (x, y): (usize, usize), seen: &DepthMap) -> Option<(u32, f64)> {
+        let q = [hit.x, hit.y, hit.z];
+        let (first, _) = self.neighbours.nearest(&q);
+        let covering = |i: u32| {
+            let p = Point3::from(self.points[i as usize]);
+            let pr = cam.project(&p).filter(|pr| cam.intr.contains(pr.u, pr.v))?;
+            let half = ray_footprint(self.opts.splat_scale, cam, self.splat_points.spacing[i as usize], pr.depth);
+            let (px, py) = (x as f64, y as f64);
+            let covers = pr.u - half < px && px <= pr.u + half && pr.v - half < py && py <= pr.v + half;
+            covers.then(|| {
+                let behind = (pr.depth - f64::from(seen.at(pr.u, pr.v))).max(0.0);
+                (i, behind * (p - cam.center()).norm() / pr.depth)
+            })
+        };
+        if first == u32::MAX {
+            return None;
+        }
+        covering(first).or_else(|| {
+            self.neighbours.knn(&q, RAY_CANDIDATES).into_iter().skip(1).find_map(|(i, _)| covering(i))
+        })
+    }
     /// The per-point statistics of the first threshold, in input order.
     pub fn result(&self) -> FusedArrays {
         self.result_at(0)
@@ -437,6 +542,25 @@ impl Fuser {
         }
         FusedArrays::from_stats(stats.iter())
     }
+}
+
+/// The observations of several runs, one after the other.
+fn concat(parts: Vec<Observations>) -> Observations {
+    let mut out = Observations::default();
+    let n: usize = parts.iter().map(Observations::len).sum();
+    if n == 0 {
+        return out;
+    }
+    for v in [&mut out.point, &mut out.image] {
+        v.reserve_exact(n);
+    }
+    for v in [&mut out.value, &mut out.gap, &mut out.angle, &mut out.range] {
+        v.reserve_exact(n);
+    }
+    for mut p in parts {
+        out.append(&mut p);
+    }
+    out
 }
 
 #[cfg(test)]
@@ -564,20 +688,111 @@ mod tests {
     }
 
     #[test]
+    fn kept_observations_are_the_ones_the_statistics_count() {
+        // Per method: the records of a sweep fuser, masked by their gap, give each threshold's
+        // counts, means, min and max; they carry input-order point and in-batch image indices.
+        let (mut pts, cams, images) = step_scene();
+        pts.reverse(); // input order ≠ Morton order
+        let frames: Vec<Frame> = cams
+            .iter()
+            .zip(&images)
+            .map(|(c, d)| Frame { camera: *c, image: ImageView { width: 64, height: 48, data: d } })
+            .collect();
+        for method in [Method::ZBuffer, Method::Ray] {
+            let opts = FusionOptions { method, max_incidence: Some(70.0), ..Default::default() };
+            let thresholds = [Some(0.05), None];
+            let mut fu = Fuser::with_thresholds(&pts, None, None, opts, &thresholds).unwrap();
+            let (c1, mut obs) = fu.add_frames_observed(&frames[..2]).unwrap();
+            let (c2, mut more) = fu.add_frames_observed(&frames[2..]).unwrap();
+            assert!(more.image.iter().all(|&i| i == 0), "{method:?}: in-batch image index");
+            more.image.iter_mut().for_each(|i| *i += 2);
+            obs.append(&mut more);
+            assert!(obs.angle.iter().all(|&a| (0.0..=70.0).contains(&a)));
+            for (j, t) in thresholds.iter().enumerate() {
+                let lim = t.unwrap_or(f64::INFINITY);
+                let mut per_image = [0u64; 3];
+                let mut stats = vec![Stats::default(); pts.len()];
+                for k in 0..obs.len() {
+                    if f64::from(obs.gap[k]) <= lim {
+                        per_image[obs.image[k] as usize] += 1;
+                        stats[obs.point[k] as usize].push(obs.value[k], obs.angle[k], obs.range[k]);
+                    }
+                }
+                assert_eq!(per_image.to_vec(), [&c1[j][..], &c2[j][..]].concat(), "{method:?} {t:?}");
+                let r = fu.result_at(j);
+                let mine = FusedArrays::from_stats(stats.iter());
+                assert_eq!(mine.count, r.count, "{method:?} {t:?}");
+                for i in (0..pts.len()).filter(|&i| r.count[i] > 0) {
+                    assert!((mine.mean[i] - r.mean[i]).abs() < 1e-4, "{method:?} {t:?} {i}");
+                    assert_eq!((mine.min[i], mine.max[i]), (r.min[i], r.max[i]));
+                    assert!((mine.range[i] - r.range[i]).abs() < 1e-3);
+                }
+            }
+            // The tighter threshold is a real cut, and each record's range is its point's.
+            assert!(obs.gap.iter().any(|&g| g > 0.05), "{method:?}");
+            for k in (0..obs.len()).step_by(53) {
+                let c = cams[obs.image[k] as usize].center();
+                let d = (c - Point3::from(pts[obs.point[k] as usize])).norm();
+                assert!((f64::from(obs.range[k]) - d).abs() < 1e-4, "{method:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn max_distance_keeps_the_visible_points_of_a_sparse_cloud() {
+        // A 1 m grid on the ground seen obliquely (about 45°) from 11 m: every pixel sees the
+        // ground, and the point it goes to lies on it, however far from the pixel's ray. So a
+        // 0.3 m threshold keeps (nearly) every observation in both methods, with and without a
+        // mesh; the ray method used to measure the 3-D distance from the hit to the nearest
+        // point, which is up to 0.7 m here.
+        let pts: Vec<[f64; 3]> = (0..41 * 41).map(|i| [f64::from(i % 41) - 20.0, f64::from(i / 41) - 20.0, 0.0]).collect();
+        let c = Vector3::new(0.0, -8.0, 8.0);
+        let z = (-c).normalize();
+        let xa = Vector3::z().cross(&z).normalize();
+        let r = Matrix3::from_rows(&[xa.transpose(), z.cross(&xa).transpose(), z.transpose()]);
+        let cam = Camera::new(Intrinsics::pinhole(64, 48, 50.0), r, -(r * c)).unwrap();
+        let data: Vec<f32> = (0..64 * 48).map(|i| (i % 64) as f32).collect();
+        let frames = [Frame { camera: cam, image: ImageView { width: 64, height: 48, data: &data } }];
+        let ground = || {
+            let v = vec![[-30.0, -30.0, 0.0], [30.0, -30.0, 0.0], [30.0, 30.0, 0.0], [-30.0, 30.0, 0.0]];
+            MeshScene::new(v, vec![[0, 1, 2], [0, 2, 3]]).unwrap()
+        };
+        for (method, mesh) in [(Method::ZBuffer, None), (Method::Ray, None), (Method::Ray, Some(ground()))] {
+            let with_mesh = mesh.is_some();
+            let opts = FusionOptions { method, ..Default::default() };
+            let mut fu = Fuser::with_thresholds(&pts, None, mesh, opts, &[Some(0.3), None]).unwrap();
+            let counts = fu.add_frames(&frames).unwrap();
+            let (kept, all) = (counts[0][0], counts[1][0]);
+            eprintln!("{method:?} mesh {with_mesh}: {kept} of {all} observations within 0.3 m");
+            let want = if method == Method::ZBuffer { 60 } else { 64 * 48 / 2 };
+            assert!(all > want && kept as f64 >= 0.99 * all as f64, "{method:?} {with_mesh}: {kept} of {all}");
+        }
+    }
+
+    #[test]
     fn every_instruction_set_gives_the_same_bits() {
-        // Small, 2×2 and large splats (scales 0.8, 2, 6), lens distortion, no-data pixels and
-        // an incidence limit: the AVX-512, AVX2 and baseline copies of the kernels must agree
-        // bit for bit (each level up to what this CPU has).
+        // Small, 2×2 and large splats (scales 0.8, 2, 6), lens distortion (a fourth camera
+        // 1.2 m over the plane with a strong barrel lens, whose fold the plane crosses),
+        // no-data pixels and an incidence limit: the AVX-512, AVX2 and baseline copies of the
+        // kernels must agree bit for bit. Levels this CPU lacks cannot run; the test says which.
         let (pts, cams, mut images) = step_scene();
         for (k, img) in images.iter_mut().enumerate() {
             for i in (k * 7..img.len()).step_by(97) {
                 img[i] = f32::NAN;
             }
         }
-        let cams: Vec<Camera> = cams
+        let mut cams: Vec<Camera> = cams
             .iter()
             .map(|c| Camera::new(Intrinsics { k1: -0.12, k2: 0.03, p1: 1e-3, p2: -5e-4, ..c.intr }, c.r, c.t).unwrap())
             .collect();
+        let low = nadir(-1.0, 0.2, 1.2);
+        cams.push(Camera::new(Intrinsics { k1: -0.25, p1: 2e-4, ..low.intr }, low.r, low.t).unwrap());
+        images.push((0..64 * 48).map(|i| (i % 64) as f32 * 0.07 - (i / 64) as f32 * 0.03).collect());
+        let beyond = pts.iter().filter(|p| {
+            let q = cams[3].r * Vector3::from(**p) + cams[3].t;
+            q.z > 0.0 && (q.x * q.x + q.y * q.y) / (q.z * q.z) >= cams[3].fold_r2()
+        });
+        assert!(beyond.count() > 100);
         let frames: Vec<Frame> = cams
             .iter()
             .zip(&images)
@@ -594,11 +809,15 @@ mod tests {
             (r.count.clone(), [&r.mean, &r.sd, &r.min, &r.max, &r.angle, &r.range].map(bits))
         };
         use crate::simd::Level;
+        let best = crate::simd::detected();
+        let (ran, missing): (Vec<Level>, Vec<Level>) =
+            [Level::Avx2, Level::Avx512].into_iter().partition(|&l| l <= best);
+        eprintln!("instruction sets compared with the baseline: {ran:?}; not on this CPU, not run: {missing:?}");
         for method in [Method::ZBuffer, Method::Ray] {
             for scale in [0.8, 2.0, 6.0] {
                 let base = run(method, scale, Level::Baseline);
                 assert!(base.0.iter().filter(|&&c| c > 0).count() > 1000, "{method:?} {scale}");
-                for level in [Level::Avx2, Level::Avx512] {
+                for &level in &ran {
                     assert!(run(method, scale, level) == base, "{method:?} {scale} {level:?}");
                 }
             }

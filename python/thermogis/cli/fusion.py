@@ -42,51 +42,67 @@ def parse_angle(value: str) -> float | None:
 @click.option("--cameras", "cameras_path", required=True, type=click.Path(path_type=Path),
               help="cameras.json with the posed thermal images.")
 @click.option("--out", "out_path", required=True, type=click.Path(path_type=Path),
-              help="Output LAS/LAZ to create (LAS 1.4 with thermal_* extra bytes).")
+              help="Output LAS/LAZ to create (LAS 1.4 with thermal_* extra bytes; COPC cannot "
+                   "be written).")
 @click.option("--method", type=click.Choice(["zbuffer", "ray"]), default="zbuffer",
               show_default=True, help="zbuffer: project points; ray: the seed's pixel rays.")
 @click.option("--max-distance", default="0.3", show_default=True,
-              help="Largest point-to-surface distance in metres, or 'none'.")
+              help="Largest distance (m, converted for a feet CRS) a point may lie behind the "
+                   "surface the camera sees, along its line of sight (both methods), or 'none'.")
 @click.option("--mesh", "mesh_path", type=click.Path(path_type=Path), default=None,
-              help="Triangle mesh (PLY) for the ray method; default: the cloud itself.")
+              help="Triangle mesh (PLY) for the ray method (ignored by zbuffer, with a "
+                   "warning); default: the cloud itself.")
 @click.option("--max-incidence", default="70", show_default=True,
               help="Drop observations seen more obliquely than this (degrees from the normal), "
                    "or 'none'.")
 @click.option("--max-range", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Drop observations from cameras farther than this (m).")
+              help="Drop observations from cameras farther than this (m, whatever the CRS).")
+@click.option("--correct", "correct", default="", metavar="LIST",
+              help="Corrections, comma-separated: drift (robust per-image offset), cos-weight "
+                   "(weight observations by the cosine of their incidence angle), median "
+                   "(robust per-point value); recorded in the run summary.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: str,
                  max_distance: str, mesh_path: Path | None, max_incidence: str,
-                 max_range: float | None, quiet: bool) -> None:
+                 max_range: float | None, correct: str, quiet: bool) -> None:
     """Fuse thermal images onto a point cloud (per point: mean, SD, count, min, max)."""
     from .. import __version__
     from ..atomic import check_file
     from ..cameras import read_cameras
-    from ..cloud import read_cloud, read_mesh, write_cloud
+    from ..cloud import check_output_path, las_notes, read_cloud, read_mesh, write_cloud
+    from ..corrections import check
     from ..fusion import fuse
 
     distance = parse_distance(max_distance)
     incidence = parse_angle(max_incidence)
+    check_output_path(out_path)  # before any work: e.g. .copc.laz cannot be written
     inputs = [p for p in (cloud_path, cameras_path, mesh_path) if p is not None]
     check_file(out_path, inputs, suffixes=(".las", ".laz"))  # before the work: fail fast
+    corrections = check(correct, option="--correct")
     cameras = read_cameras(cameras_path)
     check_file(out_path, [cameras.image_path(im) for im in cameras.images])
     cloud = read_cloud(cloud_path)
+    for note in las_notes(cloud):
+        click.echo(f"warning: {cloud_path}: {note}", err=True)
     mesh = read_mesh(mesh_path) if mesh_path is not None else None
     with warnings.catch_warnings(record=True) as caught, progress_bar("fusing", quiet=quiet) as cb:
         warnings.simplefilter("always")
         result = fuse(cloud, cameras, method=method, max_distance=distance, progress=cb,
-                      mesh=mesh, max_incidence=incidence, max_range=max_range)
+                      mesh=mesh, max_incidence=incidence, max_range=max_range,
+                      corrections=corrections)
     for w in caught:
         click.echo(f"warning: {w.message}", err=True)
     summary = {"software": f"thermogis {__version__}", "inputs": {
         "cloud": str(cloud_path), "cameras": str(cameras_path),
         "mesh": None if mesh_path is None else str(mesh_path)},
         "max_incidence": incidence, "max_range": max_range, **result.summary()}
-    write_cloud(out_path, cloud, result, summary=summary)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # las_notes, printed above
+        write_cloud(out_path, cloud, result, summary=summary)
     s = result.summary()
     click.echo(f"{out_path}: {s['points']} points, {s['observed']} observed "
-               f"({100 * s['coverage']:.1f} %), SAV {_fmt(s['sav'])} K, EMD {_fmt(s['emd'])} K")
+               f"({100 * s['coverage']:.1f} %), SAV {_fmt(s['sav'])} K, EMD {_fmt(s['emd'])} K "
+               f"over N = {s['sd_points']} points seen at least twice")
 
 
 def _fmt(v: float | None) -> str:

@@ -23,6 +23,7 @@ from . import compat, guard, layers
 from .base import ThermogisAlgorithm
 
 METHODS = ("zbuffer", "ray")
+CORRECTIONS = ("drift", "cos-weight", "median")  # thermogis.corrections.CORRECTIONS
 
 
 class Algorithm(ThermogisAlgorithm):
@@ -39,9 +40,14 @@ class Algorithm(ThermogisAlgorithm):
         "<b>Cameras</b>: the survey's cameras.json (poses, sensors, thermal image paths).<br>"
         "<b>Cloud CRS</b>: overrides the cloud's CRS; leave empty to keep it (PLY has none).<br>"
         "<b>Method</b>: zbuffer (default, fast: a depth buffer decides occlusion) or ray (each "
-        "thermal pixel is a ray; the nearest point to its hit takes the value).<br>"
-        "<b>Maximum distance</b>: largest distance in metres between a point and the surface the "
-        "pixel sees (0.3 m by default); leave empty for no threshold.<br>"
+        "thermal pixel is a ray; the point nearest to its hit whose splat covers the pixel takes "
+        "the value).<br>"
+        "<b>Maximum distance</b>: largest distance in metres a point may lie behind the surface "
+        "the camera sees, along its line of sight (0.3 m by default); leave empty for no "
+        "threshold.<br>"
+        "<b>Corrections</b> (optional, any of): drift (a robust per-image offset from the "
+        "points seen several times), cos-weight (observations weighted by the cosine of their "
+        "incidence angle), median (the point's value is the median of its observations).<br>"
         "<b>Fused cloud</b>: LAS 1.4/LAZ output with the thermal extra bytes.<br>"
         "<b>EPT copy</b>: QGIS without PDAL (Debian's 3.22) shows point clouds only as EPT; "
         "when empty there, one is written beside the fused cloud and added to the project, "
@@ -53,6 +59,7 @@ class Algorithm(ThermogisAlgorithm):
     CRS = "CRS"
     METHOD = "METHOD"
     MAX_DISTANCE = "MAX_DISTANCE"
+    CORRECTIONS = "CORRECTIONS"
     LOAD = "LOAD"
     OUTPUT = "OUTPUT"
     EPT = "EPT"
@@ -79,6 +86,9 @@ class Algorithm(ThermogisAlgorithm):
             type=compat.NUMBER_DOUBLE, defaultValue=0.3, minValue=0.0, optional=True)
         distance.setMetadata({"widget_wrapper": {"decimals": 2}})
         self.addParameter(distance)
+        self.addParameter(QgsProcessingParameterEnum(
+            self.CORRECTIONS, "Corrections", options=list(CORRECTIONS), allowMultiple=True,
+            defaultValue=[], optional=True))
         self.addParameter(QgsProcessingParameterBoolean(
             self.LOAD, "Add the fused cloud to the project", defaultValue=True))
         self.addParameter(QgsProcessingParameterFileDestination(
@@ -102,6 +112,9 @@ class Algorithm(ThermogisAlgorithm):
         out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
         if out and not out.lower().endswith((".las", ".laz")):
             return f"Fuse: the fused cloud '{out}' must end in .laz or .las"
+        if out and out.lower().endswith(".copc.laz"):
+            return f"Fuse: the fused cloud '{out}' cannot be written as COPC (no COPC writer) " \
+                   "— choose a plain .laz"
         if out and os.path.abspath(out) == os.path.abspath(cloud):
             return "Fuse: the fused cloud would overwrite the input — choose another file name"
         value = parameters.get(self.MAX_DISTANCE)
@@ -131,8 +144,11 @@ class Algorithm(ThermogisAlgorithm):
             self.parameterAsDouble(parameters, self.MAX_DISTANCE, context)
         method = METHODS[self.parameterAsEnum(parameters, self.METHOD, context)]
         load = self.parameterAsBool(parameters, self.LOAD, context)
+        corrections = [CORRECTIONS[i]
+                       for i in self.parameterAsEnums(parameters, self.CORRECTIONS, context)]
 
-        feedback.pushInfo(f"fusing {cloud_path} ({method}, max_distance={max_distance})")
+        feedback.pushInfo(f"fusing {cloud_path} ({method}, max_distance={max_distance}, "
+                          f"corrections: {', '.join(corrections) or 'none'})")
         crs = self.parameterAsCrs(parameters, self.CRS, context)
         crs_text = (crs.authid() or crs.toWkt()) if crs.isValid() else None
         cameras_path = self.parameterAsFile(parameters, self.CAMERAS, context)
@@ -145,7 +161,7 @@ class Algorithm(ThermogisAlgorithm):
             atomic.check_folder(ept_dir, inputs)
         cloud = tg.read_cloud(cloud_path, crs=crs_text)
         result = tg.fuse(cloud, cameras, method=method, max_distance=max_distance,
-                         progress=progress.scaled(callback, 0.0, 0.8))
+                         progress=progress.scaled(callback, 0.0, 0.8), corrections=corrections)
         callback(0.8, "writing the fused cloud")
         if feedback.isCanceled():
             raise guard.thermogis("errors").Cancelled()

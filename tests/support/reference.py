@@ -5,7 +5,9 @@ scenes, and ``make bench`` as the baseline. It follows the same definitions (DES
 spacing = mean distance to the 4 nearest points at other positions, PCA normals over 12
 neighbours, square splats of side scale · spacing (in pixels at the point's depth; ≤ 13 px;
 oriented along the tangent plane when larger than a pixel), the distance behind the depth buffer
-measured along the pixel ray, bilinear sampling with a nearest-pixel fallback next to no-data.
+measured along the point's line of sight (both methods; the ray method's pixel goes to the point
+nearest its hit whose splat footprint covers it), no projection at or beyond the lens model's
+fold, bilinear sampling with a nearest-pixel fallback next to no-data.
 """
 
 from __future__ import annotations
@@ -13,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .cameras import CameraSet, Sensor
-from .fusion import DEFAULT_SPLAT_SCALE, _load, _selected_images
+from thermogis.cameras import CameraSet, Sensor
+from thermogis.fusion import DEFAULT_SPLAT_SCALE, _load, _selected_images
 
 MAX_HALF = 6.5
 SURFEL_REACH = 4.0
@@ -29,16 +31,36 @@ def distort(s: Sensor, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.nda
     return xd, yd
 
 
-def undistort(s: Sensor, xd: np.ndarray, yd: np.ndarray, iterations: int = 30) -> tuple:
-    """Invert :func:`distort` by fixed-point iteration (converges for moderate distortion)."""
-    x, y = xd.copy(), yd.copy()
-    for _ in range(iterations):
-        r2 = x * x + y * y
-        radial = 1 + r2 * (s.k1 + r2 * (s.k2 + r2 * s.k3))
-        dx = 2 * s.p1 * x * y + s.p2 * (r2 + 2 * x * x)
-        dy = s.p1 * (r2 + 2 * y * y) + 2 * s.p2 * x * y
-        x, y = (xd - dx) / radial, (yd - dy) / radial
-    return x, y
+def fold_r2(s: Sensor) -> float:
+    """The lens model's fold: the first r² where d(r) = r (1 + k1 r² + k2 r⁴ + k3 r⁶) stops
+    increasing, i.e. the smallest positive root of 1 + 3 k1 s + 5 k2 s² + 7 k3 s³ (∞ = none).
+
+    Points at or beyond it are no physical rays (the polynomial folds them back into the frame).
+    """
+    roots = np.roots([7 * s.k3, 5 * s.k2, 3 * s.k1, 1.0]) if (s.k1, s.k2, s.k3) != (0, 0, 0) else []
+    real = [r.real for r in roots if abs(r.imag) <= 1e-12 * max(1.0, abs(r)) and r.real > 0]
+    return min(real, default=np.inf)
+
+
+def undistort(s: Sensor, xd: np.ndarray, yd: np.ndarray, iterations: int = 50) -> tuple:
+    """Invert :func:`distort` by Newton's method; NaN where it does not converge or lands at
+    or beyond the fold (:func:`fold_r2`)."""
+    x, y = np.array(xd, np.float64), np.array(yd, np.float64)
+    with np.errstate(all="ignore"):
+        for _ in range(iterations):
+            r2 = x * x + y * y
+            radial = 1 + r2 * (s.k1 + r2 * (s.k2 + r2 * s.k3))
+            dr = s.k1 + r2 * (2 * s.k2 + 3 * r2 * s.k3)  # d radial / d r²
+            ex, ey = distort(s, x, y)
+            ex, ey = ex - xd, ey - yd
+            j11 = radial + 2 * x * x * dr + 2 * s.p1 * y + 6 * s.p2 * x
+            j12 = 2 * x * y * dr + 2 * s.p1 * x + 2 * s.p2 * y
+            j22 = radial + 2 * y * y * dr + 6 * s.p1 * y + 2 * s.p2 * x
+            det = j11 * j22 - j12 * j12
+            x, y = x - (j22 * ex - j12 * ey) / det, y - (j11 * ey - j12 * ex) / det
+        ex, ey = distort(s, x, y)
+        ok = (np.abs(ex - xd) < 1e-10) & (np.abs(ey - yd) < 1e-10) & (x * x + y * y < fold_r2(s))
+    return np.where(ok, x, np.nan), np.where(ok, y, np.nan)
 
 
 def spacing_normals(points: np.ndarray, tree: cKDTree, k: int = 12) -> tuple:
@@ -57,12 +79,17 @@ def spacing_normals(points: np.ndarray, tree: cKDTree, k: int = 12) -> tuple:
 
 
 def _project(s: Sensor, R: np.ndarray, t: np.ndarray, p: np.ndarray):
+    """Pixel ``u, v`` (NaN at or behind the camera plane or at or beyond the lens's fold,
+    :func:`fold_r2`), depth ``z`` and undistorted normalised ``x, y``."""
     c = p @ R.T + t
     z = c[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         x, y = c[:, 0] / z, c[:, 1] / z
-    xd, yd = distort(s, x, y)
-    return s.fx * xd + s.cx, s.fy * yd + s.cy, z, x, y
+        front = (z > 1e-9) & (x * x + y * y < fold_r2(s))
+        xd, yd = distort(s, x, y)
+    u = np.where(front, s.fx * xd + s.cx, np.nan)
+    v = np.where(front, s.fy * yd + s.cy, np.nan)
+    return u, v, z, x, y
 
 
 def _depth_map(s: Sensor, R: np.ndarray, u: np.ndarray, v: np.ndarray, z: np.ndarray,
@@ -78,6 +105,7 @@ def _depth_map(s: Sensor, R: np.ndarray, u: np.ndarray, v: np.ndarray, z: np.nda
     """
     w, h = s.width, s.height
     f = max(s.fx, s.fy)
+    front = front & np.isfinite(u) & np.isfinite(v)  # NaN beyond the lens's fold
     inv = np.zeros(h * w, np.float32)
     # The core keeps depth, 1/depth and spacing as f32: round alike so splat sizes agree.
     zs = np.where(front, z, 1.0)
@@ -131,11 +159,75 @@ def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(val), val, near)
 
 
+def _ray_observations(s: Sensor, R: np.ndarray, centre: np.ndarray, img: np.ndarray,
+                      depth: np.ndarray, tree: cKDTree, points: np.ndarray, proj: tuple,
+                      spacing: np.ndarray, splat_scale: float) -> tuple:
+    """The ray method's observations of one image: (point, value, distance behind the seen
+    surface) per pixel that reaches a point.
+
+    Each pixel's ray meets the seen surface (``depth``) at a hit; the pixel goes to the nearest
+    of the 8 points nearest to the hit that lies on the image and whose footprint (the splat's
+    square, uncapped) covers the pixel; its distance is how far it lies behind ``depth`` at its
+    own pixel along its line of sight, as the z-buffer method measures it.
+    """
+    u, v, z = proj
+    h, w = depth.shape
+    vv, uu = np.nonzero(np.isfinite(img) & np.isfinite(depth))
+    xn, yn = undistort(s, (uu - s.cx) / s.fx, (vv - s.cy) / s.fy)
+    ok = np.isfinite(xn)
+    vv, uu, xn, yn = vv[ok], uu[ok], xn[ok], yn[ok]
+    hit = centre + (np.column_stack([xn, yn, np.ones_like(xn)]) @ R) * depth[vv, uu][:, None]
+    _, cand = tree.query(hit, k=min(8, len(points)))
+    cand = cand.reshape(len(hit), -1)
+    cu, cv, cz = u[cand], v[cand], z[cand]
+    sp = np.asarray(spacing, np.float32).astype(np.float64)[cand]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        half = np.maximum(splat_scale * max(s.fx, s.fy) * 0.5 * sp / cz, 0.5)
+        on_image = (cu >= -0.5) & (cv >= -0.5) & (cu < w - 0.5) & (cv < h - 0.5)  # False for NaN
+        covers = (on_image & (cu - half < uu[:, None]) & (uu[:, None] <= cu + half)
+                  & (cv - half < vv[:, None]) & (vv[:, None] <= cv + half))
+    has = covers.any(axis=1)
+    rows = np.nonzero(has)[0]
+    idx = cand[rows, np.argmax(covers[has], axis=1)]
+    zb = depth[np.floor(v[idx] + 0.5).astype(int), np.floor(u[idx] + 0.5).astype(int)]
+    behind = np.maximum(z[idx] - zb, 0) * np.linalg.norm(points[idx] - centre, axis=1) / z[idx]
+    return idx, img[vv[rows], uu[rows]].astype(np.float64), behind
+
+
+def _mesh_depth(s: Sensor, R: np.ndarray, t: np.ndarray, mesh: tuple) -> np.ndarray:
+    """Camera-z depth of the first mesh hit per pixel (∞ where none): the mesh's depth buffer."""
+    vertices, triangles = mesh
+    w, h = s.width, s.height
+    uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    xn, yn = undistort(s, (uu.ravel() - s.cx) / s.fx, (vv.ravel() - s.cy) / s.fy)
+    d = np.column_stack([xn, yn, np.ones_like(xn)]) @ R  # camera z of o + d · λ is λ
+    o = -R.T @ t
+    best = np.full(len(d), np.inf)
+    # Möller–Trumbore ray–triangle intersection, one triangle at a time over all rays
+    for tri in np.asarray(triangles):
+        a, b, c = (np.asarray(vertices[k], np.float64) for k in tri)
+        e1, e2 = b - a, c - a
+        pv = np.cross(d, e2)
+        det = pv @ e1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / det
+            tv = o - a
+            bu = (pv @ tv) * inv
+            qv = np.cross(tv, e1)
+            bv = (d @ qv) * inv
+            lam = (qv @ e2) * inv
+            hit = (np.abs(det) > 1e-12) & (bu >= 0) & (bv >= 0) & (bu + bv <= 1) & (lam > 0)
+        best = np.where(hit & (lam < best), lam, best)
+    return best.astype(np.float32).astype(np.float64).reshape(h, w)
+
+
 def fuse_reference(points: np.ndarray, cameras: CameraSet, method: str = "zbuffer",
                    max_distance: float | None = 0.3,
                    normals: np.ndarray | None = None,
-                   splat_scale: float = DEFAULT_SPLAT_SCALE) -> dict[str, np.ndarray]:
-    """Fuse with NumPy; ``points`` are local coordinates.
+                   splat_scale: float = DEFAULT_SPLAT_SCALE,
+                   mesh: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+    """Fuse with NumPy; ``points`` (and the ``mesh`` vertices, used by the ray method) are
+    local coordinates.
 
     Returns count, mean, sd, min, max, angle and range per point.
     """
@@ -153,7 +245,7 @@ def fuse_reference(points: np.ndarray, cameras: CameraSet, method: str = "zbuffe
         s = cameras.sensor_of(im)
         img = _load(cameras, im)
         u, v, z, x, y = _project(s, im.R, im.t, points)
-        front = z > 1e-9
+        front = np.isfinite(u)
         centre = -im.R.T @ im.t
         if method == "zbuffer":
             inside = front & (u >= -0.5) & (v >= -0.5) & (u < s.width - 0.5) & (v < s.height - 0.5)
@@ -167,15 +259,12 @@ def fuse_reference(points: np.ndarray, cameras: CameraSet, method: str = "zbuffe
             ok = np.isfinite(val)
             idx, val = idx[ok], val[ok]
         else:
-            depth = _depth_map(s, im.R, u, v, z, spacing, normals, front, splat_scale)
-            vv, uu = np.nonzero(np.isfinite(img) & np.isfinite(depth))
-            xn, yn = undistort(s, (uu - s.cx) / s.fx, (vv - s.cy) / s.fy)
-            stretch = np.sqrt(1 + xn ** 2 + yn ** 2)
-            d = np.column_stack([xn, yn, np.ones_like(xn)]) @ im.R / stretch[:, None]
-            hit = centre + d * (depth[vv, uu] * stretch)[:, None]
-            dist, idx = tree.query(hit)
-            keep = np.ones(len(idx), bool) if max_distance is None else dist <= max_distance
-            idx, val = idx[keep], img[vv[keep], uu[keep]].astype(np.float64)
+            depth = (_depth_map(s, im.R, u, v, z, spacing, normals, front, splat_scale)
+                     if mesh is None else _mesh_depth(s, im.R, im.t, mesh))
+            idx, val, behind = _ray_observations(s, im.R, centre, img, depth, tree, points,
+                                                 (u, v, z), spacing, splat_scale)
+            keep = np.ones(len(idx), bool) if max_distance is None else behind <= max_distance
+            idx, val = idx[keep], val[keep]
         ray = centre - points[idx]
         r = np.linalg.norm(ray, axis=1)
         cosang = np.minimum(np.abs(np.einsum("ij,ij->i", normals[idx], ray)) / r, 1.0)
