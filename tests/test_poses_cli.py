@@ -100,9 +100,10 @@ def test_thermal_poses_through_rig(tmp_path):
                                    str(tmp_path / "pairs.csv"), "--out",
                                    str(tmp_path / "out.json")])
     assert r.exit_code == 0, r.output
-    assert "2 thermal images" in r.output and "1 without" in r.output
+    assert "2 thermal image(s) posed" in r.output and "1 without" in r.output
+    assert "warning: T9.jpg: no rgb partner" in r.output
     out = read_cameras(tmp_path / "out.json")
-    t2 = next(im for im in out.images if im.id == "T2.jpg")
+    t2 = next(im for im in out.images if im.path == "T2.jpg")
     # x_th = x_rgb + (0.05, 0, 0): the thermal centre sits at x_rgb = −0.05 (world −x here)
     assert np.allclose(t2.center, [2.0 - 0.05, 0.0, 30.0])
     assert t2.extra["paired_rgb"] == "R2.jpg"

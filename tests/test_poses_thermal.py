@@ -7,12 +7,13 @@ import pytest
 from pyproj import Transformer
 
 from thermogis.camera import conventions as cv
+from thermogis.calibration.posing import derive_rig_poses
 from thermogis.cameras import CameraSet, ImageEntry, RigEntry, Sensor
 from thermogis.errors import InputError
 from thermogis.poses import thermal
 
 
-def test_thermal_from_rig_matches_rig_definition():
+def test_explicit_pairs_override_the_name_rule_and_match_rig_definition():
     rgb = Sensor(4000, 3000, 3000.0, 3000.0, 1999.5, 1499.5)
     th = Sensor(640, 512, 1090.0, 1090.0, 319.5, 255.5)
     R_rig = cv.rotvec_to_rotation([0.01, -0.02, 0.005])
@@ -20,16 +21,19 @@ def test_thermal_from_rig_matches_rig_definition():
     R = cv.rotvec_to_rotation([2.9, 0.3, -0.1])
     im = ImageEntry("DJI_0001.JPG", "rgb", "rgb/DJI_0001.JPG", R, np.array([1.0, -2.0, 30.0]))
     cams = CameraSet(sensors={"rgb": rgb, "thermal": th}, images=[im], rig={"thermal": rig})
-    out = thermal.thermal_from_rig(cams, {"DJI_0002.JPG": "DJI_0001.JPG", "x.jpg": "missing"},
-                                   "thermal", {"DJI_0002.JPG": "thermal/DJI_0002.JPG"})
-    assert [i.id for i in out.images] == ["DJI_0001.JPG", "DJI_0002.JPG"]
+    # DJI_0002.JPG does not pair with DJI_0001.JPG by name; the explicit pair says it does
+    out, unmatched = derive_rig_poses(cams, rig, ["thermal/DJI_0002.JPG", "thermal/x.jpg"],
+                                      {"DJI_0002.JPG": "DJI_0001.JPG", "x.jpg": "missing"})
+    assert unmatched == ["x.jpg"]
+    assert [i.id for i in out.images] == ["DJI_0001.JPG", "DJI_0001.JPG_thermal"]
     t_im = out.images[1]
     assert t_im.extra == {"pose_from": "rig", "paired_rgb": "DJI_0001.JPG"}
     X = np.array([3.0, 4.0, -20.0])
     x_rgb = R @ X + im.t
     assert np.allclose(t_im.R @ X + t_im.t, R_rig @ x_rgb + rig.t)
-    with pytest.raises(InputError, match="no rig entry"):
-        thermal.thermal_from_rig(CameraSet(sensors={"rgb": rgb}, images=[im]), {}, "thermal")
+    assert derive_rig_poses(cams, rig, ["thermal/DJI_0002.JPG"])[1] == ["DJI_0002.JPG"]
+    with pytest.raises(InputError, match="needs sensors"):
+        derive_rig_poses(CameraSet(sensors={"rgb": rgb}, images=[im]), rig)
 
 
 def test_gimbal_rotation_directions():

@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -110,15 +110,62 @@ def update_cameras(cams: CameraSet, *, sensors: dict[str, Sensor] | None = None,
     return out
 
 
+def _partner_index(cams: CameraSet, rig: RigEntry) -> tuple[dict[str, ImageEntry],
+                                                            dict[str, ImageEntry]]:
+    """The rig's RGB images by pair key, and by file name or id (for explicit pairs)."""
+    by_key: dict[str, ImageEntry] = {}
+    by_name: dict[str, ImageEntry] = {}
+    for im in cams.images:
+        if im.sensor == rig.from_sensor:
+            by_key.setdefault(pair_key(im.path), im)
+            by_name.setdefault(Path(im.path).name.lower(), im)
+            by_name.setdefault(im.id.lower(), im)
+    return by_key, by_name
+
+
 def derive_rig_poses(
     cams: CameraSet, rig: RigEntry, paths: Sequence[str | os.PathLike[str]] = (),
+    pairs: Mapping[str, str] | None = None,
 ) -> tuple[CameraSet, list[str]]:
-    """Give every image of the rig's sensor the pose of its partner through the rig.
+    """Give every image of the rig's sensor the pose of its RGB partner through the rig.
 
-    Partners pair by file name (:func:`thermogis.calibration.rig.pair_key`). Images of
-    ``rig.sensor`` already listed get their pose replaced; files in ``paths`` not yet listed
-    are added (with the partner's time). Returns the new set and the names that found no
-    partner (left unchanged or not added).
+    The pairing rule (the one ``calibrate-rig`` uses): a thermal image's partner is the RGB
+    image whose file name is the same once the band suffix is removed
+    (:func:`thermogis.calibration.rig.pair_key`: DJI ``_T``/``_W``, WIRIS
+    ``-radiometric``/``-visible``, ``_thermal``/``_rgb``, …). ``pairs`` (thermal file name →
+    RGB file name or image id) overrides it for the names it holds.
+
+    Parameters
+    ----------
+    cams : CameraSet
+        Posed RGB images of ``rig.from_sensor``, both sensors defined.
+    rig : RigEntry
+        ``x_thermal_cam = R · x_rgb_cam + t``.
+    paths : sequence of paths
+        Thermal files to add; those already listed (under ``rig.sensor``) are re-posed.
+    pairs : mapping, optional
+        Explicit partners by file name.
+
+    Returns
+    -------
+    (CameraSet, list of str)
+        The new set (the input is left alone; added images take the id ``<rgb id>_<sensor>``,
+        the partner's time, and ``pose_from``/``paired_rgb`` fields) and the file names that
+        found no partner (left unchanged, or not added).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from thermogis.cameras import CameraSet, ImageEntry, RigEntry, Sensor
+    >>> s = Sensor(640, 512, 1000.0, 1000.0, 319.5, 255.5)
+    >>> rgb = ImageEntry("1", "rgb", "DJI_0001_W.JPG", np.eye(3), np.zeros(3))
+    >>> rig = RigEntry("thermal", "rgb", np.eye(3), np.array([0.02, 0.0, 0.0]))
+    >>> new, missing = derive_rig_poses(CameraSet({"rgb": s, "thermal": s}, [rgb]), rig,
+    ...                                 ["DJI_0001_T.JPG", "DJI_0002_T.JPG"])
+    >>> [im.id for im in new.images], missing
+    (['1', '1_thermal'], ['DJI_0002_T.JPG'])
+    >>> new.images[1].t.tolist()
+    [0.02, 0.0, 0.0]
     """
     from ..camera import apply_rig
 
@@ -127,31 +174,40 @@ def derive_rig_poses(
                          f"{rig.sensor!r} for this rig",
                          fix="write the rig's sensors into it (calibrate-rig --cameras)")
     out = copy.deepcopy(cams)
-    partners: dict[str, ImageEntry] = {}
-    for im in out.images:
-        if im.sensor == rig.from_sensor:
-            partners[pair_key(im.path)] = im
+    by_key, by_name = _partner_index(out, rig)
+    explicit = {Path(k).name.lower(): v.lower() for k, v in (pairs or {}).items()}
+
+    def partner(path: str | os.PathLike[str]) -> ImageEntry | None:
+        name = Path(path).name.lower()
+        if name in explicit:
+            return by_name.get(explicit[name])
+        return by_key.get(pair_key(path))
+
+    def posed(im: ImageEntry, p: ImageEntry) -> None:
+        im.R, im.t = (np.asarray(a) for a in apply_rig(p.R, p.t, rig))
+        im.extra.update({"pose_from": "rig", "paired_rgb": p.id})
+
     unmatched = []
     listed = set()
     for im in out.images:
         if im.sensor != rig.sensor:
             continue
         listed.add(Path(out.image_path(im)).resolve())
-        p = partners.get(pair_key(im.path))
+        p = partner(im.path)
         if p is None:
             unmatched.append(Path(im.path).name)
             continue
-        im.R, im.t = apply_rig(p.R, p.t, rig)
+        posed(im, p)
     ids = {im.id for im in out.images}
     for path in paths:
         path = Path(path)
         if path.resolve() in listed:
             continue
-        p = partners.get(pair_key(path))
+        listed.add(path.resolve())
+        p = partner(path)
         if p is None:
             unmatched.append(path.name)
             continue
-        R, t = apply_rig(p.R, p.t, rig)
         try:
             rel = os.path.relpath(path.resolve(), out.root.resolve())
         except ValueError:  # another drive (Windows)
@@ -160,6 +216,8 @@ def derive_rig_poses(
         while new_id in ids:
             new_id += "_"
         ids.add(new_id)
-        out.images.append(ImageEntry(id=new_id, sensor=rig.sensor, path=Path(rel).as_posix(),
-                                     R=np.asarray(R), t=np.asarray(t), time=p.time))
+        im = ImageEntry(id=new_id, sensor=rig.sensor, path=Path(rel).as_posix(),
+                        R=np.eye(3), t=np.zeros(3), time=p.time)
+        posed(im, p)
+        out.images.append(im)
     return out, unmatched

@@ -38,9 +38,10 @@ from .intrinsics import (
 from .opencv import undistort_points
 
 # File-name endings that mark the band of a dual camera's image (DJI _T/_W/_V/_Z, FLIR Duo _R,
-# generic rgb/thermal/ir/visible), removed to pair images by name.
+# Workswell WIRIS -radiometric/-visible, generic rgb/thermal/ir/visible), removed to pair
+# images by name.
 _BAND_SUFFIX = re.compile(r"(?:[_\-. ](?:t|w|v|z|r|ir)|[_\-. ]?(?:lwir|rgb|vis|visible|thermal|"
-                          r"therm|tir|color|colour))$", re.IGNORECASE)
+                          r"therm|tir|radiometric|color|colour))$", re.IGNORECASE)
 
 
 def pair_key(path: str | os.PathLike[str]) -> str:

@@ -1,4 +1,5 @@
-"""``thermogis calibrate``, ``calibrate-rig``, ``register-images`` and ``rig-poses``."""
+"""``thermogis calibrate``, ``calibrate-rig``, ``register-images``; ``rig-poses``, the deprecated
+alias of ``poses thermal``."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from .poses import pose_thermal, thermal_options, with_options
 from .progressbar import progress_bar
 
 _board_options = [
@@ -158,41 +160,16 @@ def register_images_cmd(rig_path: Path, rgb: Path, thermal: Path, out: Path, met
     click.echo(f"{len(written)} file(s) written to {out}")
 
 
-@click.command("rig-poses")
-@click.option("--cameras", type=click.Path(path_type=Path), required=True,
-              help="cameras.json with posed RGB images.")
-@click.option("--rig", "rig_path", type=click.Path(path_type=Path), required=True,
-              help="rig.json from calibrate-rig.")
-@click.option("--thermal", type=click.Path(path_type=Path), default=None,
-              help="Folder of thermal images to add [only re-pose listed ones].")
-@click.option("--out", type=click.Path(path_type=Path), required=True,
-              help="cameras.json to write (a new file beside --cameras).")
-def rig_poses_cmd(cameras: Path, rig_path: Path, thermal: Path | None, out: Path) -> None:
-    """Derive every thermal image's pose from its RGB image's pose and the rig."""
-    from ..atomic import check_file
-    from ..calibration.boards import list_images
-    from ..calibration.posing import derive_rig_poses, read_rig_file, the_rig, update_cameras
-    from ..cameras import read_cameras, write_cameras
-    from ..errors import InputError
-
-    if out.resolve().parent != cameras.resolve().parent:
-        raise InputError("the output must lie in the folder of --cameras", path=out,
-                         fix="image paths are relative to the json file: write it beside "
-                             "the input")
-    check_file(out, [p for p in (cameras, rig_path, thermal) if p is not None],
-               suffixes=(".json",))
-    rc, _ = read_rig_file(rig_path)
-    rig = the_rig(rc, rig_path)
-    cams = read_cameras(cameras)
-    sensors = {k: rc.sensors[k] for k in (rig.sensor, rig.from_sensor)
-               if k == rig.sensor or k not in cams.sensors}
-    cams = update_cameras(cams, sensors=sensors, rig=[rig])
-    paths = list_images(thermal) if thermal else []
-    new, unmatched = derive_rig_poses(cams, rig, paths)
-    write_cameras(out, new)
-    _echo_warnings([f"no {rig.from_sensor} partner, left as it was: {n}" for n in unmatched])
-    n = sum(1 for im in new.images if im.sensor == rig.sensor)
-    click.echo(f"{n} {rig.sensor} image pose(s) derived through the rig → {out}")
+@click.command("rig-poses", epilog="Deprecated: use `thermogis poses thermal` (the same "
+               "command; --thermal is its --thermal-images).")
+@with_options(thermal_options("--thermal"))
+def rig_poses_cmd(cameras: Path, rig_path: Path | None, sensor: str | None,
+                  thermal_images: Path | None, pairs: Path | None, out: Path) -> None:
+    """Deprecated alias of `poses thermal`: thermal poses through the rig."""
+    pose_thermal(cameras, rig_path, sensor, thermal_images, pairs, out)
+    # after the work, so that a refused input stays one line (`error: …`)
+    click.echo("note: `thermogis rig-poses` is deprecated; use `thermogis poses thermal` "
+               "(same options, --thermal is --thermal-images)", err=True)
 
 
 commands = [calibrate_cmd, calibrate_rig_cmd, register_images_cmd, rig_poses_cmd]

@@ -142,56 +142,117 @@ def check_cmd(path: Path, fmt: str, cloud: Path | None, images: Path | None,
         check.write_table(csv_out, rows)
 
 
-@poses.command("thermal")
-@click.option("--cameras", type=click.Path(path_type=Path), required=True,
-              help="cameras.json with the RGB poses, the thermal sensor and its rig entry.")
-@click.option("--sensor", default="thermal", show_default=True, help="Thermal sensor name.")
-@click.option("--pairs", type=click.Path(path_type=Path),
-              help="CSV with columns thermal,rgb (image file names).")
-@click.option("--thermal-images", type=click.Path(path_type=Path),
-              help="Folder of thermal images; without --pairs, paired with the RGB images in "
-                   "sorted order (equal counts needed).")
-@click.option("--out", type=click.Path(path_type=Path), required=True, help="cameras.json")
-def thermal_cmd(cameras: Path, sensor: str, pairs: Path | None, thermal_images: Path | None,
-                out: Path) -> None:
-    """Pose each thermal image from its paired RGB image through the rig."""
-    import os
+PAIRING_HELP = (
+    "Pairs match by file name with the band suffix removed (DJI DJI_0001_W.JPG ↔ "
+    "DJI_0001_T.JPG, WIRIS 10-50-42-994-visible.jpg ↔ 10-50-42-994-radiometric.jpg, "
+    "_rgb/_thermal, …), the rule calibrate-rig uses; --pairs names other partners.")
 
-    from ..poses.exif import list_images
-    from ..poses.thermal import thermal_from_rig
 
-    check_file(out, [p for p in (cameras, pairs, thermal_images) if p], suffixes=(".json",))
-    cams = read_cameras(cameras)
-    rgb = [im for im in cams.images if sensor not in cams.rig or
-           im.sensor == cams.rig[sensor].from_sensor]
-    if pairs is not None:
+def thermal_options(thermal_flag: str) -> list:  # noqa: ANN201 - click decorators
+    """The options of ``poses thermal`` (and its deprecated alias ``rig-poses``)."""
+    return [
+        click.option("--cameras", type=click.Path(path_type=Path), required=True,
+                     help="cameras.json with the posed RGB images."),
+        click.option("--rig", "rig_path", type=click.Path(path_type=Path),
+                     help="rig.json from calibrate-rig (its sensors and rig entry are written "
+                          "into --out) [default: the rig entry in --cameras]."),
+        click.option("--sensor", help="Thermal sensor (rig entry) to use [default: the only "
+                                      "one]."),
+        click.option(thermal_flag, "thermal_images", type=click.Path(path_type=Path),
+                     help="Folder of thermal images to add; thermal images already in "
+                          "--cameras are re-posed."),
+        click.option("--pairs", type=click.Path(path_type=Path),
+                     help="CSV with columns thermal,rgb: a thermal file (in --thermal-images, "
+                          "else relative to the CSV) and its RGB partner's file name or image "
+                          "id; overrides the name rule for those files."),
+        click.option("--out", type=click.Path(path_type=Path), required=True,
+                     help="cameras.json to write (image paths are made relative to it)."),
+    ]
+
+
+def with_options(options: list):  # noqa: ANN201 - a click decorator
+    """Apply a list of click options in order."""
+
+    def deco(f):  # noqa: ANN001, ANN202
+        for o in reversed(options):
+            f = o(f)
+        return f
+    return deco
+
+
+def _read_pairs(pairs: Path, folder: Path | None) -> tuple[dict[str, str], list[Path]]:
+    """Thermal name → RGB name/id from the CSV, and the thermal files it names."""
+    try:
         with open(pairs, newline="", encoding="utf-8") as f:
             rows = list(csv.DictReader(f))
-        if not rows or "thermal" not in rows[0] or "rgb" not in rows[0]:
-            raise InputError("pairs CSV needs the columns thermal,rgb", path=pairs,
-                             fix="one row per thermal image and its RGB partner")
-        mapping = {r["thermal"]: r["rgb"] for r in rows}
-    elif thermal_images is not None:
-        names = list_images(thermal_images)
-        ids = sorted(im.id for im in rgb)
-        if len(names) != len(ids):
-            raise InputError(f"{len(names)} thermal images but {len(ids)} posed RGB images",
-                             path=thermal_images, fix="give the pairs as a CSV (--pairs)")
-        mapping = dict(zip(names, ids, strict=True))
+    except FileNotFoundError:
+        raise InputError("no such file", path=pairs, fix="give the pairs CSV") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise InputError(f"not a readable CSV ({e})", path=pairs,
+                         fix="give a UTF-8 CSV with the columns thermal,rgb") from None
+    if not rows or "thermal" not in rows[0] or "rgb" not in rows[0]:
+        raise InputError("pairs CSV needs the columns thermal,rgb", path=pairs,
+                         fix="one row per thermal image and its RGB partner")
+    base = folder if folder is not None else pairs.resolve().parent
+    mapping = {Path(r["thermal"]).name: r["rgb"] for r in rows if r["thermal"] and r["rgb"]}
+    return mapping, [base / r["thermal"] for r in rows if r["thermal"]]
+
+
+def pose_thermal(cameras: Path, rig_path: Path | None, sensor: str | None,
+                 thermal_images: Path | None, pairs: Path | None, out: Path) -> None:
+    """``poses thermal``: thermal poses from the paired RGB poses through the rig."""
+    import os
+
+    from ..calibration.boards import list_images
+    from ..calibration.posing import derive_rig_poses, read_rig_file, the_rig, update_cameras
+
+    check_file(out, [p for p in (cameras, rig_path, thermal_images, pairs) if p],
+               suffixes=(".json",))
+    cams = read_cameras(cameras)
+    if rig_path is not None:
+        rc, _ = read_rig_file(rig_path)
+        rig = the_rig(rc, rig_path, sensor)
+        sensors = {k: rc.sensors[k] for k in (rig.sensor, rig.from_sensor)
+                   if k == rig.sensor or k not in cams.sensors}
+        cams = update_cameras(cams, sensors=sensors, rig=[rig])
     else:
-        raise InputError("give --pairs or --thermal-images", fix="say which images pair up")
+        if not cams.rig:
+            raise InputError("holds no rig entry", path=cameras,
+                             fix="give --rig rig.json from `thermogis calibrate-rig`")
+        rig = the_rig(cams, cameras, sensor)
+    paths = list_images(thermal_images) if thermal_images is not None else []
+    mapping: dict[str, str] = {}
+    if pairs is not None:
+        mapping, named = _read_pairs(pairs, thermal_images)
+        paths += [p for p in named if p not in paths]
+    if not paths and not any(im.sensor == rig.sensor for im in cams.images):
+        raise InputError(f"no {rig.sensor} images to pose", path=cameras,
+                         fix="give --thermal-images (or --pairs)")
+    new, unmatched = derive_rig_poses(cams, rig, paths, mapping)
     root = out.resolve().parent
-    paths = {t: os.path.relpath((thermal_images / t).resolve(), root) if thermal_images else t
-             for t in mapping}
-    result = thermal_from_rig(cams, mapping, sensor, paths)
-    n = len(result.images) - len(cams.images)
-    for im in result.images:  # RGB paths stay valid beside the new file
-        if im.extra.get("pose_from") != "rig":
-            p = cams.image_path(im)
-            im.path = os.path.relpath(p, root)
-    write_cameras(out, result)
-    click.echo(f"{out}: {n} thermal images posed through the rig "
-               f"({len(mapping) - n} without a registered RGB partner)")
+    for im in new.images:  # every path stays valid beside the new file
+        im.path = Path(os.path.relpath(new.image_path(im).resolve(), root)).as_posix()
+    new.root = root
+    posed = sum(1 for im in new.images if im.extra.get("pose_from") == "rig"
+                and im.sensor == rig.sensor)
+    if posed == 0:
+        raise InputError(f"none of the {len(unmatched)} {rig.sensor} image(s) found an RGB "
+                         f"partner", path=thermal_images or cameras,
+                         fix="name pairs alike (e.g. DJI_0001_W.JPG / DJI_0001_T.JPG) or give "
+                             "--pairs")
+    write_cameras(out, new)
+    for n in unmatched:
+        click.echo(f"warning: {n}: no {rig.from_sensor} partner, not posed", err=True)
+    click.echo(f"{out}: {posed} {rig.sensor} image(s) posed through the rig"
+               + (f" ({len(unmatched)} without a registered RGB partner)" if unmatched else ""))
+
+
+@poses.command("thermal", epilog=PAIRING_HELP)
+@with_options(thermal_options("--thermal-images"))
+def thermal_cmd(cameras: Path, rig_path: Path | None, sensor: str | None,
+                thermal_images: Path | None, pairs: Path | None, out: Path) -> None:
+    """Pose each thermal image from its paired RGB image through the rig."""
+    pose_thermal(cameras, rig_path, sensor, thermal_images, pairs, out)
 
 
 @click.command("sfm")

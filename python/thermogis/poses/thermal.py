@@ -1,9 +1,10 @@
-"""Thermal image poses: from the paired RGB image through the rig, or coarsely from metadata.
+"""Coarse thermal image poses from metadata, when no rig pairs them with posed RGB images.
 
 With a rig (``cameras.rig[thermal] = {from: rgb, R, t}``, ``x_thermal = R·x_rgb + t``) each
-thermal pose follows exactly from its RGB partner's (:func:`thermogis.camera.apply_rig`).
-Without one, GPS position and gimbal yaw/pitch/roll give a pose good to metres and degrees only:
-such images are flagged ``"pose_quality": "coarse"`` so later steps can warn or refuse.
+thermal pose follows exactly from its RGB partner's: that is
+:func:`thermogis.calibration.posing.derive_rig_poses` (``thermogis poses thermal``).
+Without one, GPS position and gimbal yaw/pitch/roll give a pose good to metres and degrees
+only: such images are flagged ``"pose_quality": "coarse"`` so later steps can warn or refuse.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ..camera import apply_rig
 from ..cameras import CameraSet, ImageEntry, Sensor
 from ..errors import InputError
 from .georef import gps_to_crs, parse_crs
@@ -21,35 +21,6 @@ from .georef import gps_to_crs, parse_crs
 # camera axes (x right, y down, z forward) in the body frame (x forward, y right, z down)
 _BODY_FROM_CAM = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 _ENU_FROM_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-
-
-def thermal_from_rig(cameras: CameraSet, pairs: Mapping[str, str], thermal_sensor: str,
-                     paths: Mapping[str, str] | None = None) -> CameraSet:
-    """Add one thermal image per ``pairs`` item (thermal id → RGB image id) posed by the rig."""
-    if thermal_sensor not in cameras.rig:
-        raise InputError(f"no rig entry for sensor {thermal_sensor!r} in cameras.json",
-                         fix="run the calibration step, or use the coarse metadata fallback")
-    if thermal_sensor not in cameras.sensors:
-        raise InputError(f"sensor {thermal_sensor!r} is not defined in cameras.json",
-                         fix="add the thermal sensor's intrinsics")
-    rig = cameras.rig[thermal_sensor]
-    by_id = {im.id: im for im in cameras.images}
-    added = []
-    for tid, rid in pairs.items():
-        rgb = by_id.get(rid)
-        if rgb is None:
-            continue  # the RGB partner was not registered: no pose
-        if rgb.sensor != rig.from_sensor:
-            raise InputError(f"image {rid!r} was taken with {rgb.sensor!r}, but the rig mounts "
-                             f"{thermal_sensor!r} on {rig.from_sensor!r}",
-                             fix="pair thermal images with images of the rig's RGB sensor")
-        R, t = apply_rig(rgb.R, rgb.t, rig)
-        added.append(ImageEntry(id=tid, sensor=thermal_sensor,
-                                path=(paths or {}).get(tid, tid), R=R, t=t, time=rgb.time,
-                                extra={"pose_from": "rig", "paired_rgb": rid}))
-    return CameraSet(sensors=dict(cameras.sensors), images=list(cameras.images) + added,
-                     rig=dict(cameras.rig), crs=cameras.crs, offset=cameras.offset.copy(),
-                     root=cameras.root)
 
 
 def _rz(a: float) -> np.ndarray:
