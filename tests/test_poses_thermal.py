@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from pyproj import Transformer
 
-from thermogis.camera import conventions as cv
 from thermogis.calibration.posing import derive_rig_poses
+from thermogis.camera import conventions as cv
 from thermogis.cameras import CameraSet, ImageEntry, RigEntry, Sensor
 from thermogis.errors import InputError
 from thermogis.poses import thermal

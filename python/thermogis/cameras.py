@@ -222,7 +222,23 @@ def parse_cameras(doc: dict[str, Any], root: Path, path: Path) -> CameraSet:
 
 
 def read_cameras(path: str | os.PathLike[str]) -> CameraSet:
-    """Read a cameras.json file; image paths resolve relative to its folder."""
+    """Read a cameras.json file; image paths resolve relative to its folder.
+
+    Returns
+    -------
+    CameraSet
+        The sensors, rig entries and posed images (world→camera ``R``, ``t`` in the local
+        frame), the CRS, and the ``offset`` that turns local coordinates into CRS ones.
+
+    Examples
+    --------
+    >>> import thermogis
+    >>> cameras = thermogis.read_cameras("cameras.json")
+    >>> cameras.crs, sorted(cameras.sensors)
+    ('EPSG:25832', ['thermal'])
+    >>> cameras.image_path(cameras.images[0]).name
+    '0000.tiff'
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -241,7 +257,23 @@ def read_cameras(path: str | os.PathLike[str]) -> CameraSet:
 
 
 def write_cameras(path: str | os.PathLike[str], cameras: CameraSet) -> None:
-    """Write cameras.json atomically (image paths are written as stored)."""
+    """Write cameras.json atomically (image paths are written as stored).
+
+    Returns
+    -------
+    None
+        The file appears whole or not at all; an existing file or an input is refused
+        (:mod:`thermogis.atomic`).
+
+    Examples
+    --------
+    >>> import thermogis
+    >>> cameras = thermogis.read_cameras("cameras.json")
+    >>> cameras.images = cameras.images[:2]
+    >>> thermogis.write_cameras("two_images.json", cameras)
+    >>> len(thermogis.read_cameras("two_images.json").images)
+    2
+    """
     path = Path(path)
     text = json.dumps(cameras.to_dict(), indent=1, allow_nan=False)
     with atomic_path(path) as tmp:

@@ -116,6 +116,19 @@ def read_cloud(path: str | os.PathLike[str], crs: Any = None) -> Cloud:
     """Read a LAS/LAZ (laspy + lazrs) or PLY cloud.
 
     ``crs`` overrides (or supplies, for PLY) the coordinate reference system.
+
+    Returns
+    -------
+    Cloud
+        ``xyz`` (N×3 float64, CRS coordinates), ``crs`` (a pyproj CRS, or None), and the
+        colours, classification, normals and other dimensions the file holds.
+
+    Examples
+    --------
+    >>> import thermogis
+    >>> cloud = thermogis.read_cloud("cloud.laz")
+    >>> cloud.xyz.shape[1], cloud.xyz.dtype, cloud.crs.to_epsg()
+    (3, dtype('float64'), 25832)
     """
     path = Path(path)
     if not path.is_file():
@@ -370,6 +383,21 @@ def write_cloud(
     Refuses an existing file, the cloud's own input file (:func:`thermogis.atomic.check_file`)
     and ``.copc.laz`` outputs. What the output cannot keep (:func:`las_notes`) is warned about
     and listed in the summary as ``dropped``.
+
+    Returns
+    -------
+    None
+        The file holds every input dimension plus the ``thermal_*`` extra bytes of ``result``
+        (DESIGN.md "LAS / LAZ output") and the run summary VLR.
+
+    Examples
+    --------
+    >>> import laspy, thermogis
+    >>> cloud = thermogis.read_cloud("cloud.laz")
+    >>> result = thermogis.fuse(cloud, thermogis.read_cameras("cameras.json"))
+    >>> thermogis.write_cloud("fused.laz", cloud, result)
+    >>> sorted(laspy.read("fused.laz").point_format.extra_dimension_names)[:4]
+    ['thermal_angle', 'thermal_count', 'thermal_max', 'thermal_mean']
     """
     path = check_output_path(path)
     check_file(path, [cloud.path] if cloud.path is not None else [], suffixes=(".las", ".laz"))

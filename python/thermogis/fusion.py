@@ -153,6 +153,24 @@ def fuse(
         observation by the cosine of its incidence angle) and ``"median"`` (the point's value is
         the (weighted) median of its observations); see :mod:`thermogis.corrections`. With
         corrections the observations of all images are kept until the end (24 bytes each).
+
+    Returns
+    -------
+    FusionResult
+        Per point, in the cloud's order: ``mean`` (°C, float32, NaN where never seen), ``sd``
+        (K), ``count`` (observations), ``min``, ``max`` (°C), ``angle`` (°) and ``range`` (m);
+        and ``sav`` and ``emd`` over the points seen at least twice.
+
+    Examples
+    --------
+    >>> import thermogis
+    >>> cloud = thermogis.read_cloud("cloud.laz")
+    >>> cameras = thermogis.read_cameras("cameras.json")
+    >>> result = thermogis.fuse(cloud, cameras, method="zbuffer", max_distance=0.3)
+    >>> result.mean.shape == (len(cloud.xyz),), result.mean.dtype
+    (True, dtype('float32'))
+    >>> 0 < result.n_observed <= len(cloud.xyz)
+    True
     """
     from . import corrections as corr
 

@@ -60,6 +60,18 @@ def read_temperature(path: str | os.PathLike[str], frame: int | None = None) -> 
     """Read a temperature image (H×W float32 °C, NaN = no data) with the first fitting reader.
 
     ``frame``: which frame of a sequence file (0-based; see the module doc).
+
+    Returns
+    -------
+    numpy.ndarray
+        H×W float32 degrees Celsius, NaN where the image holds no value.
+
+    Examples
+    --------
+    >>> import thermogis
+    >>> img = thermogis.read_temperature("thermal/0000.tiff")
+    >>> img.dtype, img.ndim
+    (dtype('float32'), 2)
     """
     _load_readers()
     path = Path(path)

@@ -156,6 +156,7 @@ def derive_rig_poses(
     Examples
     --------
     >>> import numpy as np
+    >>> from thermogis.calibration.posing import derive_rig_poses
     >>> from thermogis.cameras import CameraSet, ImageEntry, RigEntry, Sensor
     >>> s = Sensor(640, 512, 1000.0, 1000.0, 319.5, 255.5)
     >>> rgb = ImageEntry("1", "rgb", "DJI_0001_W.JPG", np.eye(3), np.zeros(3))

@@ -277,16 +277,28 @@ def thermal_cmd(cameras: Path, rig_path: Path | None, sensor: str | None,
               help="Most SIFT features extracted per image.")
 @click.option("--crs", help="Projected CRS for georeferencing (default: UTM zone).")
 @click.option("--no-georef", is_flag=True, help="Keep the SfM frame (no GPS georeferencing).")
+@click.option("--quiet", "-q", is_flag=True,
+              help="No progress bar: only the result line (and errors).")
+@click.option("--verbose", "-v", is_flag=True,
+              help="COLMAP's own log on stderr instead of OUT/sfm.log (no progress bar).")
 def sfm_cmd(images: Path, out: Path, matcher: str, camera_model: str, max_image_size: int,
-            max_features: int, crs: str | None, no_georef: bool) -> None:
-    """Compute camera poses and a sparse cloud from RGB images (pycolmap, CPU)."""
+            max_features: int, crs: str | None, no_georef: bool, quiet: bool,
+            verbose: bool) -> None:
+    """Compute camera poses and a sparse cloud from RGB images (pycolmap, CPU).
+
+    Shows a progress bar; COLMAP's log goes into OUT/sfm.log (its errors also to the
+    terminal) unless --verbose.
+    """
     from ..poses.sfm import SfmOptions, check_sfm_folder, run_sfm
 
+    if quiet and verbose:
+        raise InputError("--quiet and --verbose contradict each other", fix="give one of them")
     check_sfm_folder(out, images)  # before the progress bar: the error stays one line
     opts = SfmOptions(matcher=matcher, camera_model=camera_model, max_image_size=max_image_size,
                       max_features=max_features)
-    with progress_bar("sfm") as cb:
-        r = run_sfm(images, out, opts, georeference=not no_georef, crs=crs, progress=cb)
+    with progress_bar("sfm", quiet=quiet or verbose) as cb:
+        r = run_sfm(images, out, opts, georeference=not no_georef, crs=crs, progress=cb,
+                    verbose=verbose)
     click.echo(f"{r.cameras_json}: {r.registered} of {r.total} images registered"
                + (f", CRS {r.model.cameras.crs}" if r.model.cameras.crs else ""))
 

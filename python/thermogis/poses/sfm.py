@@ -17,18 +17,26 @@ image has GPS, else a sequence.
 The run is resumable: features and matches live in ``OUT/database.db``; images already in it
 are not extracted again and matching is skipped when a marker says it finished for the same
 images and settings. Mapping is redone each time (it is the fast step).
+
+COLMAP logs through glog (several hundred lines for a few images). Unless ``verbose``, that log
+goes into ``OUT/sfm.log`` and only its errors reach stderr (``pycolmap.logging``: glog's
+``alsologtostderr``, ``stderrthreshold`` and ``set_log_destination``); the settings are put
+back after the run.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
 import sqlite3
 import time
+from collections.abc import Iterator
 from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -107,23 +115,27 @@ def _first_camera_id(db: Path) -> int | None:
 
 def run_sfm(images: str | os.PathLike[str], out: str | os.PathLike[str],
             options: SfmOptions | None = None, *, georeference: bool = True,
-            crs: str | None = None, progress: ProgressCallback | None = None) -> SfmResult:
+            crs: str | None = None, progress: ProgressCallback | None = None,
+            verbose: bool = False) -> SfmResult:
     """Run SfM on a folder of images; write ``cameras.json``, ``sparse/`` and ``sparse.las``.
 
     With ``georeference`` and GPS in at least 3 registered images, the model is moved into a
     projected CRS (``crs`` or the automatic UTM zone) by :mod:`.georef`. ``out`` is new or empty
     (a failed or cancelled run removes what it wrote), or an earlier sfm folder holding only
     :data:`SFM_FILES`, which is resumed: its database is reused and its own sfm files rewritten.
+    COLMAP's log goes to ``out/sfm.log`` (errors also to stderr), or all to stderr when
+    ``verbose``.
     """
     from ..atomic import output_run
 
     resume = check_sfm_folder(out, images)
     with output_run():
-        return _run_sfm(Path(images), Path(out), options, georeference, crs, progress, resume)
+        return _run_sfm(Path(images), Path(out), options, georeference, crs, progress, resume,
+                        verbose)
 
 
 SFM_FILES = ("database.db", "matching.json", "models", "sparse", "cameras.json", "sparse.las",
-             "georef.json")
+             "georef.json", "sfm.log")
 """What :func:`run_sfm` writes into its folder."""
 
 
@@ -138,9 +150,45 @@ def check_sfm_folder(out: str | os.PathLike[str], images: str | os.PathLike[str]
     return resume
 
 
+@contextlib.contextmanager
+def colmap_log(pycolmap: Any, out: Path, verbose: bool = False) -> Iterator[None]:
+    """Send COLMAP's glog output into ``out/sfm.log`` (errors still to stderr) for the block.
+
+    ``verbose`` leaves glog as it is (everything on stderr). The log is gathered in a hidden
+    folder of the run and written as ``sfm.log`` when the block succeeds (a failed run leaves
+    nothing behind, its log included).
+    """
+    from ..atomic import atomic_path, discard, record
+
+    if verbose:
+        yield
+        return
+    log = pycolmap.logging
+    saved = (log.logtostderr, log.alsologtostderr, log.stderrthreshold)
+    tmp = out / ".sfm-log"
+    tmp.mkdir()
+    record(tmp)
+    log.logtostderr = False
+    log.alsologtostderr = False
+    log.stderrthreshold = 2  # glog: 0 INFO, 1 WARNING, 2 ERROR, 3 FATAL
+    for level in (log.WARNING, log.ERROR, log.FATAL):  # one file: the INFO one holds them all
+        log.set_log_destination(level, "")
+    log.set_log_destination(log.INFO, str(tmp / "sfm.log."))  # glog appends time and pid
+    try:
+        yield
+    finally:
+        log.set_log_destination(log.INFO, "")  # closes (and flushes) the file
+        log.logtostderr, log.alsologtostderr, log.stderrthreshold = saved
+    parts = sorted(tmp.glob("sfm.log.*"))
+    with atomic_path(out / "sfm.log") as p:
+        p.write_bytes(b"".join(f.read_bytes() for f in parts))
+    discard(tmp)
+
+
 def _run_sfm(images: Path, out: Path, options: SfmOptions | None, georeference: bool,
-             crs: str | None, progress: ProgressCallback | None, resume: bool) -> SfmResult:
-    from ..atomic import atomic_path, check_file, claim_folder, discard, record
+             crs: str | None, progress: ProgressCallback | None, resume: bool,
+             verbose: bool = False) -> SfmResult:
+    from ..atomic import check_file, claim_folder
 
     pycolmap = _pycolmap()
     o = options or SfmOptions()
@@ -152,13 +200,23 @@ def _run_sfm(images: Path, out: Path, options: SfmOptions | None, georeference: 
     img_dir = Path(images).resolve()
     names = list_images(img_dir)
     if resume:  # sfm's own earlier files, rewritten in place (the database is a cache)
-        for name in ("matching.json", "cameras.json", "sparse.las", "georef.json"):
+        for name in ("matching.json", "cameras.json", "sparse.las", "georef.json", "sfm.log"):
             check_file(out / name, update=True)
         for name in ("models", "sparse"):
             if (out / name).is_dir():
                 shutil.rmtree(out / name)
     else:
         claim_folder(out, [img_dir])
+    with colmap_log(pycolmap, out, verbose):
+        return _run_colmap(pycolmap, img_dir, names, out, o, georeference, crs, progress,
+                           resume)
+
+
+def _run_colmap(pycolmap: Any, img_dir: Path, names: list[str], out: Path, o: SfmOptions,
+                georeference: bool, crs: str | None, progress: ProgressCallback | None,
+                resume: bool) -> SfmResult:
+    from ..atomic import atomic_path, discard, record
+
     db = out / "database.db"
     timings: dict[str, float] = {}
 

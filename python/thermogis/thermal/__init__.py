@@ -183,10 +183,30 @@ def read_thermal(path: str | os.PathLike[str], emissivity: float | None = None,
     frame : the frame of a SEQ sequence (0-based); needed when it has several frames. A still
         image is a one-frame sequence: only ``None`` or 0.
 
+    Returns
+    -------
+    ThermalImage
+        ``celsius`` (H×W float32 °C, NaN = no data), ``raw`` counts, ``meta`` (every field
+        found) and ``params`` (the radiometric parameters used).
+
     Raises
     ------
     InputError, FormatError
         Missing file, bad parameters or frame, no radiometric data, truncated or corrupt file.
+
+    Examples
+    --------
+    FLIR's sample ``IR_2412.jpg`` (a FLIR SC660 R-JPEG, in the project's test data):
+
+    >>> import numpy as np, thermogis
+    >>> img = thermogis.read_thermal("IR_2412.jpg")
+    >>> img.celsius.shape, round(img.params["emissivity"], 2)
+    ((480, 640), 0.95)
+    >>> round(float(np.nanmax(img.celsius)), 1)
+    35.2
+    >>> img.params["overridden"], thermogis.read_thermal("IR_2412.jpg", emissivity=0.9).params[
+    ...     "overridden"]
+    ([], ['emissivity'])
     """
     path = Path(path)
     values = check({"emissivity": emissivity, "distance": distance,
