@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import click
@@ -180,71 +179,21 @@ def with_options(options: list):  # noqa: ANN201 - a click decorator
     return deco
 
 
-def _read_pairs(pairs: Path, folder: Path | None) -> tuple[dict[str, str], list[Path]]:
-    """Thermal name → RGB name/id from the CSV, and the thermal files it names."""
-    try:
-        with open(pairs, newline="", encoding="utf-8") as f:
-            rows = list(csv.DictReader(f))
-    except FileNotFoundError:
-        raise InputError("no such file", path=pairs, fix="give the pairs CSV") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as e:
-        raise InputError(f"not a readable CSV ({e})", path=pairs,
-                         fix="give a UTF-8 CSV with the columns thermal,rgb") from None
-    if not rows or "thermal" not in rows[0] or "rgb" not in rows[0]:
-        raise InputError("pairs CSV needs the columns thermal,rgb", path=pairs,
-                         fix="one row per thermal image and its RGB partner")
-    base = folder if folder is not None else pairs.resolve().parent
-    mapping = {Path(r["thermal"]).name: r["rgb"] for r in rows if r["thermal"] and r["rgb"]}
-    return mapping, [base / r["thermal"] for r in rows if r["thermal"]]
-
-
 def pose_thermal(cameras: Path, rig_path: Path | None, sensor: str | None,
                  thermal_images: Path | None, pairs: Path | None, out: Path) -> None:
     """``poses thermal``: thermal poses from the paired RGB poses through the rig."""
-    import os
-
-    from ..calibration.boards import list_images
-    from ..calibration.posing import derive_rig_poses, read_rig_file, the_rig, update_cameras
+    from ..poses.thermal import thermal_poses
 
     check_file(out, [p for p in (cameras, rig_path, thermal_images, pairs) if p],
                suffixes=(".json",))
-    cams = read_cameras(cameras)
-    if rig_path is not None:
-        rc, _ = read_rig_file(rig_path)
-        rig = the_rig(rc, rig_path, sensor)
-        sensors = {k: rc.sensors[k] for k in (rig.sensor, rig.from_sensor)
-                   if k == rig.sensor or k not in cams.sensors}
-        cams = update_cameras(cams, sensors=sensors, rig=[rig])
-    else:
-        if not cams.rig:
-            raise InputError("holds no rig entry", path=cameras,
-                             fix="give --rig rig.json from `thermogis calibrate-rig`")
-        rig = the_rig(cams, cameras, sensor)
-    paths = list_images(thermal_images) if thermal_images is not None else []
-    mapping: dict[str, str] = {}
-    if pairs is not None:
-        mapping, named = _read_pairs(pairs, thermal_images)
-        paths += [p for p in named if p not in paths]
-    if not paths and not any(im.sensor == rig.sensor for im in cams.images):
-        raise InputError(f"no {rig.sensor} images to pose", path=cameras,
-                         fix="give --thermal-images (or --pairs)")
-    new, unmatched = derive_rig_poses(cams, rig, paths, mapping)
-    root = out.resolve().parent
-    for im in new.images:  # every path stays valid beside the new file
-        im.path = Path(os.path.relpath(new.image_path(im).resolve(), root)).as_posix()
-    new.root = root
-    posed = sum(1 for im in new.images if im.extra.get("pose_from") == "rig"
-                and im.sensor == rig.sensor)
-    if posed == 0:
-        raise InputError(f"none of the {len(unmatched)} {rig.sensor} image(s) found an RGB "
-                         f"partner", path=thermal_images or cameras,
-                         fix="name pairs alike (e.g. DJI_0001_W.JPG / DJI_0001_T.JPG) or give "
-                             "--pairs")
-    write_cameras(out, new)
-    for n in unmatched:
-        click.echo(f"warning: {n}: no {rig.from_sensor} partner, not posed", err=True)
-    click.echo(f"{out}: {posed} {rig.sensor} image(s) posed through the rig"
-               + (f" ({len(unmatched)} without a registered RGB partner)" if unmatched else ""))
+    r = thermal_poses(cameras, out, rig=rig_path, sensor=sensor, thermal_images=thermal_images,
+                      pairs=pairs)
+    write_cameras(out, r.cameras)
+    for n in r.unmatched:
+        click.echo(f"warning: {n}: no {r.rig.from_sensor} partner, not posed", err=True)
+    click.echo(f"{out}: {r.posed} {r.rig.sensor} image(s) posed through the rig"
+               + (f" ({len(r.unmatched)} without a registered RGB partner)" if r.unmatched
+                  else ""))
 
 
 @poses.command("thermal", epilog=PAIRING_HELP)
