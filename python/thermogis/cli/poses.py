@@ -226,9 +226,9 @@ def thermal_cmd(cameras: Path, rig_path: Path | None, sensor: str | None,
               help="Most SIFT features extracted per image.")
 @click.option("--crs", help="Projected CRS for georeferencing (default: UTM zone).")
 @click.option("--no-georef", is_flag=True, help="Keep the SfM frame (no GPS georeferencing).")
-@click.option("--quiet", "-q", is_flag=True,
+@click.option("--quiet", is_flag=True,
               help="No progress bar: only the result line (and errors).")
-@click.option("--verbose", "-v", is_flag=True,
+@click.option("--verbose", is_flag=True,
               help="COLMAP's own log on stderr instead of OUT/sfm.log (no progress bar).")
 def sfm_cmd(images: Path, out: Path, matcher: str, camera_model: str, max_image_size: int,
             max_features: int, crs: str | None, no_georef: bool, quiet: bool,
