@@ -1,5 +1,7 @@
 # QGIS plugin targets; the main Makefile does `include qgis.mk`.
-#   make plugin       -> dist/thermogis_qgis-<version>.zip (plugin folder at its root)
+#   make release      -> dist/thermogis_qgis-<version>.zip: the plugin + the thermogis wheel + the
+#                        dependency wheels Debian 12 lacks (scripts/release.py; what analysts get)
+#   make plugin       -> dist/thermogis_qgis-<version>-nowheels.zip (the plugin folder alone)
 #   make qgis-env     -> .venv-qgis: Debian's QGIS + the thermogis wheel (scripts/qgis-env.sh)
 #   make test-qgis    -> the plugin tests inside a headless QGIS
 PLUGIN_SRC ?= qgis_plugin/thermogis_qgis
@@ -7,10 +9,14 @@ PLUGIN_DIST ?= dist
 PLUGIN_PYTHON ?= python3
 QGIS_VENV ?= .venv-qgis
 
-.PHONY: plugin qgis-env test-qgis
+.PHONY: plugin release qgis-env test-qgis
 
 plugin:
 	@$(PLUGIN_PYTHON) scripts/plugin_zip.py --src $(PLUGIN_SRC) --out $(PLUGIN_DIST)
+
+# The wheel is rebuilt (maturin build --release) only when a source is newer than dist/wheels'.
+release:
+	@$(PLUGIN_PYTHON) scripts/release.py --src $(PLUGIN_SRC) --out $(PLUGIN_DIST)
 
 qgis-env:
 	THERMOGIS_QGIS_VENV=$(abspath $(QGIS_VENV)) bash scripts/qgis-env.sh

@@ -56,7 +56,7 @@ def test_make_plugin_builds_a_clean_zip(tmp_path: Path):
          f"PLUGIN_DIST={tmp_path / 'dist'}", f"PLUGIN_PYTHON={sys.executable}"],
         cwd=ROOT, capture_output=True, text=True, check=True)
     meta = _metadata((PLUGIN / "metadata.txt").read_text(encoding="utf-8"))
-    zip_path = tmp_path / "dist" / f"thermogis_qgis-{meta['version']}.zip"
+    zip_path = tmp_path / "dist" / f"thermogis_qgis-{meta['version']}-nowheels.zip"
     assert out.stdout.strip() == str(zip_path)
     with zipfile.ZipFile(zip_path) as zf:
         names = zf.namelist()

@@ -12,6 +12,9 @@ from typing import Any
 
 def classFactory(iface: Any) -> Any:  # noqa: N802 - the name QGIS looks for
     """Create the plugin object (called by QGIS when it loads the plugin)."""
+    from . import install
+
+    install.activate()  # the profile's thermogis venv, when the installer made one
     from .plugin import ThermogisPlugin
 
     return ThermogisPlugin(iface)

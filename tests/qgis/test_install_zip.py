@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import zipfile
@@ -49,3 +50,95 @@ def test_zip_installs_and_registers_the_provider(tmp_path, monkeypatch):
             del sys.modules[k]
         sys.modules.update(cached)
         conftest.register_provider()
+
+
+# --- The analyst's route: release zip → fresh profile → installer → algorithm (issue 20, item 3).
+# Debian's /usr/bin/qgis_process wrapper passes /etc/default/qgis' QGIS_OPTS (--noversioncheck, an
+# option of the desktop only) and qgis_process refuses it: run the binary itself.
+QGIS_PROCESS = "/usr/bin/qgis_process.bin"
+SYSTEM_PYTHON = "/usr/bin/python3"
+AUTZEN_POINTS = 110_000  # autzen_trim.laz (shared data README; LAS header's point count)
+
+
+def _release_zip(tmp_path):
+    """The release zip from this tree's plugin; wheels reused from dist/ (see docs/qgis.md)."""
+    done = subprocess.run([sys.executable, str(conftest.ROOT / "scripts" / "release.py"),
+                           "--out", str(tmp_path / "dist")], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    return done.stdout.strip()
+
+
+def _clean_env(tmp_path):
+    """A user with nothing set up: no PYTHONPATH, no venv, an empty HOME; only the profile."""
+    (tmp_path / "home").mkdir(exist_ok=True)
+    (tmp_path / "run").mkdir(mode=0o700, exist_ok=True)
+    return {"HOME": str(tmp_path / "home"), "PATH": "/usr/bin:/bin", "LANG": "C.UTF-8",
+            "QT_QPA_PLATFORM": "offscreen", "XDG_RUNTIME_DIR": str(tmp_path / "run"),
+            "QGIS_CUSTOM_CONFIG_PATH": str(tmp_path / "config")}
+
+
+def _qgis_process(env, *args):
+    done = subprocess.run([QGIS_PROCESS, *args], env=env, capture_output=True, text=True,
+                          timeout=300)
+    return done.returncode, done.stdout, done.stdout + done.stderr
+
+
+INSTALL_FROM_CONSOLE = """
+import sys
+from qgis.core import QgsApplication
+QgsApplication.setPrefixPath("/usr", True)
+app = QgsApplication([], False)
+app.initQgis()
+sys.path.insert(0, sys.argv[1])
+from thermogis_qgis.install import install
+print("SITE", install())
+import thermogis
+print("IMPORTED", thermogis.__file__)
+"""
+
+
+def test_release_zip_installs_on_a_fresh_profile_and_runs_cloud_info(tmp_path, shared_data):
+    las = shared_data / "las" / "autzen_trim.laz"
+    env = _clean_env(tmp_path)
+    profile = tmp_path / "config" / "profiles" / "default"
+    plugins = profile / "python" / "plugins"
+    with zipfile.ZipFile(_release_zip(tmp_path)) as zf:
+        names = zf.namelist()
+        zf.extractall(plugins)  # what Install from ZIP does
+    assert "thermogis_qgis/INSTALL.md" in names
+    assert [n for n in names if n.startswith("thermogis_qgis/wheels/thermogis-")]
+    (profile / "QGIS").mkdir(parents=True)
+    (profile / "QGIS" / "QGIS3.ini").write_text("[PythonPlugins]\nthermogis_qgis=true\n")
+    # No other path to thermogis in this environment.
+    probe = subprocess.run([SYSTEM_PYTHON, "-c", "import thermogis"], env=env,
+                           capture_output=True, text=True)
+    assert probe.returncode != 0 and "No module named 'thermogis'" in probe.stderr
+
+    # Before the install: the provider loads, the algorithm says how to install.
+    rc, _, out = _qgis_process(env, "run", "thermogis:cloudinfo", "--", f"INPUT={las}")
+    assert rc != 0
+    assert "thermogis is not installed for this QGIS profile" in out, out
+    assert f"{plugins / 'thermogis_qgis' / 'install.py'} --profile {profile}" in out, out
+
+    # The installer, from a QGIS Python (the console route): profile found through QGIS.
+    done = subprocess.run([SYSTEM_PYTHON, "-c", INSTALL_FROM_CONSOLE, str(plugins)], env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout + done.stderr
+    site = profile / "python" / "thermogis-venv" / "lib" / "python3.11" / "site-packages"
+    assert f"SITE {site}" in done.stdout
+    assert f"IMPORTED {site / 'thermogis' / '__init__.py'}" in done.stdout
+    # Debian's NumPy kept: none installed into the venv, the venv imports the system's.
+    assert not list(site.glob("numpy*"))
+    versions = [subprocess.run([py, "-c", "import numpy; print(numpy.__version__)"], env=env,
+                               capture_output=True, text=True, check=True).stdout
+                for py in (SYSTEM_PYTHON, str(site.parents[2] / "bin" / "python"))]
+    assert versions[0] == versions[1]
+    assert [p.name for p in site.glob("opencv_python_headless-4.11.*.dist-info")]
+
+    # A new QGIS process on that profile finds the package through the plugin alone.
+    rc, stdout, out = _qgis_process(env, "run", "thermogis:cloudinfo", "--json", "--",
+                                    f"INPUT={las}")
+    assert rc == 0, out
+    results = json.loads(stdout)["results"]
+    assert results["POINTS"] == AUTZEN_POINTS
+    assert "X" in results["DIMENSIONS"].split(",")

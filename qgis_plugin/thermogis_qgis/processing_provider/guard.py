@@ -7,15 +7,22 @@ when it runs (or checks its parameters) and then says how to install it.
 from __future__ import annotations
 
 import importlib
-import sys
 from types import ModuleType
 
 INSTALL_HINT = (
-    "thermogis is not installed in the Python that QGIS runs ({python}). On Debian/Ubuntu, make a "
-    "venv that also sees QGIS: '/usr/bin/python3 -m venv --system-site-packages "
-    "~/.local/share/thermogis/venv', then '~/.local/share/thermogis/venv/bin/pip install "
-    "thermogis' (or the wheel), and start QGIS with PYTHONPATH set to that venv's site-packages "
-    "folder (see docs/qgis.md). Then restart QGIS."
+    "thermogis is not installed for this QGIS profile ({venv} is missing). {source} It installs "
+    "offline: a venv made with '{python} -m venv --system-site-packages {venv}', thermogis with "
+    "numpy=={numpy} (Debian's, never upgraded) and {opencv}; see {docs}."
+)
+FROM_RELEASE = (
+    "Install it from the wheels of the plugin's release zip: restart QGIS and accept the offer, "
+    "or run 'from thermogis_qgis.install import install; install()' in the QGIS Python console, "
+    "or '{python} {script} --profile {profile}' in a terminal and restart QGIS."
+)
+NO_WHEELS = (
+    "This copy of the plugin carries no wheels: install the release zip "
+    "thermogis_qgis-<version>.zip (Plugins > Manage and Install Plugins > Install from ZIP), "
+    "then restart QGIS and accept the install offer."
 )
 
 
@@ -24,8 +31,26 @@ class MissingPackage(ImportError):
 
 
 def install_hint(error: BaseException | None = None) -> str:
-    """The message an algorithm shows when thermogis is missing."""
-    hint = INSTALL_HINT.format(python=sys.executable or "python3")
+    """The message an algorithm shows when thermogis is missing: the installer, exactly."""
+    from .. import install
+
+    profile = install.default_profile()
+    try:
+        python = str(install.system_python())
+    except install.InstallError:
+        python = "/usr/bin/python3"
+    try:
+        import numpy
+
+        numpy_version = numpy.__version__
+    except ImportError:
+        numpy_version = "<Debian's version>"
+    with_wheels = any(install.WHEELS.glob("thermogis-*.whl"))
+    source = (FROM_RELEASE if with_wheels else NO_WHEELS).format(
+        python=python, script=install.HERE / "install.py", profile=profile)
+    hint = INSTALL_HINT.format(venv=install.venv_dir(profile), source=source, python=python,
+                               numpy=numpy_version, opencv=install.OPENCV_PIN,
+                               docs=install.HERE / "INSTALL.md")
     if error is not None:
         hint += f" (import failed: {error})"
     return hint
