@@ -10,6 +10,8 @@ import sys
 import zipfile
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 PLUGIN = ROOT / "qgis_plugin" / "thermogis_qgis"
 # Fields plugins.qgis.org requires in metadata.txt (QGIS cookbook, "Releasing your plugin").
@@ -72,3 +74,49 @@ def test_make_plugin_builds_a_clean_zip(tmp_path: Path):
     expected = {f"thermogis_qgis/{p.relative_to(PLUGIN).as_posix()}" for p in PLUGIN.rglob("*")
                 if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"}
     assert set(names) == expected
+
+
+def _release():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("release", ROOT / "scripts" / "release.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_release_refuses_wheels_debian12_cannot_install():
+    release = _release()
+    for ok in ("thermogis-0.1.0-cp39-abi3-manylinux_2_34_x86_64.whl",
+               "thermogis-0.1.0-cp39-abi3-manylinux_2_17_x86_64.manylinux2014_x86_64.whl",
+               "thermogis-0.1.0-cp311-cp311-manylinux_2_36_x86_64.whl"):
+        release.check_wheel_tag(Path(ok))
+    for bad, why in [
+        ("thermogis-0.1.0-cp39-abi3-manylinux_2_39_x86_64.whl", "needs glibc 2.39, Debian 12 has 2.36"),
+        ("thermogis-0.1.0-cp39-abi3-linux_x86_64.whl", "is not manylinux x86_64"),
+        ("thermogis-0.1.0-cp312-cp312-manylinux_2_34_x86_64.whl", "ABI cp312"),
+        ("thermogis-0.1.0-cp39-abi3-macosx_11_0_arm64.whl", "is not manylinux x86_64"),
+    ]:
+        with pytest.raises(release.ReleaseError, match=why):
+            release.check_wheel_tag(Path(bad))
+
+
+def test_release_zip_stores_the_wheels_beside_the_installer(tmp_path: Path):
+    # The layout install.py relies on: <plugin>/wheels/*.whl next to install.py, stored as is.
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import plugin_zip
+    finally:
+        sys.path.remove(str(ROOT / "scripts"))
+    wheel = tmp_path / "laspy-2.7.0-py3-none-any.whl"
+    with zipfile.ZipFile(wheel, "w") as zf:
+        zf.writestr("laspy/__init__.py", "x = 1\n" * 1000)
+    out = plugin_zip.build(PLUGIN, tmp_path / "dist", [wheel])
+    meta = _metadata((PLUGIN / "metadata.txt").read_text(encoding="utf-8"))
+    assert out == tmp_path / "dist" / f"thermogis_qgis-{meta['version']}.zip"
+    with zipfile.ZipFile(out) as zf:
+        info = zf.getinfo(f"thermogis_qgis/wheels/{wheel.name}")
+        assert info.compress_type == zipfile.ZIP_STORED
+        assert zf.read(info) == wheel.read_bytes()
+        assert "thermogis_qgis/install.py" in zf.namelist()
+        assert "thermogis_qgis/INSTALL.md" in zf.namelist()

@@ -136,15 +136,15 @@ def _clean_env() -> dict[str, str]:
     return env
 
 
-def _run(cmd: list[str], log: Callable[[str], None]) -> None:
-    """Run one step; InstallError with the tail of its output when it fails."""
+def _run(cmd: list[str], what: str, fix: str, log: Callable[[str], None]) -> None:
+    """Run one step; InstallError naming the step, the tail of its output and the fix."""
     log("$ " + " ".join(cmd))
     done = subprocess.run(cmd, capture_output=True, text=True, env=_clean_env())
     for line in done.stdout.splitlines():
         log(line)
     if done.returncode != 0:
         tail = " | ".join(done.stderr.strip().splitlines()[-3:])
-        raise InstallError(f"{cmd[0]} {cmd[1] if len(cmd) > 1 else ''} failed: {tail}")
+        raise InstallError(f"{what} failed: {tail} — {fix}")
 
 
 def install(profile: Path | None = None, wheels: Path = WHEELS,
@@ -171,14 +171,17 @@ def install(profile: Path | None = None, wheels: Path = WHEELS,
             # bundled pip wheel (a wheel on sys.path runs as `python <wheel>/pip`, as ensurepip
             # itself does).
             _run([str(python), "-m", "venv", "--system-site-packages", "--without-pip",
-                  str(venv)], log)
+                  str(venv)], f"{python} -m venv",
+                 f"check that {venv.parent} is writable", log)
         with tempfile.TemporaryDirectory() as tmp:
             pins = Path(tmp) / "constraints.txt"
             pins.write_text("\n".join(constraints()) + "\n", encoding="utf-8")
             _run([str(venv / "bin" / "python"), str(_pip_wheel(wheels)) + "/pip", "install",
                   "--isolated", "--no-index", "--find-links", str(wheels),
                   "--disable-pip-version-check", "--no-input", "--no-warn-script-location",
-                  "--constraint", str(pins), "--upgrade", str(wheel)], log)
+                  "--constraint", str(pins), "--upgrade", str(wheel)], "pip install",
+                 "the release zip lacks a wheel for this Python or NumPy: use the release zip "
+                 "built for Debian 12 (make release)", log)
         sp = site_packages(venv)
         if PROJ_DB.is_file():  # Debian's pyproj in a venv does not find PROJ's data by itself
             (sp / PROJ_PTH).write_text(
@@ -187,7 +190,8 @@ def install(profile: Path | None = None, wheels: Path = WHEELS,
         _run([str(venv / "bin" / "python"), "-c",
               "import numpy, cv2, laspy, thermogis, thermogis._fusion; "
               "print('thermogis', thermogis.__version__, 'numpy', numpy.__version__, "
-              "'opencv', cv2.__version__)"], log)
+              "'opencv', cv2.__version__)"], "importing the installed thermogis",
+             f"delete {venv} and install again", log)
     except (InstallError, OSError) as e:
         if created:
             shutil.rmtree(venv, ignore_errors=True)

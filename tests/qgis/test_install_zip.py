@@ -142,3 +142,69 @@ def test_release_zip_installs_on_a_fresh_profile_and_runs_cloud_info(tmp_path, s
     results = json.loads(stdout)["results"]
     assert results["POINTS"] == AUTZEN_POINTS
     assert "X" in results["DIMENSIONS"].split(",")
+
+
+def _plugin_module(name):
+    import importlib
+
+    return importlib.import_module(f"thermogis_qgis.{name}")
+
+
+def test_install_hint_gives_the_pins_the_real_interpreter_and_a_doc_in_the_zip(monkeypatch):
+    # Inside QGIS sys.executable is the qgis binary, not a Python that can make the venv.
+    monkeypatch.setattr(sys, "executable", "/usr/bin/qgis")
+    guard = _plugin_module("processing_provider.guard")
+    install = _plugin_module("install")
+    import numpy
+
+    hint = guard.install_hint()
+    assert f"numpy=={numpy.__version__}" in hint
+    assert "opencv-python-headless<4.12" in hint
+    assert f"/usr/bin/python{sys.version_info.major}.{sys.version_info.minor} -m venv " \
+           "--system-site-packages" in hint
+    assert "/usr/bin/qgis" not in hint
+    assert "docs/qgis.md" not in hint
+    # The document it names ships in the zip (every file of the plugin folder does).
+    doc = install.HERE / "INSTALL.md"
+    assert str(doc) in hint and doc.is_file()
+
+
+def test_installer_names_the_missing_debian_packages(tmp_path, monkeypatch):
+    install = _plugin_module("install")
+    wheels = tmp_path / "wheels"
+    wheels.mkdir()
+    (wheels / "thermogis-0.1.0-cp39-abi3-manylinux_2_34_x86_64.whl").write_bytes(b"")
+    real = install.importlib.util.find_spec
+    monkeypatch.setattr(install.importlib.util, "find_spec",
+                        lambda name: None if name in {"scipy", "PIL"} else real(name))
+    with pytest.raises(install.InstallError,
+                       match=r"needs Debian's python3-scipy, python3-pil — run "
+                             r"`sudo apt-get install python3-scipy python3-pil`"):
+        install.install(tmp_path / "profile", wheels=wheels, log=lambda _: None)
+    assert not (tmp_path / "profile").exists()
+
+
+def test_installer_refuses_a_plugin_zip_without_wheels(tmp_path):
+    install = _plugin_module("install")
+    (tmp_path / "wheels").mkdir()
+    with pytest.raises(install.InstallError, match="no thermogis wheel — this plugin zip is not a release zip; install the "
+                       r"thermogis_qgis-<version>.zip built by `make release`"):
+        install.install(tmp_path / "profile", wheels=tmp_path / "wheels", log=lambda _: None)
+
+
+def test_failed_offline_install_leaves_no_venv(tmp_path):
+    # The thermogis wheel without its dependency wheels: pip cannot resolve laspy offline.
+    install = _plugin_module("install")
+    release = conftest.ROOT / "dist"
+    wheels = tmp_path / "wheels"
+    wheels.mkdir()
+    for pattern in ("wheels/thermogis-*.whl", "wheelhouse/pip-*.whl"):
+        found = sorted(release.glob(pattern))
+        assert found, f"{release}/{pattern}: run `make release` first"
+        (wheels / found[-1].name).symlink_to(found[-1])
+    profile = tmp_path / "profile"
+    with pytest.raises(install.InstallError, match=r"pip install failed: .*No matching distribution found for laspy.* — "
+                       "the release zip lacks a wheel"):
+        install.install(profile, wheels=wheels, log=lambda _: None)
+    assert not install.venv_dir(profile).exists()
+    assert not install.activate(profile)
