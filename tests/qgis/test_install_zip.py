@@ -208,3 +208,65 @@ def test_failed_offline_install_leaves_no_venv(tmp_path):
         install.install(profile, wheels=wheels, log=lambda _: None)
     assert not install.venv_dir(profile).exists()
     assert not install.activate(profile)
+
+
+FIRST_START_DESKTOP = """
+import sys
+from qgis.core import QgsApplication, QgsMessageLog
+QgsApplication.setPrefixPath("/usr", True)
+app = QgsApplication([], True)
+app.initQgis()
+from qgis.PyQt.QtWidgets import QMessageBox
+from qgis.gui import QgsMessageBar
+import qgis.utils
+
+class Iface:  # the two things the plugin asks of the desktop
+    bar = QgsMessageBar()
+    def mainWindow(self):
+        return None
+    def messageBar(self):
+        return self.bar
+
+answers = [QMessageBox.No, QMessageBox.Yes]
+asked = []
+def question(parent, title, text, *args):
+    asked.append(text)
+    return answers[len(asked) - 1]
+QMessageBox.question = question
+logged = []
+QgsApplication.messageLog().messageReceived.connect(lambda msg, tag, level: logged.append(msg))
+
+sys.path.insert(0, sys.argv[1])
+qgis.utils.plugin_paths = [sys.argv[1]]
+qgis.utils.iface = Iface()
+qgis.utils.updateAvailablePlugins()
+assert qgis.utils.loadPlugin("thermogis_qgis") and qgis.utils.startPlugin("thermogis_qgis")
+app.processEvents()  # the offer comes once the main window is up: the user says No
+from thermogis_qgis import install
+print("ASKED", len(asked), "VENV_AFTER_NO", install.venv_dir().exists())
+print("LOGGED_HINT", any("thermogis is not installed for this QGIS profile" in m for m in logged))
+print("YES_RESULT", qgis.utils.plugins["thermogis_qgis"].offer_install())
+import thermogis
+print("IMPORTED", thermogis.__file__)
+print("PROVIDER", QgsApplication.processingRegistry().providerById("thermogis").longName())
+print("BAR", Iface.bar.currentItem().text())
+"""
+
+
+def test_first_start_offers_the_install_and_yes_installs_it(tmp_path):
+    env = _clean_env(tmp_path)
+    profile = tmp_path / "config" / "profiles" / "default"
+    plugins = profile / "python" / "plugins"
+    with zipfile.ZipFile(_release_zip(tmp_path)) as zf:
+        zf.extractall(plugins)
+    done = subprocess.run([SYSTEM_PYTHON, "-c", FIRST_START_DESKTOP, str(plugins)], env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout + done.stderr
+    site = profile / "python" / "thermogis-venv" / "lib" / "python3.11" / "site-packages"
+    out = done.stdout
+    assert "ASKED 1 VENV_AFTER_NO False" in out, out  # declined: nothing written
+    assert "LOGGED_HINT True" in out
+    assert "YES_RESULT True" in out, done.stderr
+    assert f"IMPORTED {site / 'thermogis' / '__init__.py'}" in out
+    assert "PROVIDER Thermogis 0.1.0" in out
+    assert f"BAR thermogis 0.1.0 installed in {site.parents[2]}" in out
