@@ -96,6 +96,26 @@ def bundled_wheel(wheels: Path = WHEELS) -> Path:
     return found[-1]
 
 
+def wheel_version(wheel: Path) -> str:
+    """The version part of a wheel's file name (PEP 427: name-version-...)."""
+    return wheel.name.split("-")[1]
+
+
+def pending(profile: Path | None = None, wheels: Path = WHEELS) -> str | None:
+    """Why the bundled wheel should be installed now: ``"missing"``, ``"update"`` or None.
+
+    ``"update"``: the profile's venv holds another version than the release zip carries (a new
+    release zip was installed over an old one). None: nothing bundled, or it is installed.
+    """
+    found = sorted(wheels.glob("thermogis-*.whl"))
+    if not found:
+        return None
+    have = installed_version(profile)
+    if have is None:
+        return None if importlib.util.find_spec("thermogis") else "missing"
+    return None if have == wheel_version(found[-1]) else "update"
+
+
 def missing_system_packages() -> list[str]:
     """Debian packages whose modules the running Python cannot import."""
     return [deb for mod, deb in SYSTEM_MODULES.items()
@@ -171,7 +191,7 @@ def install(profile: Path | None = None, wheels: Path = WHEELS,
             # bundled pip wheel (a wheel on sys.path runs as `python <wheel>/pip`, as ensurepip
             # itself does).
             _run([str(python), "-m", "venv", "--system-site-packages", "--without-pip",
-                  str(venv)], f"{python} -m venv",
+                  str(venv)], f"{venv}: {python} -m venv",
                  f"check that {venv.parent} is writable", log)
         with tempfile.TemporaryDirectory() as tmp:
             pins = Path(tmp) / "constraints.txt"
@@ -179,7 +199,7 @@ def install(profile: Path | None = None, wheels: Path = WHEELS,
             _run([str(venv / "bin" / "python"), str(_pip_wheel(wheels)) + "/pip", "install",
                   "--isolated", "--no-index", "--find-links", str(wheels),
                   "--disable-pip-version-check", "--no-input", "--no-warn-script-location",
-                  "--constraint", str(pins), "--upgrade", str(wheel)], "pip install",
+                  "--constraint", str(pins), "--upgrade", str(wheel)], f"{wheel.name}: pip install",
                  "the release zip lacks a wheel for this Python or NumPy: use the release zip "
                  "built for Debian 12 (make release)", log)
         sp = site_packages(venv)
@@ -190,7 +210,7 @@ def install(profile: Path | None = None, wheels: Path = WHEELS,
         _run([str(venv / "bin" / "python"), "-c",
               "import numpy, cv2, laspy, thermogis, thermogis._fusion; "
               "print('thermogis', thermogis.__version__, 'numpy', numpy.__version__, "
-              "'opencv', cv2.__version__)"], "importing the installed thermogis",
+              "'opencv', cv2.__version__)"], f"{venv}: importing the installed thermogis",
              f"delete {venv} and install again", log)
     except (InstallError, OSError) as e:
         if created:

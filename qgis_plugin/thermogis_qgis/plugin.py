@@ -38,7 +38,7 @@ class ThermogisPlugin:
     def initGui(self) -> None:  # noqa: N802 - QGIS plugin API
         """Called when QGIS loads the plugin with a GUI: offer the install when it is missing."""
         self.initProcessing()
-        if not guard.available() and any(install.WHEELS.glob("thermogis-*.whl")):
+        if install.pending() is not None:
             from qgis.PyQt.QtCore import QTimer
 
             QTimer.singleShot(0, self.offer_install)  # once the main window is up
@@ -50,10 +50,14 @@ class ThermogisPlugin:
 
         parent = self.iface.mainWindow() if self.iface is not None else None
         venv = install.venv_dir()
+        update = install.pending() == "update"
+        why = (f"This profile has thermogis {install.installed_version()}; the plugin carries "
+               f"{install.wheel_version(install.bundled_wheel())}." if update else
+               "The Thermogis algorithms need the thermogis Python package, which is not "
+               "installed for this QGIS profile.")
         answer = QMessageBox.question(
             parent, "Thermogis: install the thermogis package",
-            "The Thermogis algorithms need the thermogis Python package, which is not installed "
-            f"for this QGIS profile.\n\nInstall it now from the wheels this plugin carries? "
+            f"{why}\n\nInstall it now from the wheels this plugin carries? "
             f"It works offline and goes into\n{venv}\n(a venv on {install.system_python()} that "
             "keeps Debian's NumPy; see INSTALL.md in the plugin folder).",
             QMessageBox.Yes | QMessageBox.No, QMessageBox.Yes)
@@ -71,8 +75,10 @@ class ThermogisPlugin:
         if self.provider is not None:
             self.provider.refreshAlgorithms()
         if self.iface is not None:
+            restart = " — restart QGIS to use it" if update else ""
             self.iface.messageBar().pushSuccess(
-                "Thermogis", f"thermogis {install.installed_version()} installed in {venv}")
+                "Thermogis",
+                f"thermogis {install.installed_version()} installed in {venv}{restart}")
         return guard.available()
 
     def unload(self) -> None:

@@ -270,3 +270,23 @@ def test_first_start_offers_the_install_and_yes_installs_it(tmp_path):
     assert f"IMPORTED {site / 'thermogis' / '__init__.py'}" in out
     assert "PROVIDER Thermogis 0.1.0" in out
     assert f"BAR thermogis 0.1.0 installed in {site.parents[2]}" in out
+
+
+def test_new_release_zip_over_an_old_install_is_offered_as_update(tmp_path, monkeypatch):
+    install = _plugin_module("install")
+    wheels = tmp_path / "wheels"
+    wheels.mkdir()
+    profile = tmp_path / "profile"
+    assert install.pending(profile, wheels) is None  # no wheels: nothing to offer
+    (wheels / "thermogis-0.2.0-cp39-abi3-manylinux_2_34_x86_64.whl").write_bytes(b"")
+    assert install.pending(profile, wheels) is None  # thermogis importable from elsewhere
+    real = install.importlib.util.find_spec
+    monkeypatch.setattr(install.importlib.util, "find_spec",
+                        lambda name: None if name == "thermogis" else real(name))
+    assert install.pending(profile, wheels) == "missing"
+    site = install.site_packages(install.venv_dir(profile))
+    (site / "thermogis-0.1.0.dist-info").mkdir(parents=True)
+    assert install.installed_version(profile) == "0.1.0"
+    assert install.pending(profile, wheels) == "update"
+    (site / "thermogis-0.1.0.dist-info").rename(site / "thermogis-0.2.0.dist-info")
+    assert install.pending(profile, wheels) is None
