@@ -135,6 +135,13 @@ def test_release_zip_installs_on_a_fresh_profile_and_runs_cloud_info(tmp_path, s
     assert versions[0] == versions[1]
     assert [p.name for p in site.glob("opencv_python_headless-4.11.*.dist-info")]
 
+    # The terminal route over the existing venv (what a new release zip does): reinstalls in place.
+    again = subprocess.run([SYSTEM_PYTHON, str(plugins / "thermogis_qgis" / "install.py"),
+                            "--profile", str(profile)], env=env, capture_output=True, text=True,
+                           timeout=600)
+    assert again.returncode == 0, again.stdout + again.stderr
+    assert f"thermogis: installed; QGIS finds it through {site}" in again.stdout
+
     # A new QGIS process on that profile finds the package through the plugin alone.
     rc, stdout, out = _qgis_process(env, "run", "thermogis:cloudinfo", "--json", "--",
                                     f"INPUT={las}")
@@ -290,3 +297,15 @@ def test_new_release_zip_over_an_old_install_is_offered_as_update(tmp_path, monk
     assert install.pending(profile, wheels) == "update"
     (site / "thermogis-0.1.0.dist-info").rename(site / "thermogis-0.2.0.dist-info")
     assert install.pending(profile, wheels) is None
+
+
+def test_terminal_installer_error_is_one_line(tmp_path):
+    # The repository's plugin folder carries no wheels (only the release zip does).
+    done = subprocess.run([SYSTEM_PYTHON, str(conftest.ROOT / "qgis_plugin" / "thermogis_qgis" /
+                                              "install.py"), "--profile", str(tmp_path / "p")],
+                          env=_clean_env(tmp_path), capture_output=True, text=True)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), done.stderr
+    assert "wheels: no thermogis wheel — this plugin zip is not a release zip" in lines[0]
+    assert not (tmp_path / "p").exists()
