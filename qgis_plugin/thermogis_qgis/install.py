@@ -182,6 +182,9 @@ def install(profile: Path | None = None, wheels: Path = WHEELS,
         raise InstallError(f"{wheel.name}: needs Debian's {', '.join(missing)} — run "
                            f"`sudo apt-get install {' '.join(missing)}`, then install again")
     python = system_python()
+    if (venv / "pyvenv.cfg").is_file() and not _venv_matches(venv):
+        log(f"thermogis: {venv} was made for another Python; making it again")
+        shutil.rmtree(venv)
     created = not (venv / "pyvenv.cfg").is_file()
     log(f"thermogis: installing {wheel.name} into {venv} (offline, from {wheels})")
     try:
@@ -219,6 +222,16 @@ def install(profile: Path | None = None, wheels: Path = WHEELS,
     activate(profile)
     log(f"thermogis: installed; QGIS finds it through {sp}")
     return sp
+
+
+def _venv_matches(venv: Path) -> bool:
+    """Whether the venv was made by this Python's major.minor version (pyvenv.cfg's version)."""
+    for line in (venv / "pyvenv.cfg").read_text(encoding="utf-8").splitlines():
+        key, _, value = line.partition("=")
+        if key.strip() in {"version", "version_info"}:
+            return value.strip().split(".")[:2] == [str(sys.version_info.major),
+                                                     str(sys.version_info.minor)]
+    return False
 
 
 def _pip_wheel(wheels: Path) -> Path:

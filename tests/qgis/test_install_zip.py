@@ -202,14 +202,17 @@ def test_installer_refuses_a_plugin_zip_without_wheels(tmp_path):
 def test_failed_offline_install_leaves_no_venv(tmp_path):
     # The thermogis wheel without its dependency wheels: pip cannot resolve laspy offline.
     install = _plugin_module("install")
-    release = conftest.ROOT / "dist"
     wheels = tmp_path / "wheels"
-    wheels.mkdir()
-    for pattern in ("wheels/thermogis-*.whl", "wheelhouse/pip-*.whl"):
-        found = sorted(release.glob(pattern))
-        assert found, f"{release}/{pattern}: run `make release` first"
-        (wheels / found[-1].name).symlink_to(found[-1])
+    with zipfile.ZipFile(_release_zip(tmp_path)) as zf:
+        for name in zf.namelist():
+            if name.startswith(("thermogis_qgis/wheels/thermogis-", "thermogis_qgis/wheels/pip-")):
+                wheels.mkdir(exist_ok=True)
+                (wheels / name.rsplit("/", 1)[1]).write_bytes(zf.read(name))
+    assert len(list(wheels.glob("*.whl"))) == 2
     profile = tmp_path / "profile"
+    # A venv of another Python (Debian moved on) is made again, not reused.
+    install.venv_dir(profile).mkdir(parents=True)
+    (install.venv_dir(profile) / "pyvenv.cfg").write_text("home = /usr/bin\nversion = 3.9.2\n")
     with pytest.raises(install.InstallError, match=r"pip install failed: .*No matching distribution found for laspy.* — "
                        "the release zip lacks a wheel"):
         install.install(profile, wheels=wheels, log=lambda _: None)
