@@ -10,7 +10,7 @@ import importlib
 from types import ModuleType
 
 INSTALL_HINT = (
-    "thermogis is not installed for this QGIS profile ({venv} is missing). {source} It installs "
+    "thermogis is not installed for this QGIS profile (in {venv}). {source} It installs "
     "offline: a venv made with '{python} -m venv --system-site-packages {venv}', thermogis with "
     "numpy=={numpy} (Debian's, never upgraded) and {opencv}; see {docs}."
 )
