@@ -22,7 +22,7 @@ FROM_RELEASE = (
 NO_WHEELS = (
     "This copy of the plugin carries no wheels: install the release zip "
     "thermogis_qgis-<version>.zip (Plugins > Manage and Install Plugins > Install from ZIP), "
-    "then restart QGIS and accept the install offer."
+    "and accept the install offer it then shows."
 )
 
 
