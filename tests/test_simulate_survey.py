@@ -95,30 +95,95 @@ def test_reported_poses_carry_the_configured_noise(demo):
 
 def test_fused_accuracy_against_the_truth(demo):
     rep = json.loads((demo / "report.json").read_text())
-    comp = rep["accuracy"]["components"]
+    comp = rep["groups"]
     assert comp["roof"]["coverage"] >= 0.95
-    assert comp["roof"]["rmse"] <= 0.6
+    assert comp["roof"]["truth"]["rmse"] <= 0.6
     # 49 frames do not average out the uncooled sensor's drift (±1 K walk): a shared offset.
-    assert abs(comp["roof"]["bias"]) <= 0.25
+    assert abs(comp["roof"]["truth"]["bias"]) <= 0.25
     # Ground: slightly cold from mixing with trees and the emissivity falloff at 40–50°.
-    assert comp["ground"]["rmse"] <= 0.3 and abs(comp["ground"]["bias"]) <= 0.25
+    assert comp["ground"]["truth"]["rmse"] <= 0.3 and abs(comp["ground"]["truth"]["bias"]) <= 0.25
     # Facades are seen only at 40–80° incidence from a 30° camera: colder (emissivity) and
     # smeared at window edges, so worse than roofs but still within a degree on average.
-    assert comp["facade"]["bias"] < 0 and comp["facade"]["mae"] < 1.5
-    # The oracle (true poses, exact visibility, every observation) is the yardstick for roofs: the
-    # default fusion is no worse than it there (it may be better: its splats also drop some
-    # grazing or edge observations the oracle keeps).
-    oracle = rep["oracle"]
-    assert oracle["roof_coverage"] >= 0.95 and comp["roof"]["rmse"] <= oracle["roof_rmse"] + 0.05
-    assert oracle["roof_rmse"] <= 0.5
-    # The report's numbers are those of the written cloud.
+    assert comp["facade"]["truth"]["bias"] < 0 and comp["facade"]["truth"]["mae"] < 1.5
+    # The simulator's cross-check (true poses, mesh visibility, every observation) is the
+    # yardstick for roofs: the default fusion is no worse than it there.
+    check = rep["images_at_true_poses"]
+    assert check["roof_coverage"] >= 0.95
+    assert comp["roof"]["truth"]["rmse"] <= check["roof_rmse"] + 0.05
+    assert check["roof_rmse"] <= 0.5
+    # The report's numbers are those of the written cloud, over the points seen ≥ 1 time.
     las = laspy.read(demo / "fused.laz")
     truth = load_truth(demo / "survey")
     count = np.asarray(las["thermal_count"])
-    mean = np.asarray(las["thermal_mean"])
-    roof = (truth["component"] == 64) & (count >= 2)
+    mean = np.asarray(las["thermal_mean"], np.float64)
+    roof = (truth["component"] == 64) & (count >= 1)
     err = mean[roof] - truth["temperature"][roof]
-    assert float(np.sqrt((err ** 2).mean())) == pytest.approx(comp["roof"]["rmse"], rel=1e-4)
+    assert float(np.sqrt((err ** 2).mean())) == pytest.approx(comp["roof"]["truth"]["rmse"],
+                                                              rel=1e-9)
+
+
+def _table(md: str, heading: str) -> dict[str, dict[str, str]]:
+    """The markdown table whose header row starts with ``heading``: {first cell: {column: cell}}."""
+    lines = md.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(f"| {heading} |"))
+    head = [c.strip() for c in lines[start].strip("|").split("|")]
+    rows = {}
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        rows[cells[0]] = dict(zip(head, cells, strict=True))
+    return rows
+
+
+def test_demo_and_evaluate_reports_give_different_rmse_per_group_no_more(demo, tmp_path):
+    """Issue 13 item 7: the demo said RMSE 0.438 (vehicles 1.205) where `thermogis evaluate` of
+    its fused.laz said 0.455 (1.320) — one counted points seen ≥ 2 times, the other ≥ 1."""
+    from thermogis.cli import main
+
+    r = CliRunner().invoke(main, ["evaluate", str(demo / "fused.laz"), "--truth",
+                                  str(demo / "survey"), "--out", str(tmp_path / "ev"), "--quiet"])
+    assert r.exit_code == 0, r.output
+    a = _table((demo / "report.md").read_text(), "subgroup")
+    b = _table((tmp_path / "ev" / "report.md").read_text(), "subgroup")
+    assert set(a) == set(b) >= {"all buildings with surroundings", "all buildings",
+                                "building envelope", "roof", "facade", "glazing", "vehicle",
+                                "building 0"}
+    for name in a:  # every printed figure of every group, RMSE among them
+        assert a[name] == b[name], name
+    ja = json.loads((demo / "report.json").read_text())["groups"]
+    jb = json.loads((tmp_path / "ev" / "report.json").read_text())["groups"]
+    for name in ja:
+        assert ja[name]["truth"]["rmse"] == pytest.approx(jb[name]["truth"]["rmse"], rel=1e-12)
+    # and the figure is the RMSE over every point that carries a fused value
+    las = laspy.read(demo / "fused.laz")
+    truth = load_truth(demo / "survey")
+    count = np.asarray(las["thermal_count"])
+    vehicle = (truth["component"] == 69) & (count >= 1)
+    err = np.asarray(las["thermal_mean"], np.float64)[vehicle] - truth["temperature"][vehicle]
+    assert a["vehicle"]["RMSE (K)"] == f"{np.sqrt((err ** 2).mean()):.3f}"
+
+
+def test_demo_table_seen_twice_column_counts_points_seen_twice_not_all_points(demo):
+    """Issue 13 item 7: under a heading 'points seen ≥ 2 times' the demo counted every point."""
+    las = laspy.read(demo / "fused.laz")
+    truth = load_truth(demo / "survey")
+    count = np.asarray(las["thermal_count"])
+    rows = _table((demo / "report.md").read_text(), "subgroup")
+    for name, code in (("roof", 64), ("facade", 65), ("vehicle", 69)):
+        g = truth["component"] == code
+        assert rows[name]["points"] == str(int(g.sum()))
+        assert rows[name]["seen ≥ 1"] == str(int((g & (count >= 1)).sum()))
+        assert rows[name]["seen ≥ 2"] == str(int((g & (count >= 2)).sum()))
+        assert int(rows[name]["seen ≥ 2"]) < int(rows[name]["points"])
+    env = np.isin(truth["component"], (64, 65, 67))
+    assert rows["building envelope"]["points"] == str(int(env.sum()))
+    assert rows["all buildings"]["points"] == str(int((truth["building"] >= 0).sum()))
+    # both building groups are defined where they appear
+    md = (demo / "report.md").read_text()
+    assert "*building envelope* = roofs, facades and glazing only" in md
+    assert "*All buildings* = every point of a building" in md
+    assert "oracle" not in md.lower()
 
 
 def test_demo_outputs_exist_and_parse(demo):
@@ -128,14 +193,15 @@ def test_demo_outputs_exist_and_parse(demo):
     names = set(las.point_format.extra_dimension_names)
     assert {"thermal_mean", "thermal_sd", "thermal_count", "thermal_min", "thermal_max"} <= names
     rep = json.loads((demo / "report.json").read_text())
-    for key in ("points", "images", "coverage", "sav", "emd", "accuracy", "target", "timings",
-                "variants", "oracle"):
+    for key in ("points", "images", "coverage", "sav", "emd", "groups", "target", "timings",
+                "variants", "images_at_true_poses"):
         assert key in rep
     assert rep["points"] == len(las.points)
     assert 0.9 <= rep["coverage"] <= 1.0 and rep["sav"] > 0 and rep["emd"] > 0
-    for g in rep["accuracy"]["components"].values():
-        assert {"bias", "mae", "rmse", "coverage", "points"} <= set(g)
+    for g in rep["groups"].values():
+        assert {"points", "coverage", "multi", "sav", "emd", "truth"} <= set(g)
+        assert {"bias", "mae", "rmse"} <= set(g["truth"])
     md = (demo / "report.md").read_text()
-    assert "| roof |" in md and "RMSE" in md
+    assert "| roof |" in md and "RMSE (K)" in md and "EMD (K), points seen ≥ 2 times" in md
     for png in ("sd_histogram.png", "overview.png"):
         assert (demo / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -28,14 +28,13 @@ def demo_command(out_dir: Path, style: str, seed: int, quick: bool, quiet: bool)
     config = quick_config(style, seed) if quick else SurveyConfig(style=style, seed=seed)
     with progress_bar("demo", quiet=quiet) as cb:
         doc = run_demo(out_dir, config=config, progress=cb)
-    acc = doc["accuracy"]
-    b = acc["building"]
+    b = doc["groups"][doc["target"]["group"]]["truth"]
     click.echo(f"{doc['points']} points, {doc['images']} thermal images, coverage "
                f"{doc['coverage']:.3f}, SAV {doc['sav']:.3f} K, EMD {doc['emd']:.3f} K "
                f"(N = {doc['sd_points']})")
     if b["rmse"] is not None:
-        click.echo(f"building envelope vs truth: bias {b['bias']:+.3f} °C, MAE {b['mae']:.3f} °C, "
-                   f"RMSE {b['rmse']:.3f} °C")
+        click.echo(f"{doc['target']['group']} vs truth (points seen ≥ 1): bias "
+                   f"{b['bias']:+.3f} K, MAE {b['mae']:.3f} K, RMSE {b['rmse']:.3f} K")
     click.echo(f"report: {out_dir / 'report.md'}")
 
 

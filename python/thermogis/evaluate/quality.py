@@ -1,7 +1,24 @@
-"""Fusion quality per subgroup: the seed's SD metrics and, with a truth, the errors.
+"""Fusion quality per subgroup: Hou (2021)'s SD metrics and, with a truth, the errors.
 
-Subgroups (DESIGN.md "Evaluation"): each building, all buildings, all buildings with their
-surroundings (every observed point), and each component when the cloud has classes.
+The one module that computes every figure the reports show (``thermogis evaluate``, the demo,
+the study), so that the same group of the same cloud reads the same everywhere. Which points:
+
+* **points**: every point of the group; **seen ≥ 1** (coverage): points with a fused value;
+* **SAV, EMD**: over the points seen ≥ 2 times (:data:`SD_MIN_COUNT`; one observation has no
+  spread);
+* **bias, MAE, RMSE** against a truth: over the points seen ≥ 1 time (:data:`ERROR_MIN_COUNT`),
+  i.e. every point that carries a ``thermal_mean``.
+
+Subgroups (DESIGN.md "Evaluation"):
+
+* :data:`ALL`, every point;
+* :data:`BUILDINGS`, every point of a building: the points with a building id ≥ 0 (from
+  ``--groups`` or the truth), else the building classes (:data:`thermogis.classes.BUILDING_CODES`:
+  envelope, roof equipment, building of unknown part);
+* :data:`ENVELOPE`, the building envelope: roofs, facades and glazing only
+  (:data:`ENVELOPE_CODES`, needs classes) — all buildings without their roof equipment; the
+  demo's accuracy target is stated for it;
+* ``building <id>`` per building id, and one group per class present.
 """
 
 from __future__ import annotations
@@ -11,15 +28,22 @@ from typing import Any
 import numpy as np
 
 from .. import metrics
-from ..classes import BUILDING_CODES, class_name
+from ..classes import BUILDING_CODES, FACADE, GLAZING, ROOF, class_name
 
 ALL = "all buildings with surroundings"
 BUILDINGS = "all buildings"
+ENVELOPE = "building envelope"
+ENVELOPE_CODES: tuple[int, ...] = (ROOF, FACADE, GLAZING)
+"""Classes of the building envelope (roofs, facades, glazing)."""
+SD_MIN_COUNT = 2
+"""Observations a point needs to count in SAV and EMD."""
+ERROR_MIN_COUNT = 1
+"""Observations a point needs to count in bias, MAE and RMSE (every point with a fused value)."""
 
 
 def subgroups(n: int, building: np.ndarray | None = None,
               classification: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """Masks of the seed's subgroups.
+    """Masks of the subgroups (module docstring), in report order.
 
     Parameters
     ----------
@@ -27,15 +51,18 @@ def subgroups(n: int, building: np.ndarray | None = None,
     classification : class code per point; each present class becomes a component subgroup
     """
     groups: dict[str, np.ndarray] = {ALL: np.ones(n, bool)}
-    if building is not None:
-        b = np.asarray(building)
+    c = None if classification is None else np.asarray(classification)
+    b = None if building is None else np.asarray(building)
+    if b is not None:
         groups[BUILDINGS] = b >= 0
+    elif c is not None:
+        groups[BUILDINGS] = np.isin(c, BUILDING_CODES)
+    if c is not None:
+        groups[ENVELOPE] = np.isin(c, ENVELOPE_CODES)
+    if b is not None:
         for i in np.unique(b[b >= 0]):
             groups[f"building {int(i)}"] = b == i
-    elif classification is not None:
-        groups[BUILDINGS] = np.isin(classification, BUILDING_CODES)
-    if classification is not None:
-        c = np.asarray(classification)
+    if c is not None:
         for code in np.unique(c):
             groups[class_name(code)] = c == code
     return groups
@@ -62,7 +89,7 @@ def sd_quality(sd: np.ndarray, count: np.ndarray, readings: bool = True) -> dict
 
 
 def truth_errors(mean: np.ndarray, count: np.ndarray, truth: np.ndarray,
-                 min_count: int = 1) -> dict[str, Any]:
+                 min_count: int = ERROR_MIN_COUNT) -> dict[str, Any]:
     """Error of the fused mean against the true temperature over the points seen ≥ min_count.
 
     Returns bias, MAE, RMSE, percentiles of the error (5, 25, 50, 75, 95) and of |error| (95),

@@ -1,7 +1,8 @@
 """``evaluate``: a fused cloud's quality per subgroup, against a truth when one exists; the report.
 
-Writes into ``out``: ``report.json`` (all numbers), ``report.md`` (the tables), and the seed's
-figures (``sd_histogram.png``, ``sd_density.png``, ``cloud_sd.png``).
+Writes into ``out``: ``report.json`` (all numbers), ``report.md`` (the tables), and the figures
+after Hou (2021) (``sd_histogram.png``, ``sd_density.png``, ``cloud_sd.png``). The demo's report
+uses the same numbers (:func:`evaluate_fused`) and the same table (:func:`group_table`).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from ..atomic import atomic_path, check_folder, ensure_folder, output_run
 from ..errors import InputError
 from ..progress import ProgressCallback, report
 from . import figures
-from .quality import ALL, BUILDINGS, evaluate_groups, subgroups
+from .quality import ALL, BUILDINGS, ENVELOPE, evaluate_groups, subgroups
 
 NO_DATA = -9999.0
 
@@ -75,12 +76,22 @@ def read_truth(spec: str | os.PathLike[str], fused: dict[str, Any]) -> dict[str,
 
 def evaluate_fused(sd: np.ndarray, count: np.ndarray, *, mean: np.ndarray | None = None,
                    building: np.ndarray | None = None, classification: np.ndarray | None = None,
-                   truth: np.ndarray | None = None) -> dict[str, Any]:
-    """The numbers for one fusion: per subgroup SAV, EMD (all readings), truth errors."""
+                   truth: np.ndarray | None = None, readings: bool = True) -> dict[str, Any]:
+    """The numbers for one fusion: per subgroup SAV, EMD (all readings), truth errors.
+
+    ``mean`` and ``sd`` are taken as float32, the precision the fused LAS stores, so that the
+    numbers of a fusion in memory are those of its written cloud.
+    """
     groups = subgroups(len(count), building, classification)
-    return {"groups": evaluate_groups(np.asarray(sd, float), np.asarray(count), groups,
-                                      mean=None if mean is None else np.asarray(mean, float),
-                                      truth=truth)}
+    sd64 = np.asarray(sd, np.float32).astype(np.float64)
+    t64 = None if truth is None else np.asarray(truth, np.float64)
+    return {"groups": evaluate_groups(sd64, np.asarray(count), groups, mean=_f32(mean),
+                                      truth=t64, readings=readings)}
+
+
+def _f32(a: np.ndarray | None) -> np.ndarray | None:
+    """``a`` at the fused LAS's float32 precision, as float64."""
+    return None if a is None else np.asarray(a, np.float32).astype(np.float64)
 
 
 def component_groups(classification: np.ndarray | None, n: int) -> dict[str, np.ndarray]:
@@ -88,7 +99,7 @@ def component_groups(classification: np.ndarray | None, n: int) -> dict[str, np.
     if classification is None:
         return {ALL: np.ones(n, bool)}
     g = subgroups(n, None, classification)
-    return {k: v for k, v in g.items() if k not in (ALL, BUILDINGS)}
+    return {k: v for k, v in g.items() if k not in (ALL, BUILDINGS, ENVELOPE)}
 
 
 def evaluate(fused_path: str | os.PathLike[str], out: str | os.PathLike[str],
@@ -134,7 +145,7 @@ def _evaluate(fused_path: str | os.PathLike[str], out: Path, groups_field: str |
     figures.density_with_sav(out / "sd_density.png", fused["sd"], fused["count"], comps,
                              "SD density per component (dashed: SAV)")
     figures.cloud_by_sd(out / "cloud_sd.png", fused["xyz"], fused["sd"], fused["count"],
-                        "fused cloud coloured by SD")
+                        "fused cloud coloured by SD", crs=fused["cloud"].crs)
     doc["figures"] = ["sd_histogram.png", "sd_density.png", "cloud_sd.png"]
     write_report(out, doc, markdown(doc))
     report(progress, 1.0, "done")
@@ -158,32 +169,51 @@ def fmt(v: Any, digits: int = 3) -> str:
     return str(v)
 
 
+POINTS_NOTE = (
+    "Which points: *points* = every point of the group; *seen ≥ 1* = points with a fused "
+    "value (coverage = seen ≥ 1 / points); *seen ≥ 2* = N of SAV and EMD (a single observation "
+    "has no spread); bias, MAE and RMSE (fused mean − true temperature, K) over the points seen "
+    "≥ 1. *All buildings* = every point of a building (its id from the truth or `--groups`, "
+    "else the building classes); *building envelope* = roofs, facades and glazing only (all "
+    "buildings without roof equipment).")
+"""The legend of :func:`group_table`, printed above it in every report."""
+
+
 def group_table(groups: dict[str, Any]) -> list[str]:
-    """Markdown rows: subgroup, points, seen ≥ 2, single, SAV, EMD, EMD readings, truth errors."""
-    rows = ["| subgroup | points | seen ≥2 | single | SAV (K) | EMD (K) | EMD/SAV | "
-            "EMD both masses | bias | MAE | RMSE | coverage |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    """Markdown rows: subgroup, points, seen ≥ 1, seen ≥ 2, SAV, EMD, EMD readings, truth errors
+    (those columns only when a truth was given)."""
+    truth = any(g.get("truth") for g in groups.values())
+    head = ("| subgroup | points | seen ≥ 1 | coverage | seen ≥ 2 | SAV (K) | EMD (K) | "
+            "EMD/SAV | EMD both masses (K) |")
+    if truth:
+        head += " bias (K) | MAE (K) | RMSE (K) |"
+    rows = [head, "|" + "---|" * (head.count("|") - 1)]
     for name, g in groups.items():
-        tr = g.get("truth") or {}
         ratio = (g["emd"] / g["sav"]) if g.get("emd") and g.get("sav") else None
-        rows.append(
-            f"| {name} | {g['points']} | {g['multi']} | {g['single']} | {fmt(g['sav'])} | "
-            f"{fmt(g['emd'])} | {fmt(ratio, 2)} | "
-            f"{fmt((g.get('emd_readings') or {}).get('both_masses'))} | {fmt(tr.get('bias'))} | "
-            f"{fmt(tr.get('mae'))} | {fmt(tr.get('rmse'))} | {fmt(g['coverage'])} |")
+        row = (f"| {name} | {g['points']} | {g['observed']} | {fmt(g['coverage'])} | "
+               f"{g['multi']} | {fmt(g['sav'])} | {fmt(g['emd'])} | {fmt(ratio, 2)} | "
+               f"{fmt((g.get('emd_readings') or {}).get('both_masses'))} |")
+        if truth:
+            tr = g.get("truth") or {}
+            row += f" {fmt(tr.get('bias'))} | {fmt(tr.get('mae'))} | {fmt(tr.get('rmse'))} |"
+        rows.append(row)
     return rows
+
+
+METRICS_NOTE = (
+    "SD histogram bin 0.01 K; SAV = mean SD over the points seen at least twice; EMD (K) = "
+    "Rubner's EMD (Hou 2021, Eqs. 7–12) to the ideal histogram (all mass at 0, 1 % of the mass "
+    "spread over the other bins, so that EMD does not depend on the number of points N = seen "
+    "≥ 2); 'EMD both masses' = cost / (sum of both masses), the reading that reproduces Hou "
+    "(2021)'s EMD ≈ SAV/2.")
+"""How SAV and EMD are computed, printed in every report."""
 
 
 def markdown(doc: dict[str, Any]) -> str:
     """report.md of :func:`evaluate`."""
-    lines = [f"# Fusion quality: {doc['input']}", "",
-             "SD histogram bin 0.01 K; SAV = mean SD over the points seen at least twice; "
-             "EMD = Rubner's EMD (Hou 2021, Eqs. 7–12) to the ideal histogram (all mass at 0, "
-             "1 % of the mass spread over the other bins, so that EMD does not depend on the "
-             "number of points N = 'seen ≥2'); 'EMD both masses' = cost / (sum of both "
-             "masses), the reading that reproduces the seed's EMD ≈ SAV/2.", ""]
+    lines = [f"# Fusion quality: {doc['input']}", "", METRICS_NOTE, "", POINTS_NOTE, ""]
     if doc.get("truth"):
-        lines += [f"Truth: {doc['truth']} (errors = fused mean − true temperature, K).", ""]
+        lines += [f"Truth: {doc['truth']}.", ""]
     lines += group_table(doc["groups"])
     lines += ["", *[f"![{f}]({f})" for f in doc.get("figures", [])], ""]
     return "\n".join(lines)

@@ -2,8 +2,9 @@
 
 Outputs in the demo folder: ``survey/`` (the simulated survey), ``fused.laz`` (the cloud with the
 thermal extra bytes), ``report.json`` + ``report.md`` (points, images, coverage, SAV, EMD, bias /
-MAE / RMSE against the truth per component), ``sd_histogram.png`` and ``overview.png`` (the fused
-cloud seen obliquely, coloured by temperature).
+MAE / RMSE against the truth per subgroup: the numbers and the table of ``thermogis evaluate
+fused.laz --truth survey/``), ``sd_histogram.png`` (as ``evaluate`` draws it) and ``overview.png``
+(a plan map of the fused cloud coloured by temperature).
 """
 
 from __future__ import annotations
@@ -17,8 +18,9 @@ from typing import Any
 
 import numpy as np
 
+from ..evaluate.quality import ALL, ENVELOPE
 from ..progress import ProgressCallback, report, scaled
-from .evaluation import evaluate_truth
+from .evaluation import VARIANT_GROUPS, demo_groups, images_at_true_poses, variant_row
 from .survey import SurveyConfig, load_truth, simulate_survey
 
 VARIANTS: tuple[dict[str, float | None], ...] = (
@@ -69,41 +71,48 @@ def _run_demo(out: Path, style: str, seed: int, config: SurveyConfig | None, met
                                 progress=scaled(progress, 0.8, 0.92), mesh=mesh)
     timings["fuse_s"] = time.perf_counter() - t1
     truth = load_truth(survey.root)
-    acc = evaluate_truth(result.mean, result.count, result.sd, truth["temperature"],
-                         truth["component"])
+    groups = demo_groups(result.mean, result.count, result.sd, cloud.classification, truth)
     n_thermal = sum(1 for im in cameras.images if im.sensor == "thermal")
-    summary = result.summary()
+    a = groups[ALL]
+    env = groups[ENVELOPE]["truth"]
     doc: dict[str, Any] = {
-        "format": "thermogis.demo", "version": 1,
+        "format": "thermogis.demo", "version": 2,
         "survey": {"style": cfg.style, "seed": cfg.seed, "pattern": cfg.pattern,
                    "altitude_m": cfg.altitude, "camera_angle_deg": cfg.camera_angle,
                    "front_overlap": cfg.front_overlap, "side_overlap": cfg.side_overlap,
                    "faces": int(len(survey.district.triangles)),
                    "duration_s": float(survey.flight.times[-1])},
         "fusion": {"method": method, "max_distance_m": max_distance},
-        "points": int(len(cloud)),
+        "crs": cameras.crs,
+        "points": a["points"],
         "images": n_thermal,
-        "coverage": summary["coverage"],
-        "observed": summary["observed"],
-        "single_observation": summary["single_observation"],
-        "sd_points": summary["sd_points"],
-        "sav": summary["sav"],
-        "emd": summary["emd"],
-        "accuracy": acc,
+        "coverage": a["coverage"],
+        "observed": a["observed"],
+        "single_observation": a["single"],
+        "sd_points": a["multi"],
+        "sav": a["sav"],
+        "emd": a["emd"],
+        "groups": groups,
         "warnings": [str(w.message) for w in caught],
-        "target": {"building_rmse_max": 0.5, "roof_coverage_min": 0.95,
-                   "building_rmse": acc["building"]["rmse"],
-                   "roof_coverage": acc["components"].get("roof", {}).get("coverage")},
+        "target": {"group": ENVELOPE, "rmse_max": 0.5, "roof_coverage_min": 0.95,
+                   "rmse": env["rmse"], "roof_coverage": groups.get("roof", {}).get("coverage")},
     }
     doc["variants"] = _variants(cloud, cameras, method, max_distance, mesh, truth,
                                 scaled(progress, 0.92, 0.95))
-    doc["oracle"] = _oracle(survey.root, truth)
+    masks = _masks(cloud.classification)
+    doc["images_at_true_poses"] = _true_poses(survey.root, truth, masks)
     report(progress, 0.95, "writing fused.laz")
     thermogis.write_cloud(out / "fused.laz", cloud, result,
-                          summary={"software": "thermogis demo", **summary})
+                          summary={"software": "thermogis demo", **result.summary()})
     report(progress, 0.96, "plotting")
-    _plot_sd_histogram(out / "sd_histogram.png", result.sd, result.count)
-    _plot_overview(out / "overview.png", cloud.xyz - cameras.offset, result.mean, result.count)
+    from ..evaluate import figures
+    from ..evaluate.report import component_groups
+
+    figures.stacked_histogram(out / "sd_histogram.png", result.sd, result.count,
+                              component_groups(cloud.classification, len(cloud)),
+                              "SD per point, stacked by component")
+    figures.plan_map(out / "overview.png", cloud.xyz, result.mean, "thermal_mean (°C)",
+                     "fused cloud, thermal_mean", crs=cameras.crs)
     timings["total_s"] = time.perf_counter() - t0
     doc["timings"] = timings
     with atomic_path(out / "report.json") as tmp:
@@ -127,29 +136,28 @@ def _variants(cloud: Any, cameras: Any, method: str, max_distance: float | None,
             warnings.simplefilter("ignore")
             r = thermogis.fuse(cloud, cameras, method=method, max_distance=max_distance,
                                mesh=mesh, **kw)
-        a = evaluate_truth(r.mean, r.count, r.sd, truth["temperature"], truth["component"])
-        comp = a["components"]
-        out.append({"parameters": kw, "sav": r.summary()["sav"],
-                    "building_rmse": a["building"]["rmse"],
-                    "building_coverage": a["building"]["coverage"],
-                    **{f"{k}_{m}": comp.get(k, {}).get(m) for k in ("roof", "facade", "glazing")
-                       for m in ("rmse", "coverage")}})
+        g = demo_groups(r.mean, r.count, r.sd, cloud.classification, truth, readings=False)
+        out.append({"parameters": kw, "sav": g[ALL]["sav"], **variant_row(g)})
     return out
 
 
-def _oracle(root: Path, truth: dict[str, np.ndarray]) -> dict[str, Any] | None:
-    """Accuracy of the survey's oracle fusion (true poses, mesh visibility), if it was written."""
+def _masks(classification: np.ndarray) -> dict[str, np.ndarray]:
+    from ..evaluate.quality import subgroups
+
+    g = subgroups(len(classification), None, classification)
+    return {k: g.get(k, np.zeros(len(classification), bool)) for k in VARIANT_GROUPS}
+
+
+def _true_poses(root: Path, truth: dict[str, np.ndarray],
+                masks: dict[str, np.ndarray]) -> dict[str, Any] | None:
+    """The simulator's cross-check (``truth/oracle.npz``: the images sampled at each point's true
+    projection where the mesh shows it, true poses, no incidence limit), if it was written."""
     path = root / "truth" / "oracle.npz"
     if not path.is_file():
         return None
     with np.load(path) as z:
         mean, count = z["mean"], z["count"]
-    a = evaluate_truth(mean, count, np.zeros(len(mean)), truth["temperature"],
-                       truth["component"])
-    comp = a["components"]
-    return {"building_rmse": a["building"]["rmse"], "building_coverage": a["building"]["coverage"],
-            **{f"{k}_{m}": comp.get(k, {}).get(m) for k in ("roof", "facade", "glazing")
-               for m in ("rmse", "coverage", "bias")}}
+    return images_at_true_poses(mean, count, truth, masks)
 
 
 def _fmt(v: Any, digits: int = 3) -> str:
@@ -161,137 +169,74 @@ def _fmt(v: Any, digits: int = 3) -> str:
 
 
 def _markdown(doc: dict[str, Any]) -> str:
-    s, acc = doc["survey"], doc["accuracy"]
+    from ..evaluate.report import METRICS_NOTE, POINTS_NOTE, group_table
+
+    s = doc["survey"]
     lines = [
         "# thermogis demo",
         "",
-        f"Simulated **{s['style']}** survey (seed {s['seed']}): {s['pattern']} path at "
+        f"Simulated **{s['style']}** survey (layout seed {s['seed']}): {s['pattern']} path at "
         f"{s['altitude_m']:g} m, camera {s['camera_angle_deg']:g}° from the vertical, overlaps "
         f"{s['front_overlap']:.0%} / {s['side_overlap']:.0%}; fused with "
-        f"`{doc['fusion']['method']}`, max distance {doc['fusion']['max_distance_m']} m.",
+        f"`{doc['fusion']['method']}`, max distance {doc['fusion']['max_distance_m']} m; "
+        f"{doc['crs']}.",
         "",
         "| | |", "|---|---|",
         f"| points | {doc['points']} |",
         f"| thermal images | {doc['images']} |",
-        f"| coverage (seen ≥ 1) | {_fmt(doc['coverage'])} |",
-        f"| points seen once | {doc['single_observation']} |",
+        f"| points seen ≥ 1 time (coverage) | {doc['observed']} ({_fmt(doc['coverage'])}) |",
+        f"| points seen exactly once | {doc['single_observation']} |",
         f"| points seen ≥ 2 times (N of SAV, EMD) | {doc['sd_points']} |",
-        f"| SAV (K) | {_fmt(doc['sav'])} |",
-        f"| EMD (K) | {_fmt(doc['emd'])} |",
+        f"| SAV (K), points seen ≥ 2 times | {_fmt(doc['sav'])} |",
+        f"| EMD (K), points seen ≥ 2 times | {_fmt(doc['emd'])} |",
         "",
-        f"## Accuracy against the truth (points seen ≥ {acc['min_count']} times)",
+        "## Quality and accuracy against the truth, per subgroup",
         "",
-        "| group | points | coverage | bias (°C) | MAE (°C) | RMSE (°C) | SAV (°C) |",
-        "|---|---|---|---|---|---|---|",
+        "The numbers `thermogis evaluate fused.laz --truth survey` reports for this cloud. "
+        + METRICS_NOTE,
+        "",
+        POINTS_NOTE,
+        "",
+        *group_table(doc["groups"]),
     ]
-    rows = [("all", acc["all"]), ("building envelope", acc["building"])]
-    rows += sorted(acc["components"].items(), key=lambda kv: kv[1]["code"])
-    for name, g in rows:
-        lines.append(f"| {name} | {g['points']} | {_fmt(g['coverage'])} | {_fmt(g['bias'])} | "
-                     f"{_fmt(g['mae'])} | {_fmt(g['rmse'])} | {_fmt(g['sav'])} |")
     t = doc["target"]
-    ok = (t["building_rmse"] is not None and t["building_rmse"] <= t["building_rmse_max"]
+    ok = (t["rmse"] is not None and t["rmse"] <= t["rmse_max"]
           and t["roof_coverage"] is not None and t["roof_coverage"] >= t["roof_coverage_min"])
-    lines += ["", f"Target (building RMSE ≤ {t['building_rmse_max']} °C, roof coverage ≥ "
+    lines += ["", f"Target ({t['group']} RMSE ≤ {t['rmse_max']} K, roof coverage ≥ "
               f"{t['roof_coverage_min']:.0%}): **{'met' if ok else 'not met'}** "
-              f"(RMSE {_fmt(t['building_rmse'])} °C, roof coverage {_fmt(t['roof_coverage'])}).",
-              ""]
+              f"(RMSE {_fmt(t['rmse'])} K, roof coverage {_fmt(t['roof_coverage'])}).", ""]
     if doc.get("variants"):
+        cols = " | ".join(f"{g} RMSE (K) | {g} coverage" for g in VARIANT_GROUPS)
         lines += ["## The same survey with other fusion parameters", "",
-                  "| parameters | SAV | envelope RMSE | envelope coverage | roof RMSE "
-                  "| roof coverage | facade RMSE | facade coverage | glazing RMSE |",
-                  "|---|---|---|---|---|---|---|---|---|"]
+                  "RMSE over the points seen ≥ 1 time, as above.", "",
+                  f"| parameters | SAV (K) | {cols} |",
+                  "|" + "---|" * (2 + 2 * len(VARIANT_GROUPS))]
+
+        def row(label: str, sav: Any, v: dict[str, Any]) -> str:
+            cells = " | ".join(f"{_fmt(v[f'{g}_rmse'])} | {_fmt(v[f'{g}_coverage'])}"
+                               for g in VARIANT_GROUPS)
+            return f"| {label} | {_fmt(sav)} | {cells} |"
+
         for v in doc["variants"]:
             p = ", ".join(f"{k}={'none' if val is None else f'{val:g}'}"
                           for k, val in v["parameters"].items())
-            lines.append(
-                f"| {p} | {_fmt(v['sav'])} | {_fmt(v['building_rmse'])} | "
-                f"{_fmt(v['building_coverage'])} | {_fmt(v['roof_rmse'])} | "
-                f"{_fmt(v['roof_coverage'])} | {_fmt(v['facade_rmse'])} | "
-                f"{_fmt(v['facade_coverage'])} | {_fmt(v['glazing_rmse'])} |")
-        o = doc.get("oracle")
+            lines.append(row(p, v["sav"], v))
+        o = doc.get("images_at_true_poses")
         if o:
-            lines.append(
-                f"| oracle: true poses, mesh visibility | — | {_fmt(o['building_rmse'])} | "
-                f"{_fmt(o['building_coverage'])} | {_fmt(o['roof_rmse'])} | "
-                f"{_fmt(o['roof_coverage'])} | {_fmt(o['facade_rmse'])} | "
-                f"{_fmt(o['facade_coverage'])} | {_fmt(o['glazing_rmse'])} |")
-            lines += ["", "The oracle samples the same images at each point's true projection "
-                      "where the mesh shows the point: what is left is the images' own error "
-                      "(emissivity falloff at grazing views, blur, noise, drift, resolution)."]
+            lines.append(row("cross-check: images at true poses, no incidence limit", None, o))
+            lines += ["", "The cross-check is the simulator's, independent of the fusion core: "
+                      "it samples the same thermal images bilinearly at each point's true "
+                      "projection (true poses, true positions), wherever the mesh's depth map "
+                      "shows the point within 0.3 m, and keeps every such observation. On roofs, "
+                      "seen close to the normal, it is the floor the fusion is measured against. "
+                      "On facades and glazing it is worse than the default fusion because it has "
+                      "no incidence limit: it keeps the views more oblique than 70° (emissivity "
+                      "falls, one pixel spans metres of wall, window edges mix), which the "
+                      "default fusion drops — compare the `max_incidence=none` row."]
         lines.append("")
-    lines += ["![SD histogram](sd_histogram.png)", "", "![overview](overview.png)", ""]
     tm = doc.get("timings", {})
     if tm:
-        lines.insert(-4, "")
-        lines.insert(-4, "Timings: " + ", ".join(f"{k[:-2]} {v:.1f} s" for k, v in tm.items()))
-    return "\n".join(lines) + "\n"
-
-
-def _plot_sd_histogram(path: Path, sd: np.ndarray, count: np.ndarray) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ..atomic import atomic_path
-    from ..metrics import BIN, sd_histogram
-
-    h = sd_histogram(sd, count)
-    edges = np.arange(len(h)) * BIN
-    fig, ax = plt.subplots(figsize=(7, 4), dpi=100)
-    ax.bar(edges, h, width=BIN, align="edge", color="#c0392b")
-    ax.set_xlim(0, max(min(edges[-1] + BIN, 3.0), 0.1))
-    ax.set_xlabel("per-point SD of the observations (°C), bin 0.01")
-    ax.set_ylabel("points")
-    ax.set_title("SD histogram (points seen ≥ 2 times)")
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png")
-    plt.close(fig)
-
-
-def _plot_overview(path: Path, xyz: np.ndarray, mean: np.ndarray, count: np.ndarray,
-                   width: int = 900, height: int = 600) -> None:
-    """An oblique view of the fused cloud (z-buffered point splats), coloured by temperature."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ..atomic import atomic_path
-    from .flight import camera_rotation
-
-    seen = count > 0
-    p = xyz[seen]
-    v = mean[seen]
-    c = p.mean(axis=0)
-    R = camera_rotation(30.0, 55.0)
-    span = float(np.ptp(p[:, :2], axis=0).max())
-    centre = c - R[2] * span * 1.1
-    cam = (p - centre) @ R.T
-    f = width * 0.95
-    u = f * cam[:, 0] / cam[:, 2] + width / 2
-    w = f * cam[:, 1] / cam[:, 2] + height / 2
-    ok = (cam[:, 2] > 0) & (u >= 1) & (u < width - 2) & (w >= 1) & (w < height - 2)
-    u, w, z, v = u[ok].astype(int), w[ok].astype(int), cam[ok, 2], v[ok]
-    img = np.full((height, width), np.nan)
-    depth = np.full((height, width), np.inf)
-    order = np.argsort(-z)  # far to near: nearer points overwrite
-    for du in (-1, 0, 1):
-        for dv in (-1, 0, 1):
-            uu, vv = u[order] + du, w[order] + dv
-            closer = z[order] < depth[vv, uu] + 0.5
-            img[vv[closer], uu[closer]] = v[order][closer]
-            depth[vv[closer], uu[closer]] = np.minimum(depth[vv[closer], uu[closer]],
-                                                       z[order][closer])
-    lo, hi = np.nanpercentile(v, [1, 99])
-    fig, ax = plt.subplots(figsize=(width / 100, height / 100 + 0.6), dpi=100)
-    im = ax.imshow(img, cmap="inferno", vmin=lo, vmax=hi, interpolation="nearest")
-    ax.set_axis_off()
-    ax.set_title("fused cloud, thermal_mean (°C)")
-    fig.colorbar(im, ax=ax, fraction=0.03, pad=0.01)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png")
-    plt.close(fig)
+        lines += ["Timings on this machine: "
+                  + ", ".join(f"{k[:-2]} {v:.1f} s" for k, v in tm.items()), ""]
+    lines += ["![SD histogram](sd_histogram.png)", "", "![overview](overview.png)", ""]
+    return "\n".join(lines)

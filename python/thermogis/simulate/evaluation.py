@@ -1,7 +1,9 @@
-"""Fused results measured against the simulation's truth: coverage, bias, MAE, RMSE per component.
+"""The demo's numbers, from the one evaluation module (:mod:`thermogis.evaluate.quality`).
 
-Errors are ``fused mean − true temperature`` over the points seen at least ``min_count`` times
-(the accuracy figures); coverage is the share of points seen at least once.
+The demo evaluates its fusion exactly as ``thermogis evaluate fused.laz --truth survey/`` does:
+the same subgroups (per building from the truth, per class from the cloud), the same points
+(SAV and EMD over the points seen ≥ 2 times, bias / MAE / RMSE over the points seen ≥ 1 time),
+the same float32 precision as the written cloud. So both reports print the same figures.
 """
 
 from __future__ import annotations
@@ -10,55 +12,48 @@ from typing import Any
 
 import numpy as np
 
-from ..classes import class_name
-from ..evaluate.quality import truth_errors
-from .district import BUILDING_COMPONENTS
+from ..evaluate.quality import ENVELOPE, truth_errors
+from ..evaluate.report import evaluate_fused
+
+VARIANT_GROUPS: tuple[str, ...] = (ENVELOPE, "roof", "facade", "glazing")
+"""The groups the demo's comparison of fusion parameters shows."""
 
 
-def _group(mean: np.ndarray, count: np.ndarray, sd: np.ndarray, truth: np.ndarray,
-           sel: np.ndarray, min_count: int) -> dict[str, Any]:
-    n = int(sel.sum())
-    seen = sel & (count > 0)
-    multi = sel & (count >= min_count)
-    out: dict[str, Any] = {
-        "points": n,
-        "coverage": float(seen.sum() / n) if n else None,
-        "seen_min_count": int(multi.sum()),
-        "mean_count": float(count[sel].mean()) if n else None,
-        "sav": float(np.nanmean(sd[sel & (count >= 2)])) if (sel & (count >= 2)).any() else None,
-    }
-    err = truth_errors(mean[sel], count[sel], truth[sel], min_count)
-    out.update({k: err[k] for k in ("bias", "mae", "rmse", "p95_abs")})
-    return out
-
-
-def evaluate_truth(mean: np.ndarray, count: np.ndarray, sd: np.ndarray, truth: np.ndarray,
-                   component: np.ndarray, min_count: int = 2) -> dict[str, Any]:
-    """Accuracy of a fusion against the truth, overall, for the building envelope and per
-    component.
+def demo_groups(mean: np.ndarray, count: np.ndarray, sd: np.ndarray,
+                classification: np.ndarray, truth: dict[str, np.ndarray],
+                readings: bool = True) -> dict[str, Any]:
+    """Per subgroup: points, coverage, SAV, EMD and the errors against the truth.
 
     Parameters
     ----------
-    mean, count, sd : the fused per-point mean (°C), observation count and SD
-    truth : true temperature per point (°C)
-    component : component code per point
-    min_count : observations a point needs to count in bias / MAE / RMSE
+    mean, count, sd : the fused per-point mean (°C), observation count and SD (K)
+    classification : class code per point (the cloud's)
+    truth : the survey's ``truth/points.npz`` (``temperature``, ``building``)
     """
-    mean = np.asarray(mean, np.float64)
-    count = np.asarray(count)
-    sd = np.asarray(sd, np.float64)
-    truth = np.asarray(truth, np.float64)
-    component = np.asarray(component)
-    everything = np.ones(len(mean), bool)
-    out: dict[str, Any] = {
-        "min_count": min_count,
-        "all": _group(mean, count, sd, truth, everything, min_count),
-        "building": _group(mean, count, sd, truth, np.isin(component, BUILDING_COMPONENTS),
-                           min_count),
-        "components": {},
-    }
-    for c in np.unique(component):
-        name = class_name(c)
-        out["components"][name] = {"code": int(c), **_group(mean, count, sd, truth,
-                                                             component == c, min_count)}
+    return evaluate_fused(sd, count, mean=mean, building=np.asarray(truth["building"], np.int64),
+                          classification=classification, truth=truth["temperature"],
+                          readings=readings)["groups"]
+
+
+def variant_row(groups: dict[str, Any]) -> dict[str, Any]:
+    """RMSE and coverage of :data:`VARIANT_GROUPS` (keys ``<group>_rmse``, ``<group>_coverage``)."""
+    out: dict[str, Any] = {}
+    for name in VARIANT_GROUPS:
+        g = groups.get(name) or {}
+        out[f"{name}_rmse"] = (g.get("truth") or {}).get("rmse")
+        out[f"{name}_coverage"] = g.get("coverage")
+    return out
+
+
+def images_at_true_poses(mean: np.ndarray, count: np.ndarray, truth: dict[str, np.ndarray],
+                         masks: dict[str, np.ndarray]) -> dict[str, Any]:
+    """:func:`variant_row` of the simulator's own cross-check (``truth/oracle.npz``)."""
+    out: dict[str, Any] = {}
+    t = np.asarray(truth["temperature"], np.float64)
+    m = np.asarray(mean, np.float32).astype(np.float64)
+    c = np.asarray(count)
+    for name in VARIANT_GROUPS:
+        sel = masks[name]
+        e = truth_errors(m[sel], c[sel], t[sel])
+        out[f"{name}_rmse"], out[f"{name}_coverage"] = e["rmse"], e["coverage"]
     return out
