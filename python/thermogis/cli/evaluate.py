@@ -23,7 +23,7 @@ from .progressbar import progress_bar
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def evaluate_command(fused: Path, groups_field: str | None, truth: str | None, out_dir: Path,
                      quiet: bool) -> None:
-    """The seed's fusion-quality metrics (SD histogram, SAV, EMD) per subgroup of FUSED.laz."""
+    """Hou 2021's fusion-quality metrics (SD histogram, SAV, EMD) per subgroup of FUSED.laz."""
     from ..evaluate import evaluate
 
     with progress_bar("evaluating", quiet=quiet) as cb:
@@ -52,14 +52,14 @@ def _thresholds(text: str) -> tuple[float | None, ...]:
 @click.option("--seed", type=int, default=0, show_default=True, help="Layout and noise seed.")
 @click.option("--experiment", "experiments", multiple=True,
               help="STYLE:ANGLE:PATTERN:ALTITUDE[:FRONT:SIDE] (repeatable), e.g. "
-                   "campus:45:grid:60:0.8:0.7; default: the seed's five experiments.")
+                   "campus:45:grid:60:0.8:0.7; default: Hou 2021's five experiments.")
 @click.option("--thresholds", default="0.1,0.2,0.3,0.4,0.5,none", show_default=True,
               help="Distance thresholds (m) to sweep, comma-separated; 'none' = no threshold.")
 @click.option("--no-drift", is_flag=True, help="Switch the simulated sensor drift off.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def study_command(out_dir: Path, quick: bool, seed: int, experiments: tuple[str, ...],
                   thresholds: str, no_drift: bool, quiet: bool) -> None:
-    """Compare flight configurations on simulated districts (the seed's study, with the truth)."""
+    """Compare flight configurations on simulated districts (Hou 2021's study, with the truth)."""
     from ..study import SEED_EXPERIMENTS, parse_experiment, run_study
 
     exps = tuple(parse_experiment(e) for e in experiments) or SEED_EXPERIMENTS

@@ -45,7 +45,7 @@ def parse_angle(value: str) -> float | None:
               help="Output LAS/LAZ to create (LAS 1.4 with thermal_* extra bytes; COPC cannot "
                    "be written).")
 @click.option("--method", type=click.Choice(["zbuffer", "ray"]), default="zbuffer",
-              show_default=True, help="zbuffer: project points; ray: the seed's pixel rays.")
+              show_default=True, help="zbuffer: project points; ray: Hou 2021's pixel rays.")
 @click.option("--max-distance", default="0.3", show_default=True,
               help="Largest distance (m, converted for a feet CRS) a point may lie behind the "
                    "surface the camera sees, along its line of sight (both methods), or 'none'.")

@@ -100,10 +100,10 @@ def markdown(doc: dict[str, Any]) -> str:
         "# Flight-configuration study" + (" (quick)" if doc["quick"] else ""), "",
         f"Seed {doc['seed']}; sensor drift {'on' if doc['drift'] else 'off'}; "
         f"default threshold {doc['default_threshold_m']} m. SAV = mean per-point SD over the "
-        "points seen at least twice (N, in brackets); EMD = Rubner's EMD (the seed's Eqs. 7–12) "
-        "to the ideal histogram, whose smoothing is 1 % of the histogram's mass (the seed's "
+        "points seen at least twice (N, in brackets); EMD = Rubner's EMD (Hou 2021, Eqs. 7–12) "
+        "to the ideal histogram, whose smoothing is 1 % of the histogram's mass (Hou 2021's "
         "add-one unit per bin made EMD depend on N); 'EMD, both masses' = the same optimal cost "
-        "divided by the sum of both histograms' masses, the reading that reproduces the seed's "
+        "divided by the sum of both histograms' masses, the reading that reproduces Hou 2021's "
         "EMD ≈ SAV/2. SAV and EMD in K.", "",
         "## Table 1 — experiments", "", *t["experiments"], "",
         "## Table 2 — SAV (K) per subgroup and threshold", "", *t["sav"], "",
