@@ -198,11 +198,15 @@ def plan_map(path: str | os.PathLike[str], xyz: np.ndarray, value: np.ndarray, l
     length = _nice_length(float(span[0]))
     ax.add_artist(AnchoredSizeBar(ax.transData, length, f"{length:g} m", "lower left",
                                   pad=0.4, frameon=True, size_vertical=cell))
+    from matplotlib.patches import Rectangle
+
+    ax.add_patch(Rectangle((0.92, 0.80), 0.06, 0.18, transform=ax.transAxes, facecolor="white",
+                           alpha=0.85, lw=0, zorder=5))
     ax.annotate("", xy=(0.95, 0.92), xytext=(0.95, 0.82), xycoords="axes fraction",
                 arrowprops={"arrowstyle": "-|>", "color": "black", "lw": 2.0}, zorder=6)
     ax.text(0.95, 0.935, "N", transform=ax.transAxes, ha="center", va="bottom", fontsize=11,
-            fontweight="bold", zorder=6, bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
-    ax.text(0.01, 0.99, f"{crs_label(crs)}; arrow: grid north; grey: no value",
+            fontweight="bold", zorder=6)
+    ax.text(0.01, 0.99, f"{crs_label(crs)}; arrow: grid north; grey: no value; white: no point",
             transform=ax.transAxes, ha="left", va="top", fontsize=8,
             bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
     ax.set_title(title)
