@@ -170,6 +170,7 @@ def _fmt(v: Any, digits: int = 3) -> str:
 
 def _markdown(doc: dict[str, Any]) -> str:
     from ..evaluate.report import METRICS_NOTE, POINTS_NOTE, group_table
+    from ..fusion import DEFAULT_MAX_INCIDENCE
 
     s = doc["survey"]
     lines = [
@@ -229,10 +230,14 @@ def _markdown(doc: dict[str, Any]) -> str:
                       "projection (true poses, true positions), wherever the mesh's depth map "
                       "shows the point within 0.3 m, and keeps every such observation. On roofs, "
                       "seen close to the normal, it is the floor the fusion is measured against. "
-                      "On facades and glazing it is worse than the default fusion because it has "
-                      "no incidence limit: it keeps the views more oblique than 70° (emissivity "
-                      "falls, one pixel spans metres of wall, window edges mix), which the "
-                      "default fusion drops — compare the `max_incidence=none` row."]
+                      "On facades and glazing it is worse than the default fusion. Part of that is "
+                      f"its lack of an incidence limit: it keeps the views more oblique than "
+                      f"{DEFAULT_MAX_INCIDENCE:g}° (emissivity falls, one pixel spans metres of "
+                      "wall), which the default fusion drops — compare the `max_incidence=none` "
+                      "row. The rest we attribute to its simpler visibility test (one depth-map "
+                      "pixel, 0.3 m tolerance), which admits pixels at wall and window edges "
+                      "that the splat depth buffer rejects; that part is not measured "
+                      "separately."]
         lines.append("")
     tm = doc.get("timings", {})
     if tm:

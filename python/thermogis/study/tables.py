@@ -39,7 +39,8 @@ def study_tables(doc: dict[str, Any]) -> dict[str, list[str]]:
                   f"{x['altitude_m']:g} m | {x['front_overlap']:g}/{x['side_overlap']:g} | "
                   f"{e['images']} | {e['points']} | {e['flight_min']:.1f} |")
     ts = doc["thresholds"]
-    tr = ["| experiment | threshold | bias | MAE | RMSE | p5 | p95 | coverage | SAV | EMD | N |",
+    tr = ["| experiment | threshold | bias (K) | MAE (K) | RMSE (K) | p5 (K) | p95 (K) | coverage "
+          "| SAV (K) | EMD (K) | N |",
           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in doc["experiments"]:
         for t in ts:
