@@ -136,7 +136,7 @@ def _table(md: str, heading: str) -> dict[str, dict[str, str]]:
     return rows
 
 
-def test_demo_and_evaluate_reports_give_different_rmse_per_group_no_more(demo, tmp_path):
+def test_demo_and_evaluate_gave_different_rmse_for_the_same_group(demo, tmp_path):
     """Issue 13 item 7: the demo said RMSE 0.438 (vehicles 1.205) where `thermogis evaluate` of
     its fused.laz said 0.455 (1.320) — one counted points seen ≥ 2 times, the other ≥ 1."""
     from thermogis.cli import main
