@@ -39,7 +39,8 @@ def study_tables(doc: dict[str, Any]) -> dict[str, list[str]]:
                   f"{x['altitude_m']:g} m | {x['front_overlap']:g}/{x['side_overlap']:g} | "
                   f"{e['images']} | {e['points']} | {e['flight_min']:.1f} |")
     ts = doc["thresholds"]
-    tr = ["| experiment | threshold | bias | MAE | RMSE | p5 | p95 | coverage | SAV | EMD | N |",
+    tr = ["| experiment | threshold | bias (K) | MAE (K) | RMSE (K) | p5 (K) | p95 (K) | coverage "
+          "| SAV (K) | EMD (K) | N |",
           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in doc["experiments"]:
         for t in ts:
@@ -100,10 +101,10 @@ def markdown(doc: dict[str, Any]) -> str:
         "# Flight-configuration study" + (" (quick)" if doc["quick"] else ""), "",
         f"Seed {doc['seed']}; sensor drift {'on' if doc['drift'] else 'off'}; "
         f"default threshold {doc['default_threshold_m']} m. SAV = mean per-point SD over the "
-        "points seen at least twice (N, in brackets); EMD = Rubner's EMD (the seed's Eqs. 7–12) "
-        "to the ideal histogram, whose smoothing is 1 % of the histogram's mass (the seed's "
+        "points seen at least twice (N, in brackets); EMD = Rubner's EMD (Hou 2021, Eqs. 7–12) "
+        "to the ideal histogram, whose smoothing is 1 % of the histogram's mass (Hou 2021's "
         "add-one unit per bin made EMD depend on N); 'EMD, both masses' = the same optimal cost "
-        "divided by the sum of both histograms' masses, the reading that reproduces the seed's "
+        "divided by the sum of both histograms' masses, the reading that reproduces Hou 2021's "
         "EMD ≈ SAV/2. SAV and EMD in K.", "",
         "## Table 1 — experiments", "", *t["experiments"], "",
         "## Table 2 — SAV (K) per subgroup and threshold", "", *t["sav"], "",
