@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import laspy
 import numpy as np
 import pytest
@@ -14,8 +16,12 @@ from qgis.core import (  # noqa: E402
 )
 
 import thermogis  # noqa: E402
+import thermogis.cloud  # noqa: E402
+from click.testing import CliRunner  # noqa: E402
 from conftest import run_alg  # noqa: E402
-from support.scene import make_box_scene  # noqa: E402
+from support.scene import box_mesh, make_box_scene  # noqa: E402
+from thermogis.cli import main  # noqa: E402
+from thermogis.ply import write_ply  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -118,3 +124,53 @@ def test_cancelled_fuse_leaves_no_output(scene, tmp_path, project):
             "OUTPUT": str(tmp_path / "fused.laz")}, feedback)
     assert list(tmp_path.iterdir()) == []
     assert project.mapLayers() == {}
+
+
+def _summary(path):
+    (vlr,) = [v for v in laspy.read(path).vlrs if v.record_id == 3]
+    return json.loads(vlr.record_data.rstrip(b"\0"))
+
+
+def test_fuse_mesh_incidence_range_reach_the_api_and_summary_matches_cli(scene, tmp_path):
+    folder, _ = scene
+    cams = thermogis.read_cameras(folder / "cameras.json")
+    v, f = box_mesh()
+    mesh = tmp_path / "mesh.ply"
+    xyz = v + cams.offset
+    write_ply(mesh, {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]}, f)
+    cloud, cameras = str(folder / "cloud.laz"), str(folder / "cameras.json")
+    results, _ = run_alg("thermogis:fuse", {
+        "CLOUD": cloud, "CAMERAS": cameras, "METHOD": 1, "MESH": str(mesh),
+        "MAX_INCIDENCE": 45.0, "MAX_RANGE": 33.0, "LOAD": False,
+        "OUTPUT": str(tmp_path / "plugin.las")})
+    direct = thermogis.fuse(thermogis.read_cloud(cloud), cams, method="ray",
+                            mesh=thermogis.cloud.read_mesh(mesh), max_incidence=45.0,
+                            max_range=33.0)
+    default = thermogis.fuse(thermogis.read_cloud(cloud), cams, method="ray",
+                             mesh=thermogis.cloud.read_mesh(mesh))
+    fused = laspy.read(tmp_path / "plugin.las")
+    np.testing.assert_array_equal(np.asarray(fused.thermal_count), direct.count)
+    # the limits did something: fewer observations than with the defaults (70°, no range)
+    assert direct.count.sum() < default.count.sum()
+    assert results["OBSERVED"] == int((direct.count > 0).sum())
+    res = CliRunner().invoke(main, [
+        "fuse", "--cloud", cloud, "--cameras", cameras, "--method", "ray", "--mesh", str(mesh),
+        "--max-incidence", "45", "--max-range", "33", "--quiet",
+        "--out", str(tmp_path / "cli.las")])
+    assert res.exit_code == 0, res.output
+    plugin, cli = _summary(tmp_path / "plugin.las"), _summary(tmp_path / "cli.las")
+    assert plugin == cli
+    assert plugin["max_incidence"] == 45.0 and plugin["max_range"] == 33.0
+    assert plugin["inputs"]["mesh"] == str(mesh) and plugin["method"] == "ray"
+
+
+def test_fuse_empty_max_incidence_means_no_limit(scene, tmp_path):
+    folder, _ = scene
+    run_alg("thermogis:fuse", {
+        "CLOUD": str(folder / "cloud.laz"), "CAMERAS": str(folder / "cameras.json"),
+        "MAX_INCIDENCE": None, "LOAD": False, "OUTPUT": str(tmp_path / "all.las")})
+    direct = thermogis.fuse(thermogis.read_cloud(folder / "cloud.laz"),
+                            thermogis.read_cameras(folder / "cameras.json"), max_incidence=None)
+    np.testing.assert_array_equal(np.asarray(laspy.read(tmp_path / "all.las").thermal_count),
+                                  direct.count)
+    assert _summary(tmp_path / "all.las")["max_incidence"] is None

@@ -66,12 +66,12 @@ def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: s
                  max_distance: str, mesh_path: Path | None, max_incidence: str,
                  max_range: float | None, correct: str, quiet: bool) -> None:
     """Fuse thermal images onto a point cloud (per point: mean, SD, count, min, max)."""
-    from .. import __version__
     from ..atomic import check_file
     from ..cameras import read_cameras
     from ..cloud import check_output_path, las_notes, read_cloud, read_mesh, write_cloud
     from ..corrections import check
     from ..fusion import fuse
+    from ..runsummary import fuse_summary
 
     distance = parse_distance(max_distance)
     incidence = parse_angle(max_incidence)
@@ -92,10 +92,8 @@ def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: s
                       corrections=corrections)
     for w in caught:
         click.echo(f"warning: {w.message}", err=True)
-    summary = {"software": f"thermogis {__version__}", "inputs": {
-        "cloud": str(cloud_path), "cameras": str(cameras_path),
-        "mesh": None if mesh_path is None else str(mesh_path)},
-        "max_incidence": incidence, "max_range": max_range, **result.summary()}
+    summary = fuse_summary(result, cloud=cloud_path, cameras=cameras_path, mesh=mesh_path,
+                           max_incidence=incidence, max_range=max_range)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # las_notes, printed above
         write_cloud(out_path, cloud, result, summary=summary)

@@ -45,6 +45,12 @@ class Algorithm(ThermogisAlgorithm):
         "<b>Maximum distance</b>: largest distance in metres a point may lie behind the surface "
         "the camera sees, along its line of sight (0.3 m by default); leave empty for no "
         "threshold.<br>"
+        "<b>Mesh</b> (optional, ray method): a triangle mesh (PLY) the rays hit instead of the "
+        "cloud; the zbuffer method ignores it, with a warning.<br>"
+        "<b>Maximum incidence</b>: observations seen more obliquely than this angle from the "
+        "surface normal are dropped (70° by default); leave empty for no limit.<br>"
+        "<b>Maximum range</b> (optional): observations from cameras farther away than this "
+        "(m) are dropped.<br>"
         "<b>Corrections</b> (optional, any of): drift (a robust per-image offset from the "
         "points seen several times), cos-weight (observations weighted by the cosine of their "
         "incidence angle), median (the point's value is the median of its observations).<br>"
@@ -59,6 +65,9 @@ class Algorithm(ThermogisAlgorithm):
     CRS = "CRS"
     METHOD = "METHOD"
     MAX_DISTANCE = "MAX_DISTANCE"
+    MESH = "MESH"
+    MAX_INCIDENCE = "MAX_INCIDENCE"
+    MAX_RANGE = "MAX_RANGE"
     CORRECTIONS = "CORRECTIONS"
     LOAD = "LOAD"
     OUTPUT = "OUTPUT"
@@ -86,6 +95,16 @@ class Algorithm(ThermogisAlgorithm):
             type=compat.NUMBER_DOUBLE, defaultValue=0.3, minValue=0.0, optional=True)
         distance.setMetadata({"widget_wrapper": {"decimals": 2}})
         self.addParameter(distance)
+        self.addParameter(QgsProcessingParameterFile(
+            self.MESH, "Mesh for the ray method (PLY, optional)", behavior=compat.FILE_FILE,
+            fileFilter="PLY meshes (*.ply *.PLY)", optional=True))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.MAX_INCIDENCE, "Maximum incidence (° from the normal; empty = none)",
+            type=compat.NUMBER_DOUBLE, defaultValue=70.0, minValue=0.0, maxValue=90.0,
+            optional=True))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.MAX_RANGE, "Maximum camera range (m, optional)", type=compat.NUMBER_DOUBLE,
+            minValue=0.0, optional=True))
         self.addParameter(QgsProcessingParameterEnum(
             self.CORRECTIONS, "Corrections", options=list(CORRECTIONS), allowMultiple=True,
             defaultValue=[], optional=True))
@@ -117,6 +136,13 @@ class Algorithm(ThermogisAlgorithm):
                    "— choose a plain .laz"
         if out and os.path.abspath(out) == os.path.abspath(cloud):
             return "Fuse: the fused cloud would overwrite the input — choose another file name"
+        mesh = self.parameterAsFile(parameters, self.MESH, context)
+        if mesh and not os.path.isfile(mesh):
+            return f"Fuse: the mesh '{mesh}' does not exist — choose a .ply mesh or leave it empty"
+        max_range = parameters.get(self.MAX_RANGE)
+        if max_range not in (None, "") and _number(max_range) is not None \
+                and float(max_range) <= 0:
+            return "Fuse: the maximum range must be > 0 m (empty for no limit)"
         value = parameters.get(self.MAX_DISTANCE)
         if value is not None and value != "":
             try:
@@ -142,30 +168,43 @@ class Algorithm(ThermogisAlgorithm):
             parameters[self.MAX_DISTANCE] in (None, "")
         max_distance = None if no_threshold else \
             self.parameterAsDouble(parameters, self.MAX_DISTANCE, context)
+        no_limit = self.MAX_INCIDENCE in parameters and \
+            parameters[self.MAX_INCIDENCE] in (None, "")
+        max_incidence = None if no_limit else \
+            self.parameterAsDouble(parameters, self.MAX_INCIDENCE, context)
+        max_range = self.optional_double(parameters, self.MAX_RANGE, context)
+        mesh_path = self.parameterAsFile(parameters, self.MESH, context) or None
         method = METHODS[self.parameterAsEnum(parameters, self.METHOD, context)]
         load = self.parameterAsBool(parameters, self.LOAD, context)
         corrections = [CORRECTIONS[i]
                        for i in self.parameterAsEnums(parameters, self.CORRECTIONS, context)]
 
         feedback.pushInfo(f"fusing {cloud_path} ({method}, max_distance={max_distance}, "
+                          f"max_incidence={max_incidence}, max_range={max_range}, "
                           f"corrections: {', '.join(corrections) or 'none'})")
         crs = self.parameterAsCrs(parameters, self.CRS, context)
         crs_text = (crs.authid() or crs.toWkt()) if crs.isValid() else None
         cameras_path = self.parameterAsFile(parameters, self.CAMERAS, context)
         cameras = tg.read_cameras(cameras_path)
-        inputs = [cloud_path, cameras_path] + [cameras.image_path(im) for im in cameras.images]
+        inputs = [p for p in (cloud_path, cameras_path, mesh_path) if p] + [cameras.image_path(im) for im in cameras.images]
         atomic.check_file(out, inputs, suffixes=(".las", ".laz"))  # before the work: fail fast
         if not ept_dir and load and not layers.has_pdal():
             ept_dir = os.path.splitext(out)[0] + "_ept"
         if ept_dir:
             atomic.check_folder(ept_dir, inputs)
         cloud = tg.read_cloud(cloud_path, crs=crs_text)
+        mesh = guard.thermogis("cloud").read_mesh(mesh_path) if mesh_path else None
         result = tg.fuse(cloud, cameras, method=method, max_distance=max_distance,
-                         progress=progress.scaled(callback, 0.0, 0.8), corrections=corrections)
+                         progress=progress.scaled(callback, 0.0, 0.8), mesh=mesh,
+                         max_incidence=max_incidence, max_range=max_range,
+                         corrections=corrections)
         callback(0.8, "writing the fused cloud")
         if feedback.isCanceled():
             raise guard.thermogis("errors").Cancelled()
-        tg.write_cloud(out, cloud, result)
+        summary = guard.thermogis("runsummary").fuse_summary(
+            result, cloud=cloud_path, cameras=cameras_path, mesh=mesh_path,
+            max_incidence=max_incidence, max_range=max_range)
+        tg.write_cloud(out, cloud, result, summary=summary)
         if ept_dir:  # on failure the output run removes the fused cloud too
             ept_api.write_ept(out, ept_dir, progress=progress.scaled(callback, 0.85, 1.0))
         observed = int((result.count > 0).sum())

@@ -1,0 +1,35 @@
+"""The run summary stored in a fused cloud (the Text Area Description VLR, DESIGN.md).
+
+One function builds it for every face of the program, so the CLI's ``thermogis fuse`` and the
+QGIS Fuse algorithm write the same record: inputs, parameters, software version and the
+fusion's numbers (:meth:`thermogis.fusion.FusionResult.summary`).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from .fusion import FusionResult
+
+
+def fuse_summary(
+    result: FusionResult,
+    *,
+    cloud: str | os.PathLike[str],
+    cameras: str | os.PathLike[str],
+    mesh: str | os.PathLike[str] | None = None,
+    max_incidence: float | None = None,
+    max_range: float | None = None,
+) -> dict[str, Any]:
+    """The JSON-able summary of one ``fuse`` run (input paths as given, parameters, numbers)."""
+    from . import __version__
+
+    return {
+        "software": f"thermogis {__version__}",
+        "inputs": {"cloud": str(cloud), "cameras": str(cameras),
+                   "mesh": None if mesh is None else str(mesh)},
+        "max_incidence": max_incidence,
+        "max_range": max_range,
+        **result.summary(),
+    }
