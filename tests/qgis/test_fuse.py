@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 pytest.importorskip("qgis.core", reason="needs QGIS' Python bindings (Debian: python3-qgis)")
+from click.testing import CliRunner  # noqa: E402
 from qgis.core import (  # noqa: E402
     QgsPointCloudAttributeByRampRenderer,
     QgsProcessingException,
@@ -17,7 +18,6 @@ from qgis.core import (  # noqa: E402
 
 import thermogis  # noqa: E402
 import thermogis.cloud  # noqa: E402
-from click.testing import CliRunner  # noqa: E402
 from conftest import run_alg  # noqa: E402
 from support.scene import box_mesh, make_box_scene  # noqa: E402
 from thermogis.cli import main  # noqa: E402

@@ -186,7 +186,8 @@ class Algorithm(ThermogisAlgorithm):
         crs_text = (crs.authid() or crs.toWkt()) if crs.isValid() else None
         cameras_path = self.parameterAsFile(parameters, self.CAMERAS, context)
         cameras = tg.read_cameras(cameras_path)
-        inputs = [p for p in (cloud_path, cameras_path, mesh_path) if p] + [cameras.image_path(im) for im in cameras.images]
+        inputs = [p for p in (cloud_path, cameras_path, mesh_path) if p] + \
+            [cameras.image_path(im) for im in cameras.images]
         atomic.check_file(out, inputs, suffixes=(".las", ".laz"))  # before the work: fail fast
         if not ept_dir and load and not layers.has_pdal():
             ept_dir = os.path.splitext(out)[0] + "_ept"
