@@ -2,15 +2,22 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
 pytest.importorskip("qgis.core", reason="needs QGIS' Python bindings (Debian: python3-qgis)")
 import tifffile  # noqa: E402
-from qgis.core import QgsProcessingException, QgsRasterLayer  # noqa: E402
+from qgis.core import (  # noqa: E402
+    QgsProcessingException,
+    QgsProcessingFeedback,
+    QgsRasterLayer,
+)
 
 from conftest import run_alg  # noqa: E402
-from thermogis.thermal.convert import convert  # noqa: E402
+from thermogis.thermal import read_info  # noqa: E402
+from thermogis.thermal.convert import convert, jsonable  # noqa: E402
 
 
 def test_convert_matches_the_reference_image(shared_data, tmp_path):
@@ -66,3 +73,38 @@ def test_cancelled_conversion_leaves_no_folder(shared_data, tmp_path):
         run_alg("thermogis:convertthermal", {"INPUTS": [str(p) for p in inputs],
                                              "OUTPUT": str(tmp_path / "out")}, feedback)
     assert not (tmp_path / "out").exists()
+
+
+def test_thermal_info_algorithm_reports_the_stored_parameters(shared_data, tmp_path):
+    folder = shared_data / "thermal" / "flir-sc660"
+    files = [str(folder / "IR_2412.jpg"), str(folder / "SampleSEQ.seq")]
+    feedback = QgsProcessingFeedback()
+    lines = []
+    feedback.pushInfo = lines.append
+    results, _ = run_alg("thermogis:thermalinfo", {"INPUTS": files,
+                                                   "OUTPUT": str(tmp_path / "meta.json")},
+                         feedback)
+    assert results["COUNT"] == 2 and results["FRAMES"] == 1 + 2  # the SEQ holds 2 frames
+    meta = json.loads((tmp_path / "meta.json").read_text(encoding="utf-8"))
+    assert meta == {f: jsonable(read_info(f)) for f in files}  # as `thermal info --json`
+    jpg = meta[files[0]]
+    assert (jpg["CameraModel"], jpg["width"], jpg["height"]) == ("FLIR SC660", 640, 480)
+    assert jpg["Emissivity"] == pytest.approx(0.95) and jpg["RelativeHumidity"] == 50.0
+    info = [line for line in lines if line.startswith("IR_2412.jpg")]
+    assert info == ["IR_2412.jpg · flir-rjpeg · 640×480 · 1 frame(s) · FLIR SC660 · E 0.95 · "
+                    "distance m 1 · reflected °C 20 · air °C 20 · RH % 50 · 2013-05-09T20:22:23"]
+
+
+def test_convert_tiff_scale_and_offset_reach_the_api(tmp_path):
+    dn = np.array([[7000, 7331], [7500, 0]], dtype=np.uint16)
+    src = tmp_path / "x.tif"
+    tifffile.imwrite(src, dn, extratags=[(271, "s", 0, "FLIR", True),
+                                         (272, "s", 0, "Some Camera", True)])
+    with pytest.raises(QgsProcessingException, match="scale"):
+        run_alg("thermogis:convertthermal", {"INPUTS": [str(src)],
+                                             "OUTPUT": str(tmp_path / "none")})
+    run_alg("thermogis:convertthermal", {"INPUTS": [str(src)], "TIFF_SCALE": 0.01,
+                                         "TIFF_OFFSET": -100.0, "OUTPUT": str(tmp_path / "o")})
+    image = tifffile.imread(tmp_path / "o" / "x.tiff")
+    # °C = 0.01 · count − 100
+    np.testing.assert_allclose(image[0], [-30.0, 0.01 * 7331 - 100.0], atol=1e-4)

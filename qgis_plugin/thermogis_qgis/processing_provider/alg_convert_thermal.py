@@ -40,6 +40,8 @@ class Algorithm(ThermogisAlgorithm):
         "stored in the images (leave empty to keep them).<br>"
         "<b>Parameter table</b>: optional CSV/JSON of survey defaults and per-image values.<br>"
         "<b>Atmosphere model</b>: flir (FLIR Tools) or thermimage (the R package's equations)."
+        "<br><b>TIFF scale / offset</b>: for 16-bit TIFFs of cameras thermogis does not know, "
+        "°C = scale × count + offset (offset −273.15 by default: counts in kelvin)."
     )
 
     INPUTS = "INPUTS"
@@ -50,6 +52,8 @@ class Algorithm(ThermogisAlgorithm):
     HUMIDITY = "HUMIDITY"
     PARAMS = "PARAMS"
     MODEL = "MODEL"
+    TIFF_SCALE = "TIFF_SCALE"
+    TIFF_OFFSET = "TIFF_OFFSET"
     OUTPUT = "OUTPUT"
     COUNT = "COUNT"
 
@@ -74,6 +78,12 @@ class Algorithm(ThermogisAlgorithm):
             fileFilter="Tables (*.csv *.json)", optional=True))
         self.addParameter(QgsProcessingParameterEnum(
             self.MODEL, "Atmosphere model", options=list(MODELS), defaultValue=0))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.TIFF_SCALE, "16-bit TIFF scale (°C per count)", type=compat.NUMBER_DOUBLE,
+            optional=True))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.TIFF_OFFSET, "16-bit TIFF offset (°C; empty = −273.15)",
+            type=compat.NUMBER_DOUBLE, optional=True))
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT, "Output folder"))
         self.addOutput(QgsProcessingOutputNumber(self.COUNT, "Images converted"))
 
@@ -102,6 +112,8 @@ class Algorithm(ThermogisAlgorithm):
             humidity=self.optional_double(parameters, self.HUMIDITY, context),
             params=params,
             model=MODELS[self.parameterAsEnum(parameters, self.MODEL, context)],
+            tiff_scale=self.optional_double(parameters, self.TIFF_SCALE, context),
+            tiff_offset=self.optional_double(parameters, self.TIFF_OFFSET, context),
             progress=self.progress(feedback))
         feedback.pushInfo(f"wrote {len(written)} image(s) to {out}")
         return {self.OUTPUT: out, self.COUNT: len(written)}

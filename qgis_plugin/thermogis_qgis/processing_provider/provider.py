@@ -17,6 +17,7 @@ from .base import ICON
 
 ALGORITHMS = (
     "alg_demo_survey",
+    "alg_thermal_info",
     "alg_convert_thermal",
     "alg_calibrate",
     "alg_calibrate_rig",
