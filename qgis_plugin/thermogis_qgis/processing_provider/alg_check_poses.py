@@ -38,8 +38,9 @@ class Algorithm(ThermogisAlgorithm):
         "<b>Poses</b>: cameras.json, or the suite's file (as in 'Import camera poses').<br>"
         "<b>Format</b>: cameras (needs a cloud) or the suite.<br>"
         "<b>Cloud</b>: LAS/LAZ/PLY in the cameras' CRS (cameras format).<br>"
-        "<b>Images folder / tracks</b>: as for the import (OpenSfM: tracks.csv beside the "
-        "reconstruction by default).<br><b>Table</b>: optional CSV, one row per image.<br>"
+        "<b>Images folder / Bundler list / tracks</b>: as for the import (Bundler: list.txt "
+        "beside bundle.out, OpenSfM: tracks.csv beside the reconstruction by default).<br>"
+        "<b>Table</b>: optional CSV, one row per image.<br>"
         + positions.HELP + " Its fields are the table's columns."
     )
 
@@ -47,6 +48,7 @@ class Algorithm(ThermogisAlgorithm):
     FORMAT = "FORMAT"
     CLOUD = "CLOUD"
     IMAGES = "IMAGES"
+    LIST = "LIST"
     TRACKS = "TRACKS"
     TABLE = "TABLE"
     CHECKED = "CHECKED"
@@ -68,6 +70,9 @@ class Algorithm(ThermogisAlgorithm):
             fileFilter="Point clouds (*.las *.laz *.ply *.LAS *.LAZ *.PLY)", optional=True))
         self.addParameter(QgsProcessingParameterFile(
             self.IMAGES, "Images folder", behavior=compat.FILE_FOLDER, optional=True))
+        self.addParameter(QgsProcessingParameterFile(
+            self.LIST, "Bundler image list (list.txt)", behavior=compat.FILE_FILE,
+            fileFilter="Text (*.txt)", optional=True))
         self.addParameter(QgsProcessingParameterFile(
             self.TRACKS, "OpenSfM tracks.csv", behavior=compat.FILE_FILE, optional=True))
         self.addParameter(QgsProcessingParameterFileDestination(
@@ -105,6 +110,7 @@ class Algorithm(ThermogisAlgorithm):
             self.parameterAsFile(parameters, self.INPUT, context), fmt,
             cloud=self.parameterAsFile(parameters, self.CLOUD, context) or None,
             images=self.parameterAsFile(parameters, self.IMAGES, context) or None,
+            list_file=self.parameterAsFile(parameters, self.LIST, context) or None,
             tracks=self.parameterAsFile(parameters, self.TRACKS, context) or None,
             progress=self.progress(feedback))
         for r in result.rows:
