@@ -88,6 +88,24 @@ def test_calibrate_udacity(shared_data, tmp_path):
     assert set(cams.sensors) == {"rgb", "other"} and cams.sensors["rgb"] == s
 
 
+def test_calibrate_size_and_report_folder_reach_the_api(shared_data, tmp_path):
+    images = str(shared_data / "calibration" / "udacity-9x6")
+    board = {"IMAGES": images, "COLS": 9, "ROWS": 6, "SQUARE": 0.04}
+    with pytest.raises(QgsProcessingException, match="'1280' is not WIDTHxHEIGHT"):
+        run_alg("thermogis:calibrate", {**board, "SIZE": "1280",
+                                        "OUTPUT": str(tmp_path / "s.json")})
+    with pytest.raises(QgsProcessingException, match="640×480"):  # no image of that size
+        run_alg("thermogis:calibrate", {**board, "SIZE": "640x480",
+                                        "OUTPUT": str(tmp_path / "s.json")})
+    assert list(tmp_path.iterdir()) == []
+    results, _ = run_alg("thermogis:calibrate", {
+        **board, "SIZE": "1280x720", "REPORT_DIR": str(tmp_path / "rep"),
+        "OUTPUT": str(tmp_path / "sensor.json")})
+    assert results["VIEWS_USED"] == 15 and results["REPORT"] == str(tmp_path / "rep")
+    assert json.loads((tmp_path / "rep" / "report.json").read_text())["views_used"] == 15
+    assert not (tmp_path / "sensor.report").exists()
+
+
 def test_calibrate_errors(tmp_path):
     with pytest.raises(QgsProcessingException, match="Calibrate: the board image folder .*"
                                                      "does not exist"):
@@ -108,7 +126,7 @@ def test_calibrate_rig_then_register(rig_scene, tmp_path):
         "RGB": str(rig_scene / "rgb"), "THERMAL": str(rig_scene / "thermal"),
         "RGB_SENSOR": str(rig_scene / "rgb_sensor.json"),
         "THERMAL_SENSOR": str(rig_scene / "thermal_sensor.json"),
-        "OUTPUT": str(tmp_path / "rig.json")})
+        "REPORT_DIR": str(tmp_path / "rig report"), "OUTPUT": str(tmp_path / "rig.json")})
     cams, reg = read_rig_file(tmp_path / "rig.json")
     rig = cams.rig["thermal"]
     assert rig.from_sensor == "rgb"
@@ -118,7 +136,10 @@ def test_calibrate_rig_then_register(rig_scene, tmp_path):
     assert results["ROTATION_DEG"] == pytest.approx(np.linalg.norm([0.4, -0.3, 0.2]), abs=0.15)
     assert results["RIG_RMS"] == pytest.approx(reg["rig_rms_px"], abs=1e-4)  # rig.json rounds
     assert results["RIG_RMS"] < results["HOMOGRAPHY_RMS"]
-    assert (tmp_path / "rig.report" / "report.json").is_file()
+    # the report went to the chosen folder, not beside the rig file
+    assert (tmp_path / "rig report" / "report.json").is_file()
+    assert results["REPORT"] == str(tmp_path / "rig report")
+    assert not (tmp_path / "rig.report").exists()
 
     reg_out, _ = run_alg("thermogis:registerimages", {
         "RIG": str(tmp_path / "rig.json"), "RGB": str(rig_scene / "rgb"),

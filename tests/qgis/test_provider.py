@@ -32,8 +32,8 @@ ALGORITHMS = {"thermogis:demosurvey", "thermogis:convertthermal", "thermogis:cal
               "thermogis:calibraterig", "thermogis:registerimages", "thermogis:sfm",
               "thermogis:importposes", "thermogis:georef", "thermogis:checkposes",
               "thermogis:fuse", "thermogis:evaluate", "thermogis:study",
-              "thermogis:exportept",
-              "thermogis:cloudinfo"}
+              "thermogis:exportept", "thermogis:cloudinfo", "thermogis:thermalinfo",
+              "thermogis:exportposes", "thermogis:thermalposes"}
 
 
 def write_thermal_laz(path: Path, nx: int = 120, ny: int = 80) -> laspy.LasData:

@@ -42,6 +42,10 @@ class Algorithm(ThermogisAlgorithm):
         "<b>Sensor name</b>: empty = rgb, or thermal for thermal images.<br>"
         "<b>Fewest views</b>: the run fails with fewer usable views.<br>"
         "<b>Hold k3 at 0</b>: for few views or narrow lenses.<br>"
+        "<b>Image size</b>: WIDTHxHEIGHT to calibrate for; images of other sizes are left out "
+        "(empty = the most common size).<br>"
+        "<b>Report folder</b>: new, or holding none of the report's files (empty = "
+        "&lt;sensor&gt;.report beside the sensor file).<br>"
         "<b>cameras.json to update</b>: optional; the sensor is written into it in place."
     )
 
@@ -50,6 +54,8 @@ class Algorithm(ThermogisAlgorithm):
     SENSOR_NAME = "SENSOR_NAME"
     MIN_VIEWS = "MIN_VIEWS"
     FIX_K3 = "FIX_K3"
+    SIZE = "SIZE"
+    REPORT_DIR = "REPORT_DIR"
     CAMERAS = "CAMERAS"
     OUTPUT = "OUTPUT"
     REPORT = "REPORT"
@@ -72,8 +78,13 @@ class Algorithm(ThermogisAlgorithm):
             minValue=1))
         self.addParameter(QgsProcessingParameterBoolean(
             self.FIX_K3, "Hold k3 at 0", defaultValue=False))
+        self.addParameter(QgsProcessingParameterString(
+            self.SIZE, "Image size (WxH; empty = the most common)", optional=True))
         self.addParameter(QgsProcessingParameterFile(
-            self.CAMERAS, "cameras.json to update (optional)", behavior=compat.FILE_FILE,
+            self.REPORT_DIR, "Report folder (empty = beside the sensor file)",
+            behavior=compat.FILE_FOLDER, optional=True))
+        self.addParameter(QgsProcessingParameterFile(
+            self.CAMERAS, "cameras.json to update", behavior=compat.FILE_FILE,
             fileFilter="thermogis cameras (*.json)", optional=True))
         self.addParameter(QgsProcessingParameterFileDestination(
             self.OUTPUT, "Sensor (sensor.json)", fileFilter="JSON (*.json)"))
@@ -93,6 +104,9 @@ class Algorithm(ThermogisAlgorithm):
         if cameras and not os.path.isfile(cameras):
             return f"Calibrate: the cameras file '{cameras}' does not exist — leave it empty " \
                    "or choose an existing cameras.json"
+        size = self.parameterAsString(parameters, self.SIZE, context)
+        if size and _size(size) is None:
+            return f"Calibrate: the image size '{size}' is not WIDTHxHEIGHT — write e.g. 640x512"
         return None
 
     def run_step(self, parameters: dict[str, Any], context: QgsProcessingContext,
@@ -107,6 +121,8 @@ class Algorithm(ThermogisAlgorithm):
             thermal=(None, False, True)[kind],
             min_views=self.parameterAsInt(parameters, self.MIN_VIEWS, context),
             fix_k3=self.parameterAsBool(parameters, self.FIX_K3, context),
+            size=_size(self.parameterAsString(parameters, self.SIZE, context)),
+            report_dir=self.parameterAsFile(parameters, self.REPORT_DIR, context) or None,
             cameras=self.parameterAsFile(parameters, self.CAMERAS, context) or None,
             progress=self.progress(feedback))
         self.warn(feedback, written.warnings)
@@ -116,3 +132,12 @@ class Algorithm(ThermogisAlgorithm):
                           f"k1 {s.k1:.4f} → {out}")
         return {self.OUTPUT: out, self.REPORT: str(written.report), self.RMS: float(res.rms),
                 self.VIEWS_USED: len(res.used), self.FX: float(s.fx), self.FY: float(s.fy)}
+
+
+def _size(text: str) -> tuple[int, int] | None:
+    """``"640x512"`` (or ``640×512``) as (width, height); None when empty or not that form."""
+    try:
+        w, h = (int(v) for v in text.lower().replace("×", "x").split("x"))
+    except ValueError:
+        return None
+    return (w, h) if w > 0 and h > 0 else None

@@ -36,6 +36,8 @@ class Algorithm(ThermogisAlgorithm):
         "<b>RGB / thermal sensor</b>: sensor.json files from 'Calibrate a camera'; when empty the "
         "camera is calibrated from its folder first.<br>"
         "<b>cameras.json to update</b>: optional; sensors and rig are written into it in place."
+        "<br><b>Report folder</b>: new, or holding none of the report's files (empty = "
+        "&lt;rig&gt;.report beside the rig file)."
     )
 
     RGB = "RGB"
@@ -48,6 +50,7 @@ class Algorithm(ThermogisAlgorithm):
     CAMERAS = "CAMERAS"
     OUTPUT = "OUTPUT"
     REPORT = "REPORT"
+    REPORT_DIR = "REPORT_DIR"
     PAIRS_USED = "PAIRS_USED"
     RIG_RMS = "RIG_RMS"
     HOMOGRAPHY_RMS = "HOMOGRAPHY_RMS"
@@ -64,7 +67,7 @@ class Algorithm(ThermogisAlgorithm):
         for name, label in [(self.RGB_SENSOR, "RGB sensor (sensor.json; empty = calibrate)"),
                             (self.THERMAL_SENSOR,
                              "Thermal sensor (sensor.json; empty = calibrate)"),
-                            (self.CAMERAS, "cameras.json to update (optional)")]:
+                            (self.CAMERAS, "cameras.json to update")]:
             self.addParameter(QgsProcessingParameterFile(
                 name, label, behavior=compat.FILE_FILE, fileFilter="JSON (*.json)",
                 optional=True))
@@ -75,6 +78,9 @@ class Algorithm(ThermogisAlgorithm):
         self.addParameter(QgsProcessingParameterNumber(
             self.MIN_PAIRS, "Fewest usable pairs", type=compat.NUMBER_INTEGER, defaultValue=3,
             minValue=1))
+        self.addParameter(QgsProcessingParameterFile(
+            self.REPORT_DIR, "Report folder (empty = beside the rig file)",
+            behavior=compat.FILE_FOLDER, optional=True))
         self.addParameter(QgsProcessingParameterFileDestination(
             self.OUTPUT, "Rig (rig.json)", fileFilter="JSON (*.json)"))
         self.addOutput(QgsProcessingOutputFolder(self.REPORT, "Report folder"))
@@ -116,6 +122,7 @@ class Algorithm(ThermogisAlgorithm):
             or "thermal",
             min_pairs=self.parameterAsInt(parameters, self.MIN_PAIRS, context),
             cameras=self.parameterAsFile(parameters, self.CAMERAS, context) or None,
+            report_dir=self.parameterAsFile(parameters, self.REPORT_DIR, context) or None,
             progress=self.progress(feedback))
         self.warn(feedback, written.warnings)
         d = res.to_dict()

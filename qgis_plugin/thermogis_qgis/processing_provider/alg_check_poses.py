@@ -28,7 +28,7 @@ class Algorithm(ThermogisAlgorithm):
 
     NAME = "checkposes"
     DISPLAY_NAME = "Check camera poses"
-    GROUP_ID = "poses"
+    GROUP_ID = "posecheck"
     HELP = (
         "Reprojection statistics per image, to see whether poses are right before fusing. A "
         "suite's model (with its 2D observations) gives per image the median / mean / RMS / "

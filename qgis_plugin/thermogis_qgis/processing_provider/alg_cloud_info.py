@@ -10,6 +10,7 @@ from qgis.core import (
     QgsProcessingFeedback,
     QgsProcessingOutputNumber,
     QgsProcessingOutputString,
+    QgsProcessingParameterBoolean,
     QgsProcessingParameterFile,
 )
 
@@ -23,14 +24,18 @@ class Algorithm(ThermogisAlgorithm):
     NAME = "cloudinfo"
     DISPLAY_NAME = "Point cloud info"
     GROUP_ID = "pointcloud"
+    WRITES = False
     HELP = (
         "Describes a point cloud without changing it: number of points, CRS, bounds, the "
         "dimensions (thermal extra bytes included) and, for fused clouds, the range of the thermal "
         "attributes and how many points were observed.<br><br>"
-        "<b>Point cloud</b>: a LAS/LAZ file or an EPT dataset's ept.json."
+        "<b>Point cloud</b>: a LAS/LAZ file or an EPT dataset's ept.json.<br>"
+        "<b>Header only</b>: for a LAS/LAZ without thermal dimensions, read only the header "
+        "(fast; does not notice a truncated file)."
     )
 
     INPUT = "INPUT"
+    QUICK = "QUICK"
     POINTS = "POINTS"
     CRS = "CRS"
     DIMENSIONS = "DIMENSIONS"
@@ -43,6 +48,8 @@ class Algorithm(ThermogisAlgorithm):
         self.addParameter(QgsProcessingParameterFile(
             self.INPUT, "Point cloud (LAS/LAZ or ept.json)", behavior=compat.FILE_FILE,
             fileFilter="Point clouds (*.las *.laz *.LAS *.LAZ ept.json)"))
+        self.addParameter(QgsProcessingParameterBoolean(
+            self.QUICK, "Header only (LAS/LAZ without thermal dimensions)", defaultValue=False))
         self.addOutput(QgsProcessingOutputNumber(self.POINTS, "Points"))
         self.addOutput(QgsProcessingOutputString(self.CRS, "CRS (authority:code)"))
         self.addOutput(QgsProcessingOutputString(self.DIMENSIONS, "Dimensions"))
@@ -62,7 +69,8 @@ class Algorithm(ThermogisAlgorithm):
             feedback: QgsProcessingFeedback) -> dict[str, Any]:
         """Call cloud_info and log its lines."""
         info = guard.thermogis("cloudinfo").cloud_info(
-            self.parameterAsFile(parameters, self.INPUT, context))
+            self.parameterAsFile(parameters, self.INPUT, context),
+            quick=self.parameterAsBool(parameters, self.QUICK, context))
         for line in info.lines():
             feedback.pushInfo(line)
         mean = info.thermal.get("thermal_mean", {})

@@ -28,7 +28,7 @@ class Algorithm(ThermogisAlgorithm):
 
     NAME = "convertthermal"
     DISPLAY_NAME = "Convert thermal images to °C"
-    GROUP_ID = "survey"
+    GROUP_ID = "thermal"
     HELP = (
         "Reads radiometric thermal images (FLIR R-JPEG and SEQ sequences, DJI R-JPEG where a "
         "decoder is installed, 16-bit TIFFs; not FLIR CSQ) and writes for each image, and each "

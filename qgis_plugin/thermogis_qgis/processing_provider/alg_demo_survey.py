@@ -12,9 +12,10 @@ from qgis.core import (
     QgsProcessingParameterBoolean,
     QgsProcessingParameterEnum,
     QgsProcessingParameterFolderDestination,
+    QgsProcessingParameterNumber,
 )
 
-from . import guard, layers
+from . import compat, guard, layers
 from .base import ThermogisAlgorithm
 
 STYLES = ("campus", "city")
@@ -32,10 +33,14 @@ class Algorithm(ThermogisAlgorithm):
         "(poses, sensors, rig), the RGB point cloud cloud.laz (EPSG:25832) and the ground truth. "
         "Run 'Fuse thermal images onto a point cloud' on its cloud.laz and cameras.json next."
         "<br><br><b>District</b>: campus (detached flat-roofed buildings) or city (dense blocks "
-        "with pitched roofs).<br><b>Survey folder</b>: where to write the survey."
+        "with pitched roofs).<br><b>Seed</b>: the layout and noise seed (the same seed gives the "
+        "same survey).<br><b>Quick</b>: a smaller survey (less overlap, sparser cloud, no RGB "
+        "images) for a quick look.<br><b>Survey folder</b>: where to write the survey."
     )
 
     STYLE = "STYLE"
+    SEED = "SEED"
+    QUICK = "QUICK"
     LOAD = "LOAD"
     OUTPUT = "OUTPUT"
     CLOUD = "CLOUD"
@@ -47,6 +52,10 @@ class Algorithm(ThermogisAlgorithm):
         """Declare the parameters and outputs."""
         self.addParameter(QgsProcessingParameterEnum(
             self.STYLE, "District", options=list(STYLES), defaultValue=0))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.SEED, "Random seed", type=compat.NUMBER_INTEGER, defaultValue=0, minValue=0))
+        self.addParameter(QgsProcessingParameterBoolean(
+            self.QUICK, "Quick (a smaller survey)", defaultValue=False))
         self.addParameter(QgsProcessingParameterBoolean(
             self.LOAD, "Add the RGB point cloud to the project", defaultValue=True))
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT, "Survey folder"))
@@ -63,7 +72,11 @@ class Algorithm(ThermogisAlgorithm):
         load = self.parameterAsBool(parameters, self.LOAD, context)
         callback = progress.scaled(self.progress(feedback), 0.0, 0.9 if load else 1.0)
         feedback.pushInfo(f"simulating a {style} survey into {out}")
-        survey.simulate_survey(out, survey.SurveyConfig(style=style), progress=callback)
+        seed = self.parameterAsInt(parameters, self.SEED, context)
+        config = survey.quick_config(style, seed) \
+            if self.parameterAsBool(parameters, self.QUICK, context) \
+            else survey.SurveyConfig(style=style, seed=seed)
+        survey.simulate_survey(out, config, progress=callback)
         cloud = os.path.join(out, "cloud.laz")
         cameras = os.path.join(out, "cameras.json")
         if load:

@@ -1,4 +1,4 @@
-"""Evaluate a fused cloud: the seed's fusion-quality metrics (SD histogram, SAV, EMD)."""
+"""Evaluate a fused cloud: the fusion-quality metrics of Hou (2021) (SD histogram, SAV, EMD)."""
 
 from __future__ import annotations
 
@@ -28,9 +28,9 @@ class Algorithm(ThermogisAlgorithm):
     DISPLAY_NAME = "Evaluate a fused cloud"
     GROUP_ID = "evaluation"
     HELP = (
-        "The seed's fusion-quality metrics of a fused cloud, per subgroup (each building, all "
-        "buildings, all with surroundings, roofs and facades): the histogram of the per-point "
-        "SD, SAV (mean SD of the points seen at least twice) and EMD against the ideal "
+        "The fusion-quality metrics of Hou (2021) for a fused cloud, per subgroup (each "
+        "building, all buildings, all with surroundings, roofs and facades): the per-point "
+        "SD histogram, SAV (mean SD of the points seen at least twice) and EMD against the ideal "
         "histogram; with a simulated survey's truth also bias, MAE, RMSE and coverage. Writes "
         "report.md, report.json and the figures.<br><br>"
         "<b>Fused cloud</b>: LAS/LAZ from 'Fuse thermal images onto a point cloud'.<br>"
@@ -58,10 +58,10 @@ class Algorithm(ThermogisAlgorithm):
             self.INPUT, "Fused cloud (LAS/LAZ)", behavior=compat.FILE_FILE,
             fileFilter="Point clouds (*.las *.laz *.LAS *.LAZ)"))
         self.addParameter(QgsProcessingParameterFile(
-            self.TRUTH, "Truth: simulated survey folder (optional)",
+            self.TRUTH, "Truth: simulated survey folder",
             behavior=compat.FILE_FOLDER, optional=True))
         self.addParameter(QgsProcessingParameterString(
-            self.GROUPS, "Building id field (optional)", optional=True))
+            self.GROUPS, "Building id field", optional=True))
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT, "Report folder"))
         self.addOutput(QgsProcessingOutputFile(self.REPORT, "report.md"))
         self.addOutput(QgsProcessingOutputNumber(self.POINTS, "Points"))

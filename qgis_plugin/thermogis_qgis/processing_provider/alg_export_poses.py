@@ -26,7 +26,7 @@ class Algorithm(ThermogisAlgorithm):
 
     NAME = "exportposes"
     DISPLAY_NAME = "Export camera poses"
-    GROUP_ID = "poses"
+    GROUP_ID = "posecheck"
     HELP = (
         "Writes a cameras.json in another photogrammetry suite's format, to look at the poses "
         "there. COLMAP and Bundler files get local coordinates (the CRS minus cameras.json's "

@@ -9,13 +9,13 @@ from typing import Any
 from qgis.core import (
     QgsProcessingContext,
     QgsProcessingFeedback,
+    QgsProcessingOutputFolder,
     QgsProcessingOutputNumber,
     QgsProcessingParameterBoolean,
     QgsProcessingParameterCrs,
     QgsProcessingParameterEnum,
     QgsProcessingParameterFile,
     QgsProcessingParameterFileDestination,
-    QgsProcessingParameterFolderDestination,
     QgsProcessingParameterNumber,
 )
 
@@ -42,22 +42,23 @@ class Algorithm(ThermogisAlgorithm):
         "<b>Method</b>: zbuffer (default, fast: a depth buffer decides occlusion) or ray (each "
         "thermal pixel is a ray; the point nearest to its hit whose splat covers the pixel takes "
         "the value).<br>"
-        "<b>Maximum distance</b>: largest distance in metres a point may lie behind the surface "
-        "the camera sees, along its line of sight (0.3 m by default); leave empty for no "
-        "threshold.<br>"
+        "<b>Max. distance behind the surface</b>: largest distance in metres a point may lie "
+        "behind the surface the camera sees, along its line of sight (0.3 m by default); leave "
+        "empty for no threshold.<br>"
         "<b>Mesh</b> (optional, ray method): a triangle mesh (PLY) the rays hit instead of the "
         "cloud; the zbuffer method ignores it, with a warning.<br>"
-        "<b>Maximum incidence</b>: observations seen more obliquely than this angle from the "
+        "<b>Max. incidence angle</b>: observations seen more obliquely than this angle from the "
         "surface normal are dropped (70° by default); leave empty for no limit.<br>"
-        "<b>Maximum range</b> (optional): observations from cameras farther away than this "
+        "<b>Max. camera range</b> (optional): observations from cameras farther away than this "
         "(m) are dropped.<br>"
         "<b>Corrections</b> (optional, any of): drift (a robust per-image offset from the "
         "points seen several times), cos-weight (observations weighted by the cosine of their "
         "incidence angle), median (the point's value is the median of its observations).<br>"
         "<b>Fused cloud</b>: LAS 1.4/LAZ output with the thermal extra bytes.<br>"
-        "<b>EPT copy</b>: QGIS without PDAL (Debian's 3.22) shows point clouds only as EPT; "
-        "when empty there, one is written beside the fused cloud and added to the project, "
-        "coloured by thermal_mean."
+        "<b>EPT copy folder</b>: QGIS without PDAL (Debian's 3.22) shows point clouds only as "
+        "EPT; when empty there, a copy is written beside the fused cloud (&lt;name&gt;_ept) and "
+        "added to the project, coloured by thermal_mean. A folder given here (new or empty) "
+        "always gets a copy."
     )
 
     CLOUD = "CLOUD"
@@ -87,23 +88,23 @@ class Algorithm(ThermogisAlgorithm):
             self.CAMERAS, "Cameras (cameras.json)", behavior=compat.FILE_FILE,
             fileFilter="thermogis cameras (*.json)"))
         self.addParameter(QgsProcessingParameterCrs(
-            self.CRS, "Cloud CRS (empty = the cloud's own; needed for PLY)", optional=True))
+            self.CRS, "Cloud CRS (empty = the cloud's)", optional=True))
         self.addParameter(QgsProcessingParameterEnum(
             self.METHOD, "Method", options=list(METHODS), defaultValue=0))
         distance = QgsProcessingParameterNumber(
-            self.MAX_DISTANCE, "Maximum distance point ↔ seen surface (m; empty = none)",
+            self.MAX_DISTANCE, "Max. distance behind the surface (m)",
             type=compat.NUMBER_DOUBLE, defaultValue=0.3, minValue=0.0, optional=True)
         distance.setMetadata({"widget_wrapper": {"decimals": 2}})
         self.addParameter(distance)
         self.addParameter(QgsProcessingParameterFile(
-            self.MESH, "Mesh for the ray method (PLY, optional)", behavior=compat.FILE_FILE,
+            self.MESH, "Mesh (PLY, ray method)", behavior=compat.FILE_FILE,
             fileFilter="PLY meshes (*.ply *.PLY)", optional=True))
         self.addParameter(QgsProcessingParameterNumber(
-            self.MAX_INCIDENCE, "Maximum incidence (° from the normal; empty = none)",
+            self.MAX_INCIDENCE, "Max. incidence angle (°)",
             type=compat.NUMBER_DOUBLE, defaultValue=70.0, minValue=0.0, maxValue=90.0,
             optional=True))
         self.addParameter(QgsProcessingParameterNumber(
-            self.MAX_RANGE, "Maximum camera range (m, optional)", type=compat.NUMBER_DOUBLE,
+            self.MAX_RANGE, "Max. camera range (m)", type=compat.NUMBER_DOUBLE,
             minValue=0.0, optional=True))
         self.addParameter(QgsProcessingParameterEnum(
             self.CORRECTIONS, "Corrections", options=list(CORRECTIONS), allowMultiple=True,
@@ -112,9 +113,12 @@ class Algorithm(ThermogisAlgorithm):
             self.LOAD, "Add the fused cloud to the project", defaultValue=True))
         self.addParameter(QgsProcessingParameterFileDestination(
             self.OUTPUT, "Fused cloud", fileFilter="LAZ (*.laz);;LAS (*.las)"))
-        self.addParameter(QgsProcessingParameterFolderDestination(
-            self.EPT, "EPT copy (for QGIS without PDAL)", optional=True,
-            createByDefault=False))
+        # A folder *choice*, not a destination: a destination left empty reads "[Skip output]",
+        # yet the copy is written beside the fused cloud whenever QGIS needs it to show it.
+        self.addParameter(QgsProcessingParameterFile(
+            self.EPT, "EPT copy folder (empty = automatic)", behavior=compat.FILE_FOLDER,
+            optional=True))
+        self.addOutput(QgsProcessingOutputFolder(self.EPT, "EPT copy"))
         self.addOutput(QgsProcessingOutputNumber(self.SAV, "SAV: mean SD of points seen ≥ 2× (K)"))
         self.addOutput(QgsProcessingOutputNumber(self.EMD, "EMD of the SD histogram"))
         self.addOutput(QgsProcessingOutputNumber(self.OBSERVED, "Points with thermal values"))
@@ -215,7 +219,7 @@ class Algorithm(ThermogisAlgorithm):
             value_range = layers.display_range(result.mean[result.count > 0])
             target = os.path.join(ept_dir, "ept.json") if ept_dir and not layers.has_pdal() \
                 else out
-            self._load = (target, os.path.splitext(os.path.basename(out))[0], value_range)
+            self._load = (target, self.layer_name(out, "fused cloud"), value_range)
         return {self.OUTPUT: out, self.EPT: ept_dir or None,
                 self.SAV: _number(result.sav), self.EMD: _number(result.emd),
                 self.OBSERVED: observed}

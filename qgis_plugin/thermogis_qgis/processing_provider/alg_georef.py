@@ -29,7 +29,7 @@ class Algorithm(ThermogisAlgorithm):
 
     NAME = "georef"
     DISPLAY_NAME = "Georeference camera poses"
-    GROUP_ID = "poses"
+    GROUP_ID = "georef"
     HELP = (
         "Fits a robust similarity (Umeyama, least median of squares, then inliers) from the "
         "model frame of a cameras.json to a projected CRS, using either the camera centres and "
@@ -84,7 +84,7 @@ class Algorithm(ThermogisAlgorithm):
             self.THRESHOLD, "Outlier threshold (m; empty = automatic)",
             type=compat.NUMBER_DOUBLE, optional=True, minValue=0.0))
         self.addParameter(QgsProcessingParameterFile(
-            self.CLOUD, "Cloud in the model frame (optional)", behavior=compat.FILE_FILE,
+            self.CLOUD, "Cloud in the model frame", behavior=compat.FILE_FILE,
             fileFilter="Point clouds (*.las *.laz *.ply *.LAS *.LAZ *.PLY)", optional=True))
         self.addParameter(QgsProcessingParameterFileDestination(
             self.OUTPUT, "Georeferenced cameras.json", fileFilter="thermogis cameras (*.json)"))

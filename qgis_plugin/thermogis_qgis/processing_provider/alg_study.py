@@ -1,4 +1,4 @@
-"""Flight-plan study: the seed's experiments on simulated districts, compared with the truth."""
+"""Flight-plan study: flight configurations on simulated districts, compared with the truth."""
 
 from __future__ import annotations
 
@@ -32,8 +32,8 @@ class Algorithm(ThermogisAlgorithm):
         "configurations: SAV and EMD over a sweep of distance thresholds, errors against the "
         "true temperatures, coverage and flight time, and a recommendation per district. "
         "Writes report.md, report.json, the figures and (kept) the surveys.<br><br>"
-        "<b>Experiments</b>: empty = the seed's five (campus 45°/30° grid and Y at 35/60 m, city "
-        "45° grid 60 m); else one per line (or separated by ';'), "
+        "<b>Experiments</b>: empty = the five of Hou (2021) (campus 45°/30° grid and Y at "
+        "35/60 m, city 45° grid 60 m); else one per line (or separated by ';'), "
         "STYLE:ANGLE:PATTERN:ALTITUDE[:FRONT:SIDE], e.g. campus:45:grid:60:0.8:0.7.<br>"
         "<b>Thresholds</b>: metres, comma-separated; 'none' = no threshold.<br>"
         "<b>Quick</b>: smaller surveys (minutes instead of tens of minutes).<br>"
@@ -53,14 +53,14 @@ class Algorithm(ThermogisAlgorithm):
     def initAlgorithm(self, config: dict[str, Any] | None = None) -> None:  # noqa: N802
         """Declare the parameters and outputs."""
         self.addParameter(QgsProcessingParameterString(
-            self.EXPERIMENTS, "Experiments (empty = the seed's five)", multiLine=True,
+            self.EXPERIMENTS, "Experiments (empty = the five of Hou 2021)", multiLine=True,
             optional=True))
         self.addParameter(QgsProcessingParameterString(
             self.THRESHOLDS, "Distance thresholds (m)", defaultValue="0.1,0.2,0.3,0.4,0.5,none"))
         self.addParameter(QgsProcessingParameterBoolean(
             self.QUICK, "Quick (smaller surveys)", defaultValue=True))
         self.addParameter(QgsProcessingParameterNumber(
-            self.SEED, "Seed", type=compat.NUMBER_INTEGER, defaultValue=0, minValue=0))
+            self.SEED, "Random seed", type=compat.NUMBER_INTEGER, defaultValue=0, minValue=0))
         self.addParameter(QgsProcessingParameterBoolean(
             self.DRIFT, "Simulate sensor drift", defaultValue=True))
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT, "Study folder"))

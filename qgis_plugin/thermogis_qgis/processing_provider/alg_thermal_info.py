@@ -29,7 +29,7 @@ class Algorithm(ThermogisAlgorithm):
 
     NAME = "thermalinfo"
     DISPLAY_NAME = "Thermal image info"
-    GROUP_ID = "survey"
+    GROUP_ID = "thermal"
     HELP = (
         "Describes radiometric thermal images without converting them: format, size, number of "
         "frames, camera, the radiometric parameters stored in the file (emissivity, distance, "

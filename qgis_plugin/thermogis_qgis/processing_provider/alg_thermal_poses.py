@@ -23,7 +23,7 @@ class Algorithm(ThermogisAlgorithm):
 
     NAME = "thermalposes"
     DISPLAY_NAME = "Pose thermal images through the rig"
-    GROUP_ID = "poses"
+    GROUP_ID = "georef"
     HELP = (
         "Gives each thermal image the pose of its paired RGB image moved by the rig (the fixed "
         "thermal ⇐ RGB pose of a dual camera) and writes a new cameras.json.<br><br>"
@@ -52,7 +52,7 @@ class Algorithm(ThermogisAlgorithm):
             self.CAMERAS, "Cameras (cameras.json)", behavior=compat.FILE_FILE,
             fileFilter="thermogis cameras (*.json)"))
         self.addParameter(QgsProcessingParameterFile(
-            self.RIG, "Rig file (rig.json, optional)", behavior=compat.FILE_FILE,
+            self.RIG, "Rig file (rig.json)", behavior=compat.FILE_FILE,
             fileFilter="JSON (*.json)", optional=True))
         self.addParameter(QgsProcessingParameterString(
             self.SENSOR, "Thermal sensor", defaultValue="thermal"))

@@ -3,13 +3,18 @@
 An algorithm file declares its name, group, help, parameters (``initAlgorithm``), an optional
 ``check_values`` of parameter values and ``run_step``, which translates the parameters into one
 call of the thermogis API. This class supplies the rest: the import guard, the progress/cancel
-bridge from the API's ``progress(fraction, message)`` callback to ``QgsProcessingFeedback``, and
-the translation of thermogis' user errors into ``QgsProcessingException``.
+bridge from the API's ``progress(fraction, message)`` callback to ``QgsProcessingFeedback`` (the
+log gets about ten lines per step, not one per image), the ``OVERWRITE`` parameter of every
+algorithm that writes (the CLI's ``--overwrite``), help text made safe for Qt's rich-text view
+(:func:`safe_html`), and the translation of thermogis' user errors into
+``QgsProcessingException``.
 """
 
 from __future__ import annotations
 
+import html
 import os
+import re
 import warnings
 from collections.abc import Callable
 from typing import Any
@@ -19,6 +24,8 @@ from qgis.core import (
     QgsProcessingContext,
     QgsProcessingException,
     QgsProcessingFeedback,
+    QgsProcessingParameterBoolean,
+    QgsProcessingUtils,
 )
 from qgis.PyQt.QtGui import QIcon
 
@@ -26,15 +33,43 @@ from . import guard
 
 ICON = os.path.join(os.path.dirname(os.path.dirname(__file__)), "icon.png")
 
-# groupId -> display name: one group per stage of the pipeline.
+# groupId -> display name: one group per step of the workflow, numbered in workflow order.
+# QGIS' toolbox (QgsProcessingToolboxProxyModel::lessThan, 3.22) sorts groups and the
+# algorithms inside a group alphabetically by their shown names; so each group holds one step,
+# whose algorithms are alternatives or tools of that step and may come in any order.
 GROUPS = {
-    "survey": "1 · Survey and simulation",
-    "calibration": "2 · Calibration",
-    "poses": "3 · Poses and georeferencing",
-    "fusion": "4 · Thermal fusion",
-    "evaluation": "5 · Evaluation",
-    "pointcloud": "6 · Point clouds",
+    "survey": "1 · Simulated survey",
+    "thermal": "2 · Thermal images",
+    "calibration": "3 · Calibration and registration",
+    "poses": "4 · Camera poses",
+    "georef": "5 · Georeferencing and thermal poses",
+    "posecheck": "6 · Pose check and export",
+    "fusion": "7 · Thermal fusion",
+    "evaluation": "8 · Evaluation",
+    "pointcloud": "9 · Point cloud tools",
 }
+
+OVERWRITE = "OVERWRITE"
+OVERWRITE_LABEL = "Replace existing output files"
+PROGRESS_LINES = 10  # log lines per step for a repeated message ("image 7 of 103")
+
+# Tags the help texts use on purpose; every other "<", ">" and "&" is text (safe_html).
+_MARKUP = re.compile(r"</?(?:b|i|tt|br)\s*/?>|&(?:[a-zA-Z]+|#\d+);")
+
+
+def safe_html(text: str) -> str:
+    """``text`` with every ``<``, ``>`` and ``&`` escaped except the markup the help texts use.
+
+    Qt's rich-text view takes an unescaped ``<`` as the start of a tag and drops the rest of
+    the help ("< 0: not a building" cut Evaluate's help short).
+    """
+    out, pos = [], 0
+    for m in _MARKUP.finditer(text):
+        out.append(html.escape(text[pos:m.start()], quote=False))
+        out.append(m.group(0))
+        pos = m.end()
+    out.append(html.escape(text[pos:], quote=False))
+    return "".join(out)
 
 
 class ThermogisAlgorithm(QgsProcessingAlgorithm):
@@ -44,6 +79,23 @@ class ThermogisAlgorithm(QgsProcessingAlgorithm):
     DISPLAY_NAME = ""
     GROUP_ID = ""
     HELP = ""
+    WRITES = True  # adds the OVERWRITE parameter (the CLI's --overwrite)
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Give every writing algorithm the OVERWRITE parameter, after its own parameters."""
+        super().__init_subclass__(**kwargs)
+        own = cls.__dict__.get("initAlgorithm")
+        if own is None or not cls.WRITES:
+            return
+
+        def init_algorithm(self: ThermogisAlgorithm, config: dict[str, Any] | None = None
+                           ) -> None:
+            own(self, config)
+            self.addParameter(QgsProcessingParameterBoolean(
+                OVERWRITE, OVERWRITE_LABEL, defaultValue=False))
+
+        init_algorithm.__doc__ = own.__doc__
+        cls.initAlgorithm = init_algorithm  # type: ignore[method-assign]
 
     def name(self) -> str:
         """The algorithm id inside the provider (``thermogis:<name>``)."""
@@ -62,8 +114,13 @@ class ThermogisAlgorithm(QgsProcessingAlgorithm):
         return self.GROUP_ID
 
     def shortHelpString(self) -> str:  # noqa: N802 - QGIS API
-        """Help shown beside the parameters."""
-        return self.HELP
+        """Help shown beside the parameters (QGIS shows it as rich text)."""
+        help_text = self.HELP
+        if self.WRITES:
+            help_text += ("<br><b>Replace existing output files</b>: off, an existing output "
+                          "file stops the step before it starts (folders are never replaced, "
+                          "inputs never).")
+        return safe_html(help_text)
 
     def icon(self) -> QIcon:
         """The plugin's icon."""
@@ -112,9 +169,11 @@ class ThermogisAlgorithm(QgsProcessingAlgorithm):
             raise QgsProcessingException(f"{self.displayName()}: cancelled before it started")
         try:
             # one output run: a failed or cancelled step removes what it wrote, nothing else
-            with guard.thermogis("atomic").output_run(), \
+            with guard.thermogis("atomic").output_run() as run, \
                     warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
+                if self.WRITES and parameters.get(OVERWRITE) is not None:
+                    run.overwrite = self.parameterAsBool(parameters, OVERWRITE, context)
                 try:
                     return self.run_step(parameters, context, feedback)
                 finally:
@@ -135,6 +194,19 @@ class ThermogisAlgorithm(QgsProcessingAlgorithm):
         return self.parameterAsDouble(parameters, name, context)
 
     @staticmethod
+    def layer_name(path: str, fallback: str) -> str:
+        """A layer's name: the output file's stem, or ``fallback`` for a temporary output.
+
+        QGIS names a temporary output after the parameter (``.../OUTPUT.laz``), which would
+        make a layer called "OUTPUT".
+        """
+        temp = os.path.normcase(os.path.abspath(QgsProcessingUtils.tempFolder()))
+        where = os.path.normcase(os.path.abspath(path))
+        if os.path.commonpath([temp, where]) == temp:
+            return fallback
+        return os.path.splitext(os.path.basename(path))[0]
+
+    @staticmethod
     def warn(feedback: QgsProcessingFeedback | None, messages: list[str]) -> None:
         """Show warnings the API returned (not raised) in the Processing log."""
         if feedback is None:
@@ -147,14 +219,20 @@ class ThermogisAlgorithm(QgsProcessingAlgorithm):
 
     @staticmethod
     def progress(feedback: QgsProcessingFeedback | None) -> Callable[[float, str], bool]:
-        """The API's progress callback, feeding ``feedback`` and polling its cancel flag."""
-        last = {"message": None}
+        """The API's progress callback, feeding ``feedback`` and polling its cancel flag.
+
+        The bar follows every call; the log gets a message when its wording changes (digits
+        aside) and otherwise at most every 1/``PROGRESS_LINES`` of the step, so a 103-image
+        fusion logs about ten lines, not 103.
+        """
+        last: dict[str, Any] = {"key": None, "at": -1.0}
 
         def callback(fraction: float, message: str) -> bool:
             if feedback is None:
                 return True
-            if message != last["message"]:
-                last["message"] = message
+            key = re.sub(r"\d+", "#", message)
+            if key != last["key"] or fraction >= last["at"] + 1.0 / PROGRESS_LINES:
+                last["key"], last["at"] = key, fraction
                 feedback.setProgressText(message)
             feedback.setProgress(100.0 * fraction)
             return not feedback.isCanceled()

@@ -15,19 +15,20 @@ from qgis.PyQt.QtGui import QIcon
 from . import compat
 from .base import ICON
 
+# In workflow order; this is also the toolbox's order (see base.GROUPS), which a test checks.
 ALGORITHMS = (
     "alg_demo_survey",
-    "alg_thermal_info",
     "alg_convert_thermal",
+    "alg_thermal_info",
     "alg_calibrate",
     "alg_calibrate_rig",
     "alg_register_images",
-    "alg_sfm",
     "alg_import_poses",
-    "alg_export_poses",
+    "alg_sfm",
     "alg_georef",
-    "alg_check_poses",
     "alg_thermal_poses",
+    "alg_check_poses",
+    "alg_export_poses",
     "alg_fuse",
     "alg_evaluate",
     "alg_study",
