@@ -1,0 +1,175 @@
+"""The two faces cannot drift apart: every CLI sub-command has its Processing algorithm and
+every option its parameter, and the reverse (issue 13 item 11).
+
+``PARITY`` is the declared mapping, sub-command → (algorithm, {option: parameter}); options are
+named by their first flag as click declares it, arguments by their upper-case name. What one
+side has and the other cannot have is listed, with the reason, in ``CLI_ONLY`` and
+``PLUGIN_ONLY``. A new option, argument, parameter or sub-command on either side fails
+``test_every_cli_option_has_its_parameter`` or ``test_every_parameter_has_its_cli_option``
+until it is mapped here.
+"""
+
+from __future__ import annotations
+
+import click
+import pytest
+
+pytest.importorskip("qgis.core", reason="needs QGIS' Python bindings (Debian: python3-qgis)")
+from qgis.core import QgsApplication  # noqa: E402
+
+from thermogis.cli import main  # noqa: E402
+
+BOARD = {"--pattern": "PATTERN", "--cols": "COLS", "--rows": "ROWS", "--square": "SQUARE"}
+WRITES = {"--overwrite": "OVERWRITE"}
+
+PARITY: dict[str, tuple[str, dict[str, str]]] = {
+    "demo": ("demosurvey", {"--out": "OUTPUT", "--style": "STYLE", "--seed": "SEED",
+                            "--quick": "QUICK", **WRITES}),
+    "thermal info": ("thermalinfo", {"FILES": "INPUTS", "--json": "OUTPUT"}),
+    "thermal convert": ("convertthermal", {
+        "INPUTS": "INPUTS", "--out": "OUTPUT", "--emissivity": "EMISSIVITY",
+        "--distance": "DISTANCE", "--reflected-temperature": "REFLECTED_TEMPERATURE",
+        "--air-temperature": "AIR_TEMPERATURE", "--humidity": "HUMIDITY", "--params": "PARAMS",
+        "--model": "MODEL", "--tiff-scale": "TIFF_SCALE", "--tiff-offset": "TIFF_OFFSET",
+        **WRITES}),
+    "calibrate": ("calibrate", {
+        "--images": "IMAGES", **BOARD, "--out": "OUTPUT", "--name": "SENSOR_NAME",
+        "--thermal": "KIND", "--min-views": "MIN_VIEWS", "--fix-k3": "FIX_K3", "--size": "SIZE",
+        "--report": "REPORT_DIR", "--cameras": "CAMERAS", **WRITES}),
+    "calibrate-rig": ("calibraterig", {
+        "--rgb": "RGB", "--thermal": "THERMAL", **BOARD, "--rgb-sensor": "RGB_SENSOR",
+        "--thermal-sensor": "THERMAL_SENSOR", "--rgb-name": "RGB_NAME",
+        "--thermal-name": "THERMAL_NAME", "--min-pairs": "MIN_PAIRS", "--out": "OUTPUT",
+        "--report": "REPORT_DIR", "--cameras": "CAMERAS", **WRITES}),
+    "register-images": ("registerimages", {
+        "--rig": "RIG", "--rgb": "RGB", "--thermal": "THERMAL", "--out": "OUTPUT",
+        "--method": "METHOD", "--distance": "DISTANCE", "--no-overlay": "OVERLAY", **WRITES}),
+    "sfm": ("sfm", {
+        "--images": "IMAGES", "--out": "OUTPUT", "--matcher": "MATCHER",
+        "--camera-model": "CAMERA_MODEL", "--max-image-size": "MAX_IMAGE_SIZE",
+        "--max-features": "MAX_FEATURES", "--crs": "CRS", "--no-georef": "GEOREF", **WRITES}),
+    "poses import": ("importposes", {
+        "PATH": "INPUT", "--format": "FORMAT", "--images": "IMAGES", "--list": "LIST",
+        "--tracks": "TRACKS", "--crs": "CRS", "--out": "OUTPUT", "--points": "POINTS",
+        **WRITES}),
+    "georef": ("georef", {
+        "--cameras": "CAMERAS", "--gps-from": "GPS_FROM", "--gcp": "GCP", "--crs": "CRS",
+        "--threshold": "THRESHOLD", "--out": "OUTPUT", "--cloud": "CLOUD",
+        "--cloud-out": "CLOUD_OUT", "--residuals": "RESIDUALS", **WRITES}),
+    # one algorithm for the thermal-poses step: the rig entry of cameras.json, or a rig.json
+    "poses thermal": ("thermalposes", {
+        "--cameras": "CAMERAS", "--sensor": "SENSOR", "--pairs": "PAIRS",
+        "--thermal-images": "THERMAL_IMAGES", "--out": "OUTPUT", **WRITES}),
+    "rig-poses": ("thermalposes", {
+        "--cameras": "CAMERAS", "--rig": "RIG", "--thermal": "THERMAL_IMAGES",
+        "--out": "OUTPUT", **WRITES}),
+    "poses check": ("checkposes", {
+        "PATH": "INPUT", "--format": "FORMAT", "--cloud": "CLOUD", "--images": "IMAGES",
+        "--list": "LIST", "--tracks": "TRACKS", "--csv": "TABLE", **WRITES}),
+    "poses export": ("exportposes", {
+        "CAMERAS": "CAMERAS", "--format": "FORMAT", "--out": "OUTPUT", **WRITES}),
+    "fuse": ("fuse", {
+        "--cloud": "CLOUD", "--cameras": "CAMERAS", "--out": "OUTPUT", "--method": "METHOD",
+        "--max-distance": "MAX_DISTANCE", "--mesh": "MESH", "--max-incidence": "MAX_INCIDENCE",
+        "--max-range": "MAX_RANGE", "--correct": "CORRECTIONS", **WRITES}),
+    "evaluate": ("evaluate", {"FUSED": "INPUT", "--groups": "GROUPS", "--truth": "TRUTH",
+                              "--out": "OUTPUT", **WRITES}),
+    "study": ("study", {
+        "--out": "OUTPUT", "--quick": "QUICK", "--seed": "SEED", "--experiment": "EXPERIMENTS",
+        "--thresholds": "THRESHOLDS", "--no-drift": "DRIFT", **WRITES}),
+    "export-ept": ("exportept", {"CLOUD": "INPUT", "--out": "OUTPUT",
+                                 "--max-points": "MAX_POINTS", **WRITES}),
+    "info": ("cloudinfo", {"PATH": "INPUT", "--quick": "QUICK"}),
+}
+
+CLI_ONLY = {
+    "--quiet": "the progress bar on the terminal; the dialog shows its own progress",
+    "-q": "export-ept's --quiet",
+    "--json": "info: JSON instead of text on the terminal; the algorithm returns its figures "
+              "as outputs",
+}
+CLI_ONLY_IN = {"--json": {"info"}}  # elsewhere --json is mapped (thermal info: the JSON file)
+
+PLUGIN_ONLY = {
+    "LOAD": "add the result to the project (no project on the command line)",
+    "POSITIONS": "a GeoPackage layer of the camera centres, for the map",
+    "CRS": "fuse: override the cloud's CRS (the CLI reads it from the file)",
+    "EPT": "fuse: the EPT copy QGIS without PDAL needs to show the result",
+    "OVERWRITE": "thermal info: its JSON file replaces the terminal's --json output",
+    "SOURCE": "georef: GPS or control points, which the CLI reads off --gcp being given",
+}
+PLUGIN_ONLY_IN = {"LOAD": {"demosurvey", "fuse", "exportept"},
+                  "POSITIONS": {"importposes", "sfm", "georef", "checkposes"},
+                  "CRS": {"fuse"}, "EPT": {"fuse"}, "OVERWRITE": {"thermalinfo"},
+                  "SOURCE": {"georef"}}
+
+
+def cli_commands() -> dict[str, click.Command]:
+    """Every leaf sub-command, by its space-joined path."""
+    out: dict[str, click.Command] = {}
+
+    def walk(cmd: click.Command, path: str) -> None:
+        if isinstance(cmd, click.Group):
+            for name, sub in cmd.commands.items():
+                walk(sub, f"{path} {name}".strip())
+        else:
+            out[path] = cmd
+
+    walk(main, "")
+    return out
+
+
+def cli_options(cmd: click.Command) -> list[str]:
+    """An option's first flag, an argument's upper-case name (help flags aside)."""
+    return [p.opts[0] if isinstance(p, click.Option) else p.name.upper()
+            for p in cmd.params if p.name != "help"]
+
+
+def algorithms() -> dict[str, object]:
+    provider = QgsApplication.processingRegistry().providerById("thermogis")
+    return {a.name(): a for a in provider.algorithms()}
+
+
+def test_every_sub_command_is_mapped_to_an_existing_algorithm():
+    assert set(cli_commands()) == set(PARITY)
+    assert {alg for alg, _ in PARITY.values()} == set(algorithms())
+
+
+def test_every_cli_option_has_its_parameter():
+    algs = algorithms()
+    missing = []
+    for path, cmd in cli_commands().items():
+        alg_name, mapping = PARITY[path]
+        params = {p.name() for p in algs[alg_name].parameterDefinitions()}
+        for option in cli_options(cmd):
+            if option in CLI_ONLY and path in CLI_ONLY_IN.get(option, {path}):
+                continue
+            if mapping.get(option) not in params:
+                missing.append(f"{path} {option} → {alg_name}:{mapping.get(option)}")
+        stale = set(mapping) - set(cli_options(cmd))
+        missing += [f"{path}: mapped {o}, which the CLI no longer has" for o in sorted(stale)]
+    assert missing == []
+
+
+def test_every_parameter_has_its_cli_option():
+    algs = algorithms()
+    mapped: dict[str, set[str]] = {}
+    for alg_name, mapping in PARITY.values():
+        mapped.setdefault(alg_name, set()).update(mapping.values())
+    extra = []
+    for name, alg in algs.items():
+        for p in alg.parameterDefinitions():
+            if p.name() in mapped[name]:
+                continue
+            if p.name() in PLUGIN_ONLY and name in PLUGIN_ONLY_IN[p.name()]:
+                continue
+            extra.append(f"{name}:{p.name()}")
+    assert extra == []
+
+
+def test_the_matrix_fails_when_one_side_gains_an_option(monkeypatch):
+    """The check itself: a new CLI option without a parameter is reported."""
+    fuse = cli_commands()["fuse"]
+    monkeypatch.setattr(fuse, "params", [*fuse.params, click.Option(["--splat-scale"])])
+    with pytest.raises(AssertionError, match="fuse --splat-scale"):
+        test_every_cli_option_has_its_parameter()
