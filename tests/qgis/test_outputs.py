@@ -87,3 +87,21 @@ def test_a_cancelled_evaluate_removes_only_what_it_wrote(scene, earlier, project
         run_alg("thermogis:evaluate", {"INPUT": str(scene / "fused.laz"),
                                        "OUTPUT": str(earlier)}, feedback=CancelAtFigures())
     assert snapshot(earlier) == before
+
+
+def test_fuse_with_overwrite_replaces_the_earlier_result_and_nothing_else(scene, earlier,
+                                                                          project):
+    import laspy
+
+    notes = (earlier / "notes.txt").read_bytes()
+    params = {"CLOUD": str(scene / "cloud.laz"), "CAMERAS": str(scene / "cameras.json"),
+              "LOAD": False, "OUTPUT": str(earlier / "fused.laz")}
+    results, _ = run_alg("thermogis:fuse", {**params, "OVERWRITE": True})
+    fused = laspy.read(earlier / "fused.laz")  # the earlier bytes were not a LAZ
+    assert results["OBSERVED"] == int((fused.thermal_count > 0).sum()) > 0
+    assert (earlier / "notes.txt").read_bytes() == notes
+    assert sorted(p.name for p in earlier.iterdir()) == ["fused.laz", "notes.txt"]
+    # a folder is never replaced: the EPT copy into the folder is still refused
+    with pytest.raises(QgsProcessingException, match="already holds fused.laz, notes.txt"):
+        run_alg("thermogis:fuse", {**params, "OUTPUT": str(earlier.parent / "new.laz"),
+                                   "EPT": str(earlier), "OVERWRITE": True})

@@ -17,6 +17,7 @@ import pytest
 pytest.importorskip("qgis.core", reason="needs QGIS' Python bindings (Debian: python3-qgis)")
 from qgis.core import QgsApplication  # noqa: E402
 
+from conftest import run_alg  # noqa: E402
 from thermogis.cli import main  # noqa: E402
 
 BOARD = {"--pattern": "PATTERN", "--cols": "COLS", "--rows": "ROWS", "--square": "SQUARE"}
@@ -173,3 +174,30 @@ def test_the_matrix_fails_when_one_side_gains_an_option(monkeypatch):
     monkeypatch.setattr(fuse, "params", [*fuse.params, click.Option(["--splat-scale"])])
     with pytest.raises(AssertionError, match="fuse --splat-scale"):
         test_every_cli_option_has_its_parameter()
+
+
+def test_demo_seed_and_quick_reach_the_survey_config(monkeypatch, tmp_path):
+    import thermogis.simulate.survey as survey
+
+    configs = []
+    monkeypatch.setattr(survey, "simulate_survey",
+                        lambda out, config, progress=None: configs.append(config))
+    run_alg("thermogis:demosurvey", {"STYLE": 1, "SEED": 7, "QUICK": True, "LOAD": False,
+                                     "OUTPUT": str(tmp_path / "q")})
+    run_alg("thermogis:demosurvey", {"SEED": 3, "LOAD": False, "OUTPUT": str(tmp_path / "f")})
+    # as `thermogis demo --style city --seed 7 --quick` and `thermogis demo --seed 3`
+    assert configs == [survey.quick_config("city", 7), survey.SurveyConfig(style="campus",
+                                                                           seed=3)]
+    assert configs[0].spacing == 0.5 and configs[0].write_rgb is False
+
+
+def test_cloud_info_header_only_reads_a_truncated_file(shared_data, tmp_path):
+    from qgis.core import QgsProcessingException
+
+    data = (shared_data / "las" / "autzen_trim.laz").read_bytes()
+    bad = tmp_path / "autzen_trim.laz"
+    bad.write_bytes(data[:len(data) // 2])
+    with pytest.raises(QgsProcessingException, match="damaged"):
+        run_alg("thermogis:cloudinfo", {"INPUT": str(bad)})
+    results, _ = run_alg("thermogis:cloudinfo", {"INPUT": str(bad), "QUICK": True})
+    assert results["POINTS"] == 110000  # the header's count, as `thermogis info --quick`

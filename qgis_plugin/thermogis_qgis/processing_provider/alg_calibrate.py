@@ -72,16 +72,16 @@ class Algorithm(ThermogisAlgorithm):
         self.addParameter(QgsProcessingParameterEnum(
             self.KIND, "Images are", options=list(KINDS), defaultValue=0))
         self.addParameter(QgsProcessingParameterString(
-            self.SENSOR_NAME, "Sensor name (empty = rgb / thermal)", optional=True))
+            self.SENSOR_NAME, "Sensor name", optional=True))
         self.addParameter(QgsProcessingParameterNumber(
             self.MIN_VIEWS, "Fewest usable views", type=compat.NUMBER_INTEGER, defaultValue=5,
             minValue=1))
         self.addParameter(QgsProcessingParameterBoolean(
             self.FIX_K3, "Hold k3 at 0", defaultValue=False))
         self.addParameter(QgsProcessingParameterString(
-            self.SIZE, "Image size (WxH; empty = the most common)", optional=True))
+            self.SIZE, "Image size (WxH)", optional=True))
         self.addParameter(QgsProcessingParameterFile(
-            self.REPORT_DIR, "Report folder (empty = beside the sensor file)",
+            self.REPORT_DIR, "Report folder",
             behavior=compat.FILE_FOLDER, optional=True))
         self.addParameter(QgsProcessingParameterFile(
             self.CAMERAS, "cameras.json to update", behavior=compat.FILE_FILE,

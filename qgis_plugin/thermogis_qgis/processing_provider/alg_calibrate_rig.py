@@ -64,9 +64,8 @@ class Algorithm(ThermogisAlgorithm):
         self.addParameter(QgsProcessingParameterFile(
             self.THERMAL, "Thermal board images (folder)", behavior=compat.FILE_FOLDER))
         board.add_parameters(self)
-        for name, label in [(self.RGB_SENSOR, "RGB sensor (sensor.json; empty = calibrate)"),
-                            (self.THERMAL_SENSOR,
-                             "Thermal sensor (sensor.json; empty = calibrate)"),
+        for name, label in [(self.RGB_SENSOR, "RGB sensor (sensor.json)"),
+                            (self.THERMAL_SENSOR, "Thermal sensor (sensor.json)"),
                             (self.CAMERAS, "cameras.json to update")]:
             self.addParameter(QgsProcessingParameterFile(
                 name, label, behavior=compat.FILE_FILE, fileFilter="JSON (*.json)",
@@ -79,7 +78,7 @@ class Algorithm(ThermogisAlgorithm):
             self.MIN_PAIRS, "Fewest usable pairs", type=compat.NUMBER_INTEGER, defaultValue=3,
             minValue=1))
         self.addParameter(QgsProcessingParameterFile(
-            self.REPORT_DIR, "Report folder (empty = beside the rig file)",
+            self.REPORT_DIR, "Report folder",
             behavior=compat.FILE_FOLDER, optional=True))
         self.addParameter(QgsProcessingParameterFileDestination(
             self.OUTPUT, "Rig (rig.json)", fileFilter="JSON (*.json)"))

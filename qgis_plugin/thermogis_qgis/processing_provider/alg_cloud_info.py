@@ -49,7 +49,7 @@ class Algorithm(ThermogisAlgorithm):
             self.INPUT, "Point cloud (LAS/LAZ or ept.json)", behavior=compat.FILE_FILE,
             fileFilter="Point clouds (*.las *.laz *.LAS *.LAZ ept.json)"))
         self.addParameter(QgsProcessingParameterBoolean(
-            self.QUICK, "Header only (LAS/LAZ without thermal dimensions)", defaultValue=False))
+            self.QUICK, "Header only (fast)", defaultValue=False))
         self.addOutput(QgsProcessingOutputNumber(self.POINTS, "Points"))
         self.addOutput(QgsProcessingOutputString(self.CRS, "CRS (authority:code)"))
         self.addOutput(QgsProcessingOutputString(self.DIMENSIONS, "Dimensions"))

@@ -36,8 +36,8 @@ class Algorithm(ThermogisAlgorithm):
         "temperatures in °C (NaN = no data) and a JSON sidecar with the metadata and the "
         "radiometric parameters used.<br><br>"
         "<b>Thermal images</b>: the files to convert.<br>"
-        "<b>Emissivity, distance, reflected/air temperature, humidity</b>: override the values "
-        "stored in the images (leave empty to keep them).<br>"
+        "<b>Emissivity, distance, reflected (apparent) / air temperature, humidity</b>: "
+        "override the values stored in the images (leave empty to keep them).<br>"
         "<b>Parameter table</b>: optional CSV/JSON of survey defaults and per-image values.<br>"
         "<b>Atmosphere model</b>: flir (FLIR Tools) or thermimage (the R package's equations)."
         "<br><b>TIFF scale / offset</b>: for 16-bit TIFFs of cameras thermogis does not know, "
@@ -64,7 +64,7 @@ class Algorithm(ThermogisAlgorithm):
         for name, label, lo, hi in [
             (self.EMISSIVITY, "Emissivity (0–1)", 0.0, 1.0),
             (self.DISTANCE, "Object distance (m)", 0.0, None),
-            (self.REFLECTED, "Reflected apparent temperature (°C)", -273.15, None),
+            (self.REFLECTED, "Reflected temperature (°C)", -273.15, None),
             (self.AIR, "Air temperature (°C)", -273.15, None),
             (self.HUMIDITY, "Relative humidity (%)", 0.0, 100.0),
         ]:
@@ -79,10 +79,10 @@ class Algorithm(ThermogisAlgorithm):
         self.addParameter(QgsProcessingParameterEnum(
             self.MODEL, "Atmosphere model", options=list(MODELS), defaultValue=0))
         self.addParameter(QgsProcessingParameterNumber(
-            self.TIFF_SCALE, "16-bit TIFF scale (°C per count)", type=compat.NUMBER_DOUBLE,
+            self.TIFF_SCALE, "16-bit TIFF scale (°C/count)", type=compat.NUMBER_DOUBLE,
             optional=True))
         self.addParameter(QgsProcessingParameterNumber(
-            self.TIFF_OFFSET, "16-bit TIFF offset (°C; empty = −273.15)",
+            self.TIFF_OFFSET, "16-bit TIFF offset (°C)",
             type=compat.NUMBER_DOUBLE, optional=True))
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT, "Output folder"))
         self.addOutput(QgsProcessingOutputNumber(self.COUNT, "Images converted"))

@@ -34,7 +34,7 @@ class Algorithm(ThermogisAlgorithm):
         "<br><br><b>Cameras</b>: the cameras.json to export.<br>"
         "<b>Format</b>: colmap (cameras.txt, images.txt, points3D.txt in the chosen file's "
         "folder), contextcapture (an .xml file) or bundler (bundle.out, with list.txt beside "
-        "it).<br><b>Output</b>: for colmap, any file name in the new or empty folder to "
+        "it).<br><b>Output file</b>: for colmap, any file name in the new or empty folder to "
         "write into."
     )
 
@@ -51,7 +51,7 @@ class Algorithm(ThermogisAlgorithm):
         self.addParameter(QgsProcessingParameterEnum(
             self.FORMAT, "Format", options=list(FORMATS), defaultValue=0))
         self.addParameter(QgsProcessingParameterFileDestination(
-            self.OUTPUT, "Output (COLMAP: cameras.txt; XML; bundle.out)",
+            self.OUTPUT, "Output file",
             fileFilter="COLMAP (cameras.txt);;BlocksExchange XML (*.xml);;Bundler (*.out)"))
         self.addOutput(QgsProcessingOutputNumber(self.IMAGES, "Images exported"))
 

@@ -42,7 +42,7 @@ class Algorithm(ThermogisAlgorithm):
         "<b>Method</b>: zbuffer (default, fast: a depth buffer decides occlusion) or ray (each "
         "thermal pixel is a ray; the point nearest to its hit whose splat covers the pixel takes "
         "the value).<br>"
-        "<b>Max. distance behind the surface</b>: largest distance in metres a point may lie "
+        "<b>Distance threshold</b>: largest distance in metres a point may lie "
         "behind the surface the camera sees, along its line of sight (0.3 m by default); leave "
         "empty for no threshold.<br>"
         "<b>Mesh</b> (optional, ray method): a triangle mesh (PLY) the rays hit instead of the "
@@ -88,11 +88,11 @@ class Algorithm(ThermogisAlgorithm):
             self.CAMERAS, "Cameras (cameras.json)", behavior=compat.FILE_FILE,
             fileFilter="thermogis cameras (*.json)"))
         self.addParameter(QgsProcessingParameterCrs(
-            self.CRS, "Cloud CRS (empty = the cloud's)", optional=True))
+            self.CRS, "Cloud CRS (override)", optional=True))
         self.addParameter(QgsProcessingParameterEnum(
             self.METHOD, "Method", options=list(METHODS), defaultValue=0))
         distance = QgsProcessingParameterNumber(
-            self.MAX_DISTANCE, "Max. distance behind the surface (m)",
+            self.MAX_DISTANCE, "Distance threshold (m)",
             type=compat.NUMBER_DOUBLE, defaultValue=0.3, minValue=0.0, optional=True)
         distance.setMetadata({"widget_wrapper": {"decimals": 2}})
         self.addParameter(distance)
@@ -116,7 +116,7 @@ class Algorithm(ThermogisAlgorithm):
         # A folder *choice*, not a destination: a destination left empty reads "[Skip output]",
         # yet the copy is written beside the fused cloud whenever QGIS needs it to show it.
         self.addParameter(QgsProcessingParameterFile(
-            self.EPT, "EPT copy folder (empty = automatic)", behavior=compat.FILE_FOLDER,
+            self.EPT, "EPT copy folder", behavior=compat.FILE_FOLDER,
             optional=True))
         self.addOutput(QgsProcessingOutputFolder(self.EPT, "EPT copy"))
         self.addOutput(QgsProcessingOutputNumber(self.SAV, "SAV: mean SD of points seen ≥ 2× (K)"))

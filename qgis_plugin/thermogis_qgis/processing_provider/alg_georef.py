@@ -40,7 +40,7 @@ class Algorithm(ThermogisAlgorithm):
         "(name,X,Y,Z,x,y,z or name,X,Y,Z,image,u,v), which needs the CRS.<br>"
         "<b>Images with GPS</b>: folder of the images whose GPS to use, found by file name "
         "(empty = the images' own paths).<br>"
-        "<b>CRS</b>: e.g. EPSG:25832 (GPS default: the UTM zone).<br>"
+        "<b>CRS</b>: e.g. EPSG:25832 (GPS: empty = the UTM zone; control points: required).<br>"
         "<b>Outlier threshold</b>: metres (empty = robust automatic).<br>"
         "<b>Cloud / moved cloud</b>: optional LAS/LAZ in the model frame and where to write it "
         "in the CRS.<br><b>Residuals</b>: optional CSV per correspondence.<br>" + positions.HELP
@@ -73,15 +73,15 @@ class Algorithm(ThermogisAlgorithm):
         self.addParameter(QgsProcessingParameterEnum(
             self.SOURCE, "Source", options=list(SOURCES), defaultValue=0))
         self.addParameter(QgsProcessingParameterFile(
-            self.GPS_FROM, "Images with GPS (folder; empty = the images' paths)",
+            self.GPS_FROM, "Images with GPS (folder)",
             behavior=compat.FILE_FOLDER, optional=True))
         self.addParameter(QgsProcessingParameterFile(
             self.GCP, "Control points (CSV)", behavior=compat.FILE_FILE,
             fileFilter="CSV (*.csv *.txt)", optional=True))
         self.addParameter(QgsProcessingParameterCrs(
-            self.CRS, "CRS (GPS: empty = UTM zone; control points: required)", optional=True))
+            self.CRS, "CRS", optional=True))
         self.addParameter(QgsProcessingParameterNumber(
-            self.THRESHOLD, "Outlier threshold (m; empty = automatic)",
+            self.THRESHOLD, "Outlier threshold (m)",
             type=compat.NUMBER_DOUBLE, optional=True, minValue=0.0))
         self.addParameter(QgsProcessingParameterFile(
             self.CLOUD, "Cloud in the model frame", behavior=compat.FILE_FILE,

@@ -59,7 +59,7 @@ class Algorithm(ThermogisAlgorithm):
         self.addParameter(QgsProcessingParameterEnum(
             self.METHOD, "Method", options=list(METHODS), defaultValue=0))
         self.addParameter(QgsProcessingParameterNumber(
-            self.DISTANCE, "Scene distance (m; empty = far field)", type=compat.NUMBER_DOUBLE,
+            self.DISTANCE, "Scene distance (m)", type=compat.NUMBER_DOUBLE,
             optional=True, minValue=0.01))
         self.addParameter(QgsProcessingParameterBoolean(
             self.OVERLAY, "Write overlay PNGs", defaultValue=True))

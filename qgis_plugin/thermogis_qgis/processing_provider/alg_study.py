@@ -53,7 +53,7 @@ class Algorithm(ThermogisAlgorithm):
     def initAlgorithm(self, config: dict[str, Any] | None = None) -> None:  # noqa: N802
         """Declare the parameters and outputs."""
         self.addParameter(QgsProcessingParameterString(
-            self.EXPERIMENTS, "Experiments (empty = the five of Hou 2021)", multiLine=True,
+            self.EXPERIMENTS, "Experiments", multiLine=True,
             optional=True))
         self.addParameter(QgsProcessingParameterString(
             self.THRESHOLDS, "Distance thresholds (m)", defaultValue="0.1,0.2,0.3,0.4,0.5,none"))
