@@ -99,13 +99,17 @@ class Algorithm(ThermogisAlgorithm):
         self.addParameter(QgsProcessingParameterFile(
             self.MESH, "Mesh (PLY, ray method)", behavior=compat.FILE_FILE,
             fileFilter="PLY meshes (*.ply *.PLY)", optional=True))
-        self.addParameter(QgsProcessingParameterNumber(
+        incidence = QgsProcessingParameterNumber(
             self.MAX_INCIDENCE, "Max. incidence angle (°)",
             type=compat.NUMBER_DOUBLE, defaultValue=70.0, minValue=0.0, maxValue=90.0,
-            optional=True))
-        self.addParameter(QgsProcessingParameterNumber(
+            optional=True)
+        incidence.setMetadata({"widget_wrapper": {"decimals": 1}})
+        self.addParameter(incidence)
+        max_range = QgsProcessingParameterNumber(
             self.MAX_RANGE, "Max. camera range (m)", type=compat.NUMBER_DOUBLE,
-            minValue=0.0, optional=True))
+            minValue=0.0, optional=True)
+        max_range.setMetadata({"widget_wrapper": {"decimals": 1}})
+        self.addParameter(max_range)
         self.addParameter(QgsProcessingParameterEnum(
             self.CORRECTIONS, "Corrections", options=list(CORRECTIONS), allowMultiple=True,
             defaultValue=[], optional=True))
