@@ -59,11 +59,12 @@ PARITY: dict[str, tuple[str, dict[str, str]]] = {
         "--cloud-out": "CLOUD_OUT", "--residuals": "RESIDUALS", **WRITES}),
     # one algorithm for the thermal-poses step: the rig entry of cameras.json, or a rig.json
     "poses thermal": ("thermalposes", {
-        "--cameras": "CAMERAS", "--sensor": "SENSOR", "--pairs": "PAIRS",
+        "--cameras": "CAMERAS", "--rig": "RIG", "--sensor": "SENSOR", "--pairs": "PAIRS",
         "--thermal-images": "THERMAL_IMAGES", "--out": "OUTPUT", **WRITES}),
+    # the deprecated former name of `poses thermal`
     "rig-poses": ("thermalposes", {
-        "--cameras": "CAMERAS", "--rig": "RIG", "--thermal": "THERMAL_IMAGES",
-        "--out": "OUTPUT", **WRITES}),
+        "--cameras": "CAMERAS", "--rig": "RIG", "--sensor": "SENSOR", "--pairs": "PAIRS",
+        "--thermal": "THERMAL_IMAGES", "--out": "OUTPUT", **WRITES}),
     "poses check": ("checkposes", {
         "PATH": "INPUT", "--format": "FORMAT", "--cloud": "CLOUD", "--images": "IMAGES",
         "--list": "LIST", "--tracks": "TRACKS", "--csv": "TABLE", **WRITES}),
@@ -86,10 +87,11 @@ PARITY: dict[str, tuple[str, dict[str, str]]] = {
 CLI_ONLY = {
     "--quiet": "the progress bar on the terminal; the dialog shows its own progress",
     "-q": "export-ept's --quiet",
+    "--verbose": "sfm: COLMAP's log on the terminal; the algorithm keeps it in OUT/sfm.log",
     "--json": "info: JSON instead of text on the terminal; the algorithm returns its figures "
               "as outputs",
 }
-CLI_ONLY_IN = {"--json": {"info"}}  # elsewhere --json is mapped (thermal info: the JSON file)
+CLI_ONLY_IN = {"--json": {"info"}, "--verbose": {"sfm"}}  # elsewhere --json is mapped (thermal info: the JSON file)
 
 PLUGIN_ONLY = {
     "LOAD": "add the result to the project (no project on the command line)",

@@ -137,7 +137,8 @@ def test_thermal_poses_from_pairs(tmp_path):
         "CAMERAS": str(tmp_path / "in.json"), "PAIRS": str(tmp_path / "pairs.csv"),
         "OUTPUT": str(tmp_path / "out.json")})
     assert (results["POSED"], results["UNPOSED"]) == (2, 1)
-    t2 = next(im for im in read_cameras(tmp_path / "out.json").images if im.id == "T2.jpg")
+    t2 = next(im for im in read_cameras(tmp_path / "out.json").images
+              if im.sensor == "thermal" and im.path.endswith("T2.jpg"))
     # x_th = x_rgb + (0.05, 0, 0): the thermal centre sits at x_rgb = −0.05 (world −x here)
     np.testing.assert_allclose(t2.center, [2.0 - 0.05, 0.0, 30.0], atol=1e-12)
 
@@ -151,10 +152,10 @@ def test_thermal_poses_from_a_rig_file_pair_by_name(tmp_path):
     (tmp_path / "thermal").mkdir()
     for k in (0, 1, 7):  # R0/R1 have partners by name, R7 none
         (tmp_path / "thermal" / f"R{k}.jpg").write_bytes(b"")
-    with pytest.raises(QgsProcessingException, match="leave the pairs CSV empty"):
+    with pytest.raises(QgsProcessingException, match="does not exist"):
         run_alg("thermogis:thermalposes", {
             "CAMERAS": str(tmp_path / "in.json"), "RIG": str(tmp_path / "rig.json"),
-            "PAIRS": str(tmp_path / "rig.json"), "OUTPUT": str(tmp_path / "out.json")})
+            "PAIRS": str(tmp_path / "no.csv"), "OUTPUT": str(tmp_path / "out.json")})
     results, _ = run_alg("thermogis:thermalposes", {
         "CAMERAS": str(tmp_path / "in.json"), "RIG": str(tmp_path / "rig.json"),
         "THERMAL_IMAGES": str(tmp_path / "thermal"), "OUTPUT": str(tmp_path / "out.json")})

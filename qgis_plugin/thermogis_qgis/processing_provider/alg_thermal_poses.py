@@ -19,7 +19,7 @@ from .base import ThermogisAlgorithm
 
 
 class Algorithm(ThermogisAlgorithm):
-    """thermogis.poses.thermalstep (``poses thermal``; with a rig.json, ``rig-poses``)."""
+    """thermogis.poses.thermal.thermal_poses (``thermogis poses thermal``)."""
 
     NAME = "thermalposes"
     DISPLAY_NAME = "Pose thermal images through the rig"
@@ -27,14 +27,18 @@ class Algorithm(ThermogisAlgorithm):
     HELP = (
         "Gives each thermal image the pose of its paired RGB image moved by the rig (the fixed "
         "thermal ⇐ RGB pose of a dual camera) and writes a new cameras.json.<br><br>"
+        "<b>Pairing</b>: a thermal image pairs with the RGB image of the same file name once "
+        "the band suffix is removed (DJI_0001_T.JPG ↔ DJI_0001_W.JPG, "
+        "…-radiometric.jpg ↔ …-visible.jpg, _thermal ↔ _rgb); a pairs CSV names any other "
+        "partners. Images without a partner are listed and left out.<br>"
         "<b>Cameras</b>: cameras.json with the posed RGB images (and, without a rig file, the "
         "thermal sensor and its rig entry).<br>"
-        "<b>Rig file</b>: optional rig.json from 'Calibrate a dual camera'; images then pair "
-        "by file name and the output must lie beside the input cameras.json.<br>"
-        "<b>Thermal sensor</b>: the sensor name of the rig entry in cameras.json.<br>"
-        "<b>Pairs</b>: CSV with the columns thermal,rgb (file names); without it the thermal "
-        "image folder pairs with the RGB images in sorted order (equal counts needed).<br>"
-        "<b>Thermal images</b>: the folder of thermal images to add."
+        "<b>Rig file</b>: optional rig.json from 'Calibrate a dual camera' (its sensors and "
+        "rig entry are copied into the output).<br>"
+        "<b>Thermal sensor</b>: the rig entry to use when there are several.<br>"
+        "<b>Pairs</b>: CSV with the columns thermal,rgb (file names).<br>"
+        "<b>Thermal images</b>: the folder of thermal images to add; thermal images already "
+        "in the cameras file are re-posed."
     )
 
     CAMERAS = "CAMERAS"
@@ -55,7 +59,7 @@ class Algorithm(ThermogisAlgorithm):
             self.RIG, "Rig file (rig.json)", behavior=compat.FILE_FILE,
             fileFilter="JSON (*.json)", optional=True))
         self.addParameter(QgsProcessingParameterString(
-            self.SENSOR, "Thermal sensor", defaultValue="thermal"))
+            self.SENSOR, "Thermal sensor", optional=True))
         self.addParameter(QgsProcessingParameterFile(
             self.PAIRS, "Pairs (CSV thermal,rgb)", behavior=compat.FILE_FILE,
             fileFilter="CSV (*.csv)", optional=True))
@@ -68,7 +72,7 @@ class Algorithm(ThermogisAlgorithm):
         self.addOutput(QgsProcessingOutputNumber(self.UNPOSED, "Without an RGB partner"))
 
     def check_values(self, parameters: dict[str, Any], context: QgsProcessingContext) -> str | None:
-        """Inputs must exist; a pairing must be given; a rig file pairs by name itself."""
+        """The inputs that are given must exist."""
         cameras = self.parameterAsFile(parameters, self.CAMERAS, context)
         if not cameras or not os.path.isfile(cameras):
             return f"Thermal poses: the cameras file '{cameras}' does not exist — choose the " \
@@ -81,30 +85,25 @@ class Algorithm(ThermogisAlgorithm):
                 return f"Thermal poses: the {what} '{path}' does not exist"
         if folder and not os.path.isdir(folder):
             return f"Thermal poses: the thermal image folder '{folder}' does not exist"
-        if rig and pairs:
-            return "Thermal poses: a rig file pairs images by file name — leave the pairs CSV " \
-                   "empty, or the rig file to use cameras.json's rig entry"
-        if not rig and not pairs and not folder:
-            return "Thermal poses: give a pairs CSV or a thermal image folder (or a rig file)"
         return None
 
     def run_step(self, parameters: dict[str, Any], context: QgsProcessingContext,
                  feedback: QgsProcessingFeedback) -> dict[str, Any]:
-        """pose_from_rig_file or pose_from_pairs, then write_cameras."""
-        step = guard.thermogis("poses.thermalstep")
+        """thermal_poses (the CLI's step), then write_cameras."""
+        step = guard.thermogis("poses.thermal")
+        atomic = guard.thermogis("atomic")
         cameras = self.parameterAsFile(parameters, self.CAMERAS, context)
         rig = self.parameterAsFile(parameters, self.RIG, context) or None
+        pairs = self.parameterAsFile(parameters, self.PAIRS, context) or None
         folder = self.parameterAsFile(parameters, self.THERMAL_IMAGES, context) or None
+        sensor = self.parameterAsString(parameters, self.SENSOR, context) or None
         out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
-        if rig:
-            result = step.pose_from_rig_file(cameras, rig, out, thermal_images=folder)
-        else:
-            result = step.pose_from_pairs(
-                cameras, out, sensor=self.parameterAsString(parameters, self.SENSOR, context),
-                pairs=self.parameterAsFile(parameters, self.PAIRS, context) or None,
-                thermal_images=folder)
-        self.warn(feedback, [f"no RGB partner, not posed: {n}" for n in result.unposed])
+        atomic.check_file(out, [p for p in (cameras, rig, folder, pairs) if p],
+                          suffixes=(".json",))
+        result = step.thermal_poses(cameras, out, rig=rig, sensor=sensor,
+                                    thermal_images=folder, pairs=pairs)
+        self.warn(feedback, [f"no RGB partner, not posed: {n}" for n in result.unmatched])
         guard.thermogis("cameras").write_cameras(out, result.cameras)
         feedback.pushInfo(f"{out}: {result.posed} thermal images posed through the rig "
-                          f"({len(result.unposed)} without an RGB partner)")
-        return {self.OUTPUT: out, self.POSED: result.posed, self.UNPOSED: len(result.unposed)}
+                          f"({len(result.unmatched)} without an RGB partner)")
+        return {self.OUTPUT: out, self.POSED: result.posed, self.UNPOSED: len(result.unmatched)}
