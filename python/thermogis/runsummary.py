@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from .fusion import FusionResult
+from .fusion import DEFAULT_SPLAT_SCALE, FusionResult
 
 
 def fuse_summary(
@@ -21,8 +21,12 @@ def fuse_summary(
     mesh: str | os.PathLike[str] | None = None,
     max_incidence: float | None = None,
     max_range: float | None = None,
+    splat_scale: float | None = None,
 ) -> dict[str, Any]:
-    """The JSON-able summary of one ``fuse`` run (input paths as given, parameters, numbers)."""
+    """The JSON-able summary of one ``fuse`` run (input paths as given, parameters, numbers).
+
+    ``splat_scale`` None means the API's default (:data:`thermogis.fusion.DEFAULT_SPLAT_SCALE`).
+    """
     from . import __version__
 
     return {
@@ -31,5 +35,6 @@ def fuse_summary(
                    "mesh": None if mesh is None else str(mesh)},
         "max_incidence": max_incidence,
         "max_range": max_range,
+        "splat_scale": DEFAULT_SPLAT_SCALE if splat_scale is None else float(splat_scale),
         **result.summary(),
     }

@@ -164,6 +164,25 @@ def test_fuse_mesh_incidence_range_reach_the_api_and_summary_matches_cli(scene, 
     assert plugin["inputs"]["mesh"] == str(mesh) and plugin["method"] == "ray"
 
 
+def test_fuse_splat_scale_reaches_the_api_and_the_summary(scene, tmp_path):
+    folder, _ = scene
+    cloud, cameras = str(folder / "cloud.laz"), str(folder / "cameras.json")
+    run_alg("thermogis:fuse", {"CLOUD": cloud, "CAMERAS": cameras, "SPLAT_SCALE": 0.5,
+                               "LOAD": False, "OUTPUT": str(tmp_path / "plugin.las")})
+    direct = thermogis.fuse(thermogis.read_cloud(cloud), thermogis.read_cameras(cameras),
+                            splat_scale=0.5)
+    default = thermogis.fuse(thermogis.read_cloud(cloud), thermogis.read_cameras(cameras))
+    fused = laspy.read(tmp_path / "plugin.las")
+    np.testing.assert_array_equal(np.asarray(fused.thermal_count), direct.count)
+    assert not np.array_equal(direct.count, default.count)  # smaller splats: other visibility
+    res = CliRunner().invoke(main, ["fuse", "--cloud", cloud, "--cameras", cameras,
+                                    "--splat-scale", "0.5", "--quiet",
+                                    "--out", str(tmp_path / "cli.las")])
+    assert res.exit_code == 0, res.output
+    plugin, cli = _summary(tmp_path / "plugin.las"), _summary(tmp_path / "cli.las")
+    assert plugin == cli and plugin["splat_scale"] == 0.5
+
+
 def test_fuse_empty_max_incidence_means_no_limit(scene, tmp_path):
     folder, _ = scene
     run_alg("thermogis:fuse", {

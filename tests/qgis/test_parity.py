@@ -73,7 +73,8 @@ PARITY: dict[str, tuple[str, dict[str, str]]] = {
     "fuse": ("fuse", {
         "--cloud": "CLOUD", "--cameras": "CAMERAS", "--out": "OUTPUT", "--method": "METHOD",
         "--max-distance": "MAX_DISTANCE", "--mesh": "MESH", "--max-incidence": "MAX_INCIDENCE",
-        "--max-range": "MAX_RANGE", "--correct": "CORRECTIONS", **WRITES}),
+        "--max-range": "MAX_RANGE", "--splat-scale": "SPLAT_SCALE", "--correct": "CORRECTIONS",
+        **WRITES}),
     "evaluate": ("evaluate", {"FUSED": "INPUT", "--groups": "GROUPS", "--truth": "TRUTH",
                               "--out": "OUTPUT", **WRITES}),
     "study": ("study", {
@@ -173,8 +174,8 @@ def test_every_parameter_has_its_cli_option():
 def test_the_matrix_fails_when_one_side_gains_an_option(monkeypatch):
     """The check itself: a new CLI option without a parameter is reported."""
     fuse = cli_commands()["fuse"]
-    monkeypatch.setattr(fuse, "params", [*fuse.params, click.Option(["--splat-scale"])])
-    with pytest.raises(AssertionError, match="fuse --splat-scale"):
+    monkeypatch.setattr(fuse, "params", [*fuse.params, click.Option(["--batch-size"])])
+    with pytest.raises(AssertionError, match="fuse --batch-size"):
         test_every_cli_option_has_its_parameter()
 
 

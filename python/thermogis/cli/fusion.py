@@ -57,6 +57,9 @@ def parse_angle(value: str) -> float | None:
                    "or 'none'.")
 @click.option("--max-range", type=click.FloatRange(min=0, min_open=True), default=None,
               help="Drop observations from cameras farther than this (m, whatever the CRS).")
+@click.option("--splat-scale", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Side of the square a point covers in the depth buffer, in local point "
+                   "spacings (larger closes holes, smaller keeps thin occluders) [default: 2].")
 @click.option("--correct", "correct", default="", metavar="LIST",
               help="Corrections, comma-separated: drift (robust per-image offset), cos-weight "
                    "(weight observations by the cosine of their incidence angle), median "
@@ -64,7 +67,8 @@ def parse_angle(value: str) -> float | None:
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: str,
                  max_distance: str, mesh_path: Path | None, max_incidence: str,
-                 max_range: float | None, correct: str, quiet: bool) -> None:
+                 max_range: float | None, splat_scale: float, correct: str,
+                 quiet: bool) -> None:
     """Fuse thermal images onto a point cloud (per point: mean, SD, count, min, max)."""
     from ..atomic import check_file
     from ..cameras import read_cameras
@@ -87,13 +91,15 @@ def fuse_command(cloud_path: Path, cameras_path: Path, out_path: Path, method: s
     mesh = read_mesh(mesh_path) if mesh_path is not None else None
     with warnings.catch_warnings(record=True) as caught, progress_bar("fusing", quiet=quiet) as cb:
         warnings.simplefilter("always")
+        splat = {} if splat_scale is None else {"splat_scale": splat_scale}
         result = fuse(cloud, cameras, method=method, max_distance=distance, progress=cb,
                       mesh=mesh, max_incidence=incidence, max_range=max_range,
-                      corrections=corrections)
+                      corrections=corrections, **splat)
     for w in caught:
         click.echo(f"warning: {w.message}", err=True)
     summary = fuse_summary(result, cloud=cloud_path, cameras=cameras_path, mesh=mesh_path,
-                           max_incidence=incidence, max_range=max_range)
+                           max_incidence=incidence, max_range=max_range,
+                           splat_scale=splat_scale)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # las_notes, printed above
         write_cloud(out_path, cloud, result, summary=summary)

@@ -51,6 +51,9 @@ class Algorithm(ThermogisAlgorithm):
         "surface normal are dropped (70° by default); leave empty for no limit.<br>"
         "<b>Max. camera range</b> (optional): observations from cameras farther away than this "
         "(m) are dropped.<br>"
+        "<b>Splat size</b>: the side of the square each point covers in the depth buffer, in "
+        "local point spacings (2 by default): larger closes holes between sparse points, "
+        "smaller keeps thin occluders.<br>"
         "<b>Corrections</b> (optional, any of): drift (a robust per-image offset from the "
         "points seen several times), cos-weight (observations weighted by the cosine of their "
         "incidence angle), median (the point's value is the median of its observations).<br>"
@@ -69,6 +72,7 @@ class Algorithm(ThermogisAlgorithm):
     MESH = "MESH"
     MAX_INCIDENCE = "MAX_INCIDENCE"
     MAX_RANGE = "MAX_RANGE"
+    SPLAT_SCALE = "SPLAT_SCALE"
     CORRECTIONS = "CORRECTIONS"
     LOAD = "LOAD"
     OUTPUT = "OUTPUT"
@@ -110,6 +114,11 @@ class Algorithm(ThermogisAlgorithm):
             minValue=0.0, optional=True)
         max_range.setMetadata({"widget_wrapper": {"decimals": 1}})
         self.addParameter(max_range)
+        splat = QgsProcessingParameterNumber(
+            self.SPLAT_SCALE, "Splat size (point spacings)", type=compat.NUMBER_DOUBLE,
+            defaultValue=2.0, minValue=0.01)
+        splat.setMetadata({"widget_wrapper": {"decimals": 2}})
+        self.addParameter(splat)
         self.addParameter(QgsProcessingParameterEnum(
             self.CORRECTIONS, "Corrections", options=list(CORRECTIONS), allowMultiple=True,
             defaultValue=[], optional=True))
@@ -181,6 +190,7 @@ class Algorithm(ThermogisAlgorithm):
         max_incidence = None if no_limit else \
             self.parameterAsDouble(parameters, self.MAX_INCIDENCE, context)
         max_range = self.optional_double(parameters, self.MAX_RANGE, context)
+        splat_scale = self.parameterAsDouble(parameters, self.SPLAT_SCALE, context)
         mesh_path = self.parameterAsFile(parameters, self.MESH, context) or None
         method = METHODS[self.parameterAsEnum(parameters, self.METHOD, context)]
         load = self.parameterAsBool(parameters, self.LOAD, context)
@@ -206,13 +216,13 @@ class Algorithm(ThermogisAlgorithm):
         result = tg.fuse(cloud, cameras, method=method, max_distance=max_distance,
                          progress=progress.scaled(callback, 0.0, 0.8), mesh=mesh,
                          max_incidence=max_incidence, max_range=max_range,
-                         corrections=corrections)
+                         corrections=corrections, splat_scale=splat_scale)
         callback(0.8, "writing the fused cloud")
         if feedback.isCanceled():
             raise guard.thermogis("errors").Cancelled()
         summary = guard.thermogis("runsummary").fuse_summary(
             result, cloud=cloud_path, cameras=cameras_path, mesh=mesh_path,
-            max_incidence=max_incidence, max_range=max_range)
+            max_incidence=max_incidence, max_range=max_range, splat_scale=splat_scale)
         tg.write_cloud(out, cloud, result, summary=summary)
         if ept_dir:  # on failure the output run removes the fused cloud too
             ept_api.write_ept(out, ept_dir, progress=progress.scaled(callback, 0.85, 1.0))
