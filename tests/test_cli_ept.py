@@ -26,5 +26,5 @@ def test_export_ept_cli_error(tmp_path: Path):
     result = CliRunner().invoke(main, ["export-ept", str(tmp_path / "missing.laz"),
                                        "--out", str(tmp_path / "ept")])
     assert result.exit_code == 2
-    assert "missing.laz: the point cloud does not exist" in result.output
+    assert "missing.laz: no such file — give an existing .las or .laz file" in result.output
     assert "Traceback" not in result.output

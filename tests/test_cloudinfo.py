@@ -82,7 +82,7 @@ def test_ept_of_thermogis_0_1_with_nested_stats_still_reads(tmp_path: Path):
 def test_real_file_and_errors(shared_data: Path, tmp_path: Path):
     info = cloud_info(shared_data / "las" / "autzen_trim.laz")
     assert info.points == 110_000 and info.thermal == {} and info.observed is None
-    with pytest.raises(InputError, match="does not exist"):
+    with pytest.raises(InputError, match="none.laz: no such file"):
         cloud_info(tmp_path / "none.laz")
     (tmp_path / "x.laz").write_bytes(b"junk")
     with pytest.raises(FormatError):

@@ -217,8 +217,22 @@ def parse_cameras(doc: dict[str, Any], root: Path, path: Path) -> CameraSet:
             frame=_frame(im.get("frame"), f"image {im.get('id', i)!r}", path),
         ))
     offset = _matrix(doc.get("offset", [0.0, 0.0, 0.0]), (3,), "offset", path)
+    _check_crs(doc.get("crs"), path)
     return CameraSet(sensors=sensors, images=images, rig=rig, crs=doc.get("crs"),
                      offset=offset, root=root)
+
+
+def _check_crs(crs: object, path: Path | None) -> None:
+    """Refuse a "crs" that pyproj does not know (before any work uses it)."""
+    if crs is None:
+        return
+    import pyproj
+
+    try:
+        pyproj.CRS.from_user_input(crs)
+    except (pyproj.exceptions.CRSError, TypeError):
+        raise FormatError(f"unknown CRS {crs!r} in \"crs\"", path=path,
+                          fix="give an EPSG code such as EPSG:25832, or null") from None
 
 
 def read_cameras(path: str | os.PathLike[str]) -> CameraSet:
@@ -228,8 +242,16 @@ def read_cameras(path: str | os.PathLike[str]) -> CameraSet:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputError("no such file", path=path, fix="check the --cameras path") from None
+    except IsADirectoryError:
+        raise InputError("is a folder, not a cameras.json file", path=path,
+                         fix="give the cameras.json file itself") from None
+    except UnicodeDecodeError:
+        raise FormatError("not a text (JSON) file", path=path,
+                          fix="give a thermogis cameras.json (poses import converts other "
+                              "suites' files)") from None
     except OSError as e:
-        raise InputError(f"cannot read ({e.strerror})", path=path) from None
+        raise InputError(f"cannot read ({e.strerror})", path=path,
+                         fix="check the file's permissions") from None
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as e:

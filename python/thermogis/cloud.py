@@ -38,7 +38,7 @@ import numpy as np
 
 from .atomic import atomic_path, check_file
 from .classes import CLASS_NAMES, lookup_name
-from .errors import FormatError, InputError, OutputError
+from .errors import FormatError, InputError, OutputError, require_file
 
 if TYPE_CHECKING:
     import laspy
@@ -118,8 +118,7 @@ def read_cloud(path: str | os.PathLike[str], crs: Any = None) -> Cloud:
     ``crs`` overrides (or supplies, for PLY) the coordinate reference system.
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputError("no such file", path=path, fix="check the --cloud path")
+    require_file(path, what="a point-cloud file", fix="check the --cloud path")
     suffix = path.suffix.lower()
     if suffix in (".las", ".laz"):
         cloud = _read_las(path)
@@ -133,12 +132,26 @@ def read_cloud(path: str | os.PathLike[str], crs: Any = None) -> Cloud:
     return cloud
 
 
+def las_read_errors() -> tuple[type[BaseException], ...]:
+    """What laspy and its LAZ backend raise on a damaged or truncated file (lazrs raises a
+    RuntimeError subclass of its own, e.g. "IoError: failed to fill whole buffer")."""
+    import laspy
+
+    errors: tuple[type[BaseException], ...] = (laspy.errors.LaspyException, OSError,
+                                               ValueError, EOFError)
+    try:
+        import lazrs
+    except ImportError:
+        return errors
+    return (*errors, lazrs.LazrsError)
+
+
 def _read_las(path: Path) -> Cloud:
     import laspy
 
     try:
         las = laspy.read(path)
-    except (laspy.errors.LaspyException, OSError, ValueError, EOFError) as e:
+    except las_read_errors() as e:
         raise FormatError(f"not a readable LAS/LAZ file ({e})", path=path,
                           fix="check the file (e.g. with lasinfo) or re-export it") from None
     xyz = _check_xyz(np.column_stack([las.x, las.y, las.z]), path)

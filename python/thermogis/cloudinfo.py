@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import FormatError, InputError
+from .errors import FormatError, require_file
 
 THERMAL_PREFIX = "thermal_"
 NO_DATA = -9999.0  # DESIGN.md: thermal float extra bytes use -9999 for "not observed"
@@ -173,9 +173,7 @@ def cloud_info(path: str | os.PathLike[str], quick: bool = False) -> CloudInfo:
     path = Path(path)
     if path.is_dir() and (path / "ept.json").is_file():
         path = path / "ept.json"
-    if not path.is_file():
-        raise InputError("the point cloud does not exist", path=path,
-                         fix="give a .las, .laz or ept.json file")
+    require_file(path, what="a point-cloud file", fix="give a .las, .laz or ept.json file")
     if path.name == "ept.json" or path.suffix.lower() == ".json":
         return _ept_info(path)
     if path.suffix.lower() == ".ply":

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .atomic import atomic_dir, check_folder
-from .errors import FormatError, InputError
+from .errors import FormatError, InputError, require_file
 from .progress import ProgressCallback, report, scaled
 
 EPT_VERSION = "1.0.0"
@@ -247,14 +247,14 @@ def _cloud_dimensions(cloud: Any) -> list[Dimension]:
 def _read_source(source: Any) -> tuple[list[Dimension], Any]:
     if isinstance(source, (str, os.PathLike)):
         path = Path(source)
-        if not path.is_file():
-            raise InputError("the point cloud does not exist", path=path,
-                             fix="give an existing .las or .laz file")
+        require_file(path, what="a point-cloud file", fix="give an existing .las or .laz file")
         import laspy
+
+        from .cloud import las_read_errors
 
         try:
             las = laspy.read(path)
-        except (laspy.errors.LaspyException, OSError, ValueError) as e:
+        except las_read_errors() as e:
             raise FormatError(f"not a readable LAS/LAZ file ({e})", path=path,
                               fix="give a LAS 1.2–1.4 or LAZ file") from None
         try:

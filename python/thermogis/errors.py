@@ -43,6 +43,22 @@ class OutputError(ThermogisError, OSError):
     """An output cannot be written (refused overwrite of an input, no permission, …)."""
 
 
+def require_file(path: str | PathLike[str], *, what: str, fix: str) -> None:
+    """Refuse a missing ``path`` or a folder given where the file ``what`` is expected."""
+    from pathlib import Path
+
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"is a folder, not {what}", path=p, fix=fix)
+    if not p.is_file():
+        raise InputError("no such file", path=p, fix=fix)
+
+
+def article(word: str) -> str:
+    """``word`` with its indefinite article ("an emissivity", "a distance")."""
+    return ("an " if word[:1].lower() in "aeiou" else "a ") + word
+
+
 class Cancelled(ThermogisError):
     """The progress callback asked to stop."""
 

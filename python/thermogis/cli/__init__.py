@@ -3,10 +3,12 @@
 Each step lives in its own module here and exposes ``commands`` (a list of click commands);
 modules are listed in ``_COMMAND_MODULES``. Commands only parse parameters, call the API and
 show progress. A :class:`~thermogis.errors.ThermogisError` becomes one line on stderr,
-``error: <file>: <what> — <how to fix>``, and exit status 2. Each command runs inside one
-output run (:func:`thermogis.atomic.output_run`): when it fails or is interrupted, every file
-it wrote is removed again and nothing else is touched. Every command that writes gets
-``--overwrite``, which lets that run replace existing output files (never folders, never inputs).
+``error: <file>: <what> — <how to fix>``, and exit status 2; so does a usage error (missing
+option, bad value, unknown command): ``error: <option>: <what> — see thermogis <cmd> --help``.
+Each command runs inside one output run (:func:`thermogis.atomic.output_run`): when it fails or
+is interrupted, every file it wrote is removed again and nothing else is touched. Every command
+that writes gets ``--overwrite``, which lets that run replace existing output files (never
+folders, never inputs).
 """
 
 from __future__ import annotations
@@ -34,6 +36,31 @@ _COMMAND_MODULES = (
 )
 
 
+def usage_line(e: click.UsageError) -> str:
+    """Click's usage error as one line: ``<option>: <what> — see thermogis <cmd> --help``."""
+    ctx = e.ctx
+    command = ctx.command_path if ctx is not None else "thermogis"
+    if ctx is not None and ctx.parent is None:
+        command = "thermogis"  # not the script's name (CliRunner says "main")
+    elif ctx is not None:
+        command = "thermogis " + " ".join(ctx.command_path.split()[1:])
+    what = e.format_message()
+    param = getattr(e, "param", None)
+    if isinstance(e, click.BadParameter) and param is not None:
+        name = (param.opts[0] if isinstance(param, click.Option)
+                else (param.metavar or param.name or "").upper())
+        what = (f"required {'option' if isinstance(param, click.Option) else 'argument'} "
+                "not given" if isinstance(e, click.MissingParameter) else e.message)
+        return f"{name}: {what} — see {command} --help"
+    if isinstance(e, click.BadParameter) and e.param_hint:
+        hint = e.param_hint if isinstance(e.param_hint, str) else "/".join(e.param_hint)
+        return f"{hint}: {e.message} — see {command} --help"
+    return f"{command}: {what.rstrip('.')} — see {command} --help"
+
+
+_NO_ARGS_IS_HELP = getattr(click.exceptions, "NoArgsIsHelpError", ())  # click ≥ 8.2
+
+
 class _Group(click.Group):
     def invoke(self, ctx: click.Context) -> Any:
         try:
@@ -41,6 +68,11 @@ class _Group(click.Group):
                 return super().invoke(ctx)
         except ThermogisError as e:
             click.echo(f"error: {e.one_line()}", err=True)
+            sys.exit(2)
+        except _NO_ARGS_IS_HELP:
+            raise  # a bare group: click prints its help
+        except click.UsageError as e:
+            click.echo(f"error: {usage_line(e)}", err=True)
             sys.exit(2)
         except KeyboardInterrupt:
             click.echo("error: interrupted", err=True)

@@ -148,8 +148,11 @@ def calibrate_rig_cmd(rgb: Path, thermal: Path, pattern: str, cols: int, rows: i
 def register_images_cmd(rig_path: Path, rgb: Path, thermal: Path, out: Path, method: str,
                         distance: float | None, no_overlay: bool, quiet: bool) -> None:
     """Warp thermal images onto their RGB images: 4-band RGB+T TIFFs and overlays."""
+    from ..calibration.boards import list_images
     from ..calibration.steps import register_images
 
+    for folder in (rgb, thermal):  # before the work: a file or empty folder names itself
+        list_images(folder)
     with progress_bar("registering", quiet=quiet) as cb:
         written, warnings = register_images(rig_path, rgb, thermal, out, method=method,
                                             distance=distance, overlay=not no_overlay,
@@ -173,8 +176,11 @@ def rig_poses_cmd(cameras: Path, rig_path: Path, thermal: Path | None, out: Path
     from ..calibration.boards import list_images
     from ..calibration.posing import derive_rig_poses, read_rig_file, the_rig, update_cameras
     from ..cameras import read_cameras, write_cameras
-    from ..errors import InputError
+    from ..errors import InputError, require_file
 
+    require_file(cameras, what="a cameras.json file", fix="give the cameras.json with the RGB "
+                 "poses")
+    require_file(rig_path, what="a rig.json file", fix="give the rig.json from calibrate-rig")
     if out.resolve().parent != cameras.resolve().parent:
         raise InputError("the output must lie in the folder of --cameras", path=out,
                          fix="image paths are relative to the json file: write it beside "

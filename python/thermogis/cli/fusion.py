@@ -17,9 +17,11 @@ def parse_distance(value: str) -> float | None:
     try:
         d = float(value)
     except ValueError:
-        raise click.BadParameter(f"{value!r} is not a number of metres or 'none'") from None
+        raise click.BadParameter(f"{value!r} is not a number of metres or 'none'",
+                                 param_hint="--max-distance") from None
     if d < 0:
-        raise click.BadParameter("must be ≥ 0")
+        raise click.BadParameter(f"{value} is negative; give metres ≥ 0 or 'none'",
+                                 param_hint="--max-distance")
     return d
 
 
@@ -30,9 +32,11 @@ def parse_angle(value: str) -> float | None:
     try:
         a = float(value)
     except ValueError:
-        raise click.BadParameter(f"{value!r} is not an angle in degrees or 'none'") from None
+        raise click.BadParameter(f"{value!r} is not an angle in degrees or 'none'",
+                                 param_hint="--max-incidence") from None
     if not 0 <= a <= 90:
-        raise click.BadParameter("must be between 0 and 90 degrees")
+        raise click.BadParameter(f"{value} is not between 0 and 90 degrees",
+                                 param_hint="--max-incidence")
     return a
 
 

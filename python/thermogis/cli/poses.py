@@ -16,6 +16,20 @@ from .progressbar import progress_bar
 EXPORTS = ("colmap", "contextcapture", "bundler")
 
 
+def check_crs(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    """``--crs`` callback: refuse a CRS pyproj does not know before any work starts."""
+    if value is None:
+        return None
+    import pyproj
+
+    try:
+        pyproj.CRS.from_user_input(value)
+    except pyproj.exceptions.CRSError:
+        raise click.BadParameter(f"unknown CRS {value!r}; give an EPSG code such as "
+                                 "EPSG:25832") from None
+    return value
+
+
 def _import(path: Path, fmt: str, images: Path | None, list_file: Path | None,
             tracks: Path | None, crs: str | None):  # noqa: ANN202 - a PoseModel
     from ..poses.importers import import_poses
@@ -37,7 +51,8 @@ def poses() -> None:
               help="Bundler image list (default list.txt beside bundle.out).")
 @click.option("--tracks", type=click.Path(path_type=Path),
               help="OpenSfM tracks.csv (default: beside reconstruction.json).")
-@click.option("--crs", help="Metashape: projected CRS to write (default: the chunk's, if "
+@click.option("--crs", callback=check_crs,
+              help="Metashape: projected CRS to write (default: the chunk's, if "
               "projected, else UTM); needed, and taken as the chunk's CRS, when a file's "
               "positions are geocentric but it names no CRS.")
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="cameras.json")
@@ -214,7 +229,8 @@ def thermal_cmd(cameras: Path, sensor: str, pairs: Path | None, thermal_images: 
               help="Longest image side (px) used for feature extraction.")
 @click.option("--max-features", type=int, default=8192, show_default=True,
               help="Most SIFT features extracted per image.")
-@click.option("--crs", help="Projected CRS for georeferencing (default: UTM zone).")
+@click.option("--crs", callback=check_crs,
+              help="Projected CRS for georeferencing (default: UTM zone).")
 @click.option("--no-georef", is_flag=True, help="Keep the SfM frame (no GPS georeferencing).")
 def sfm_cmd(images: Path, out: Path, matcher: str, camera_model: str, max_image_size: int,
             max_features: int, crs: str | None, no_georef: bool) -> None:
@@ -238,7 +254,8 @@ def sfm_cmd(images: Path, out: Path, matcher: str, camera_model: str, max_image_
 @click.option("--gcp", type=click.Path(path_type=Path),
               help="Control points CSV (name,X,Y,Z,x,y,z or name,X,Y,Z,image,u,v) instead "
                    "of GPS.")
-@click.option("--crs", help="Projected CRS, e.g. EPSG:25832 (GPS default: UTM zone).")
+@click.option("--crs", callback=check_crs,
+              help="Projected CRS, e.g. EPSG:25832 (GPS default: UTM zone).")
 @click.option("--threshold", type=float, help="Outlier threshold in metres (default: robust).")
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="cameras.json")
 @click.option("--cloud", type=click.Path(path_type=Path), help="A cloud in the model frame.")

@@ -14,7 +14,7 @@ from ..progress import ProgressCallback
 @contextlib.contextmanager
 def progress_bar(label: str, *, quiet: bool = False) -> Iterator[ProgressCallback | None]:
     """Yield a progress callback drawing a click progress bar on stderr (none when ``quiet``)."""
-    if quiet:
+    if quiet or not sys.stderr.isatty():  # no bar (nor its label line) into a log or pipe
         yield None
         return
     with click.progressbar(length=1000, label=label, file=sys.stderr,

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import FormatError, InputError
+from ..errors import FormatError, InputError, article
 from .jpeg import Segment
 
 # Native thermal sensor sizes (DJI product specifications); every other DJI thermal camera
@@ -115,7 +115,7 @@ def decode(path: Path, emissivity: float | None = None, distance: float | None =
         lo, hi = LIMITS[k]
         if not lo <= v <= hi:
             raise InputError(f"{k} {v:g} is outside the DJI Thermal SDK range {lo:g}…{hi:g}",
-                             path=path, fix=f"give a {k} within {lo:g}…{hi:g}")
+                             path=path, fix=f"give {article(k)} within {lo:g}…{hi:g}")
     import dji_thermal_cli as dtc
 
     try:

@@ -18,7 +18,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import FormatError, InputError
+from ..errors import FormatError, InputError, article
 
 PARAMETERS = ("emissivity", "distance", "reflected_temperature", "air_temperature", "humidity")
 ALIASES = {
@@ -50,7 +50,7 @@ def check(values: dict[str, float | None], where: str | os.PathLike[str] | None 
         if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
             hint = " (humidity is in percent, 0–100)" if k == "humidity" else ""
             raise InputError(f"{k} = {v!r} is outside {lo:g}…{hi:g}{hint}", path=where,
-                             fix=f"give a {k} within {lo:g}…{hi:g}")
+                             fix=f"give {article(k)} within {lo:g}…{hi:g}")
         out[k] = float(v)
     return out
 

@@ -1,0 +1,129 @@
+"""Every sub-command's valid inputs, shared by the output tests and the bad-input matrix.
+
+:func:`make_world` builds tiny valid inputs for every command (a box scene, a fused cloud, a
+COLMAP model, a rig.json, board images, a radiometric JPEG); :data:`CASES` holds, per command,
+its arguments with the output pointed at one of its own input files and at one of its input
+folders (``{w}`` is the world folder); :func:`leaf_commands` enumerates the click tree.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from pathlib import Path
+
+import click
+import numpy as np
+
+from support.scene import make_box_scene, thermal_sensor
+
+
+def leaf_commands(group: click.Group, prefix: str = "") -> list[str]:
+    """Every runnable sub-command path of ``group`` (``poses import``, ``fuse``, …)."""
+    out = []
+    for name, cmd in group.commands.items():
+        path = f"{prefix}{name}"
+        if isinstance(cmd, click.Group):
+            out += leaf_commands(cmd, path + " ")
+        else:
+            out.append(path)
+    return out
+
+
+def make_world(w: Path, shared_data: Path) -> Path:
+    """Valid inputs for every command: a box scene, a fused cloud, a COLMAP model, a rig.json,
+    board images and a radiometric JPEG (copied, so that nothing can touch shared data)."""
+    from thermogis import fuse, read_cameras, read_cloud, write_cloud
+    from thermogis.poses import colmap
+    from thermogis.poses.model import PoseModel
+
+    scene = w / "scene"
+    make_box_scene(scene, spacing=1.0, n_cameras=3)
+    cloud = read_cloud(scene / "cloud.laz")
+    cams = read_cameras(scene / "cameras.json")
+    write_cloud(w / "fused.laz", cloud, fuse(cloud, cams))
+    colmap.write_text(w / "colmap", PoseModel(cams))
+    th = thermal_sensor()
+    rgb = th.to_dict()
+    rig = {"format": "thermogis.cameras", "version": 1, "crs": None, "offset": [0.0, 0.0, 0.0],
+           "sensors": {"rgb": rgb, "thermal": th.to_dict()},
+           "rig": {"thermal": {"from": "rgb", "R": np.eye(3).tolist(), "t": [0.02, 0.0, 0.0]}},
+           "images": []}
+    (scene / "rig.json").write_text(json.dumps(rig))
+    for band in ("boards", "boards_t"):
+        (w / band).mkdir()
+        for p in sorted((shared_data / "calibration" / "udacity-9x6").glob("*.jpg"))[:3]:
+            shutil.copy(p, w / band / p.name)
+    (w / "rjpeg").mkdir()
+    shutil.copy(shared_data / "thermal" / "flir-e40bx" / "test_image.jpg",
+                w / "rjpeg" / "e40bx.jpg")
+    return w
+
+
+# Per command: (args with the output at an input FILE, args with it at an input FOLDER).
+# {w} is the world folder. Commands without inputs (demo, study) get a file and a folder that
+# already hold other files.
+CASES: dict[str, tuple[list[str], list[str]]] = {
+    "calibrate": (
+        ["--images", "{w}/boards", "--cols", "9", "--rows", "6", "--square", "0.025",
+         "--out", "{w}/boards/calibration1.jpg", "--quiet"],
+        ["--images", "{w}/boards", "--cols", "9", "--rows", "6", "--square", "0.025",
+         "--out", "{w}/sensor.json", "--report", "{w}/boards", "--quiet"]),
+    "calibrate-rig": (
+        ["--rgb", "{w}/boards", "--thermal", "{w}/boards_t", "--cols", "9", "--rows", "6",
+         "--square", "0.025", "--out", "{w}/boards_t/calibration1.jpg", "--quiet"],
+        ["--rgb", "{w}/boards", "--thermal", "{w}/boards_t", "--cols", "9", "--rows", "6",
+         "--square", "0.025", "--out", "{w}/rig.json", "--report", "{w}/boards_t", "--quiet"]),
+    "register-images": (
+        ["--rig", "{w}/scene/rig.json", "--rgb", "{w}/boards", "--thermal", "{w}/boards_t",
+         "--out", "{w}/scene/rig.json", "--quiet"],
+        ["--rig", "{w}/scene/rig.json", "--rgb", "{w}/boards", "--thermal", "{w}/boards_t",
+         "--out", "{w}/boards", "--quiet"]),
+    "rig-poses": (
+        ["--cameras", "{w}/scene/cameras.json", "--rig", "{w}/scene/rig.json",
+         "--out", "{w}/scene/cameras.json"],
+        ["--cameras", "{w}/scene/cameras.json", "--rig", "{w}/scene/rig.json",
+         "--thermal", "{w}/scene/thermal", "--out", "{w}/scene/thermal"]),
+    "demo": (["--out", "{w}/fused.laz", "--quick", "--quiet"],
+             ["--out", "{w}/scene", "--quick", "--quiet"]),
+    "evaluate": (["{w}/fused.laz", "--out", "{w}/fused.laz", "--quiet"],
+                 ["{w}/fused.laz", "--out", "{w}", "--quiet"]),
+    "study": (["--out", "{w}/fused.laz", "--quick", "--quiet"],
+              ["--out", "{w}/scene", "--quick", "--quiet"]),
+    "fuse": (["--cloud", "{w}/scene/cloud.laz", "--cameras", "{w}/scene/cameras.json",
+              "--out", "{w}/scene/cloud.laz", "--quiet"],
+             ["--cloud", "{w}/scene/cloud.laz", "--cameras", "{w}/scene/cameras.json",
+              "--out", "{w}/scene/thermal", "--quiet"]),
+    "poses import": (["{w}/colmap", "--format", "colmap", "--out", "{w}/colmap/images.txt"],
+                     ["{w}/colmap", "--format", "colmap", "--out", "{w}/colmap"]),
+    "poses export": (["{w}/scene/cameras.json", "--out", "{w}/scene/cameras.json"],
+                     ["{w}/scene/cameras.json", "--out", "{w}/scene"]),
+    "poses check": (["{w}/scene/cameras.json", "--cloud", "{w}/scene/cloud.laz",
+                     "--csv", "{w}/scene/cloud.laz"],
+                    ["{w}/scene/cameras.json", "--cloud", "{w}/scene/cloud.laz",
+                     "--csv", "{w}/scene"]),
+    "poses thermal": (["--cameras", "{w}/scene/cameras.json", "--thermal-images",
+                       "{w}/scene/thermal", "--out", "{w}/scene/cameras.json"],
+                      ["--cameras", "{w}/scene/cameras.json", "--thermal-images",
+                       "{w}/scene/thermal", "--out", "{w}/scene/thermal"]),
+    "sfm": (["--images", "{w}/boards", "--out", "{w}/boards/calibration1.jpg"],
+            ["--images", "{w}/boards", "--out", "{w}/boards"]),
+    "georef": (["--cameras", "{w}/scene/cameras.json", "--crs", "EPSG:25832",
+                "--out", "{w}/scene/cameras.json"],
+               ["--cameras", "{w}/scene/cameras.json", "--crs", "EPSG:25832",
+                "--out", "{w}/scene"]),
+    "thermal convert": (["{w}/rjpeg/e40bx.jpg", "--out", "{w}/rjpeg/e40bx.jpg", "--quiet"],
+                        ["{w}/rjpeg/e40bx.jpg", "--out", "{w}/rjpeg", "--quiet"]),
+    "export-ept": (["{w}/fused.laz", "--out", "{w}/fused.laz", "-q"],
+                   ["{w}/fused.laz", "--out", "{w}", "-q"]),
+}
+
+
+def snapshot(root: Path) -> dict[str, str]:
+    """sha256 of every file under ``root`` (and the folders, as empty entries)."""
+    out = {}
+    for p in sorted(root.rglob("*")):
+        rel = str(p.relative_to(root))
+        out[rel] = hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "<dir>"
+    return out

@@ -1,0 +1,327 @@
+"""The bad-input matrix: every sub-command against every class of bad input (issue 13).
+
+Every sub-command of the ``thermogis`` group (enumerated from the click tree, so a new command
+cannot escape) runs from its valid arguments (support.cli_cases.CASES, the output swapped for a
+fresh one) with one input or the output replaced by a bad one. Each run must exit 2 with exactly
+one line ``error: <file>: <what> — <fix>`` naming the bad file (or option), print no traceback,
+leave no new file anywhere in the temporary trees and change no input byte. A class that cannot
+apply to a command is listed in :data:`NOT_APPLICABLE` with the reason; the completeness test
+fails for a (command, class) pair that is neither run nor listed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from support.cli_cases import CASES, leaf_commands, make_world, snapshot
+from thermogis.cli import READ_ONLY, main
+
+CLASSES = ("missing", "empty", "truncated", "wrong-kind", "directory", "unknown-crs", "nan",
+           "read-only-out", "out-folder-missing", "out-is-input")
+
+# The output option of each writing command and a fresh name for it there.
+OUTPUT = {
+    "calibrate": ("--out", "sensor_new.json"), "calibrate-rig": ("--out", "rig_new.json"),
+    "register-images": ("--out", "registered"), "rig-poses": ("--out", "cams_new.json"),
+    "demo": ("--out", "demo_new"), "evaluate": ("--out", "eval_new"),
+    "study": ("--out", "study_new"), "fuse": ("--out", "fused_new.laz"),
+    "poses import": ("--out", "cams_new.json"), "poses export": ("--out", "colmap_new"),
+    "poses check": ("--csv", "check_new.csv"), "poses thermal": ("--out", "cams_new.json"),
+    "sfm": ("--out", "sfm_new"), "georef": ("--out", "cams_new.json"),
+    "thermal convert": ("--out", "conv_new"), "export-ept": ("--out", "ept_new"),
+}
+# The read-only commands' valid arguments.
+READ_ONLY_ARGS = {"info": ["{w}/fused.laz"], "thermal info": ["{w}/rjpeg/e40bx.jpg"]}
+
+_NO_INPUT = "takes no input file (it simulates its own survey)"
+_NO_OUTPUT = "writes nothing (read-only command)"
+_NO_CRS = "reads no CRS: no input or option names one"
+_NO_NAN = "reads no floating-point values from JSON: its inputs are images or integer LAS"
+NOT_APPLICABLE: dict[tuple[str, str], str] = {
+    **{(c, k): _NO_INPUT for c in ("demo", "study")
+       for k in ("missing", "empty", "truncated", "wrong-kind", "directory", "unknown-crs",
+                 "nan")},
+    **{(c, k): _NO_OUTPUT for c in READ_ONLY
+       for k in ("read-only-out", "out-folder-missing", "out-is-input")},
+    **{(c, "unknown-crs"): _NO_CRS
+       for c in ("calibrate", "calibrate-rig", "register-images", "thermal convert",
+                 "thermal info", "info", "export-ept", "evaluate")},
+    **{(c, "nan"): _NO_NAN
+       for c in ("calibrate", "calibrate-rig", "thermal convert", "thermal info", "info",
+                 "export-ept", "evaluate", "sfm", "poses import")},
+}
+
+
+# Classes that do not apply to one input of a command (the command's other inputs get them).
+SLOT_NOT_APPLICABLE: dict[tuple[str, str, str], str] = {
+    **{("poses thermal", "--thermal-images", k): "pairs the thermal images by file name only; "
+       "their content is first read by fuse" for k in ("truncated", "wrong-kind")},
+}
+# Known gaps, run and expected to fail (strict): OpenCV decodes a truncated JPEG without an
+# error (the missing rows grey), so the calibration commands see a board-less image and report
+# the pair count instead of the damaged file.
+KNOWN_GAPS: dict[tuple[str, str, str], str] = {
+    ("calibrate-rig", "--thermal", "truncated"): "a truncated board image is decoded, grey",
+    ("register-images", "--rgb", "truncated"): "a truncated image is decoded, grey; the pair is "
+    "skipped with a warning and 0 files are written",
+    ("register-images", "--thermal", "truncated"): "as --rgb",
+}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run: ``command`` with input ``slot`` (an index into its argv, or the output) bad."""
+
+    command: str
+    cls: str
+    slot: int  # argv index of the replaced value; -1 for a --crs option added
+
+    @property
+    def id(self) -> str:
+        return f"{self.command}|{self.cls}|{self.slot}"
+
+
+def valid_argv(command: str) -> list[str]:
+    """The command's valid arguments, the output at ``{out}``."""
+    if command in READ_ONLY_ARGS:
+        return list(READ_ONLY_ARGS[command])
+    argv = list(CASES[command][0])
+    opt = OUTPUT[command][0]
+    argv[argv.index(opt) + 1] = "{out}"
+    return argv
+
+
+def input_slots(argv: list[str]) -> list[int]:
+    return [i for i, a in enumerate(argv) if a.startswith("{w}/")]
+
+
+def kind(template: str) -> str:
+    suffix = Path(template).suffix
+    return {".laz": "cloud", ".json": "json", ".jpg": "image"}.get(suffix, "folder")
+
+
+def applies(cls: str, k: str, template: str) -> bool:
+    if cls in ("missing", "empty", "truncated", "wrong-kind", "directory"):
+        return True
+    if cls in ("unknown-crs", "nan"):
+        return k == "json"
+    return False
+
+
+def _has_crs_option(command: str) -> bool:
+    cmd = main
+    for part in command.split():
+        cmd = cmd.commands[part]
+    return any("--crs" in p.opts for p in cmd.params) and "--crs" not in valid_argv(command)
+
+
+def all_cases() -> list[Case]:
+    cases = []
+    for command in sorted(leaf_commands(main)):
+        if command not in CASES and command not in READ_ONLY_ARGS:
+            continue  # caught by test_every_sub_command_and_class_is_covered
+        argv = valid_argv(command)
+        for cls in CLASSES:
+            if (command, cls) in NOT_APPLICABLE:
+                continue
+            if cls in ("read-only-out", "out-folder-missing"):
+                cases.append(Case(command, cls, argv.index("{out}")))
+            elif cls == "out-is-input":
+                cases += [Case(command, cls, 0), Case(command, cls, 1)]  # CASES' two variants
+            else:
+                for i in input_slots(argv):
+                    if (command, argv[i - 1], cls) in SLOT_NOT_APPLICABLE:
+                        continue
+                    if applies(cls, kind(argv[i]), argv[i]):
+                        cases.append(Case(command, cls, i))
+                if cls == "unknown-crs" and (_has_crs_option(command) or "--crs" in argv):
+                    cases.append(Case(command, cls, -1))
+    return cases
+
+
+CASE_LIST = all_cases()
+
+
+def _param(case: Case) -> object:
+    argv = valid_argv(case.command)
+    key = (case.command, argv[case.slot - 1] if case.slot > 0 else "", case.cls)
+    if key in KNOWN_GAPS:
+        return pytest.param(case, id=case.id, marks=pytest.mark.xfail(
+            strict=True, reason=KNOWN_GAPS[key]))
+    return pytest.param(case, id=case.id)
+
+
+def test_every_sub_command_and_class_is_covered():
+    commands = set(leaf_commands(main))
+    assert commands == set(CASES) | set(READ_ONLY_ARGS), "a sub-command without valid inputs"
+    run = {(c.command, c.cls) for c in CASE_LIST}
+    for command in commands:
+        for cls in CLASSES:
+            assert ((command, cls) in run) != ((command, cls) in NOT_APPLICABLE), (
+                f"{command} / {cls}: neither run nor listed as not applicable"
+                if (command, cls) not in run else f"{command} / {cls}: run but listed N/A")
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory, shared_data) -> Path:
+    return make_world(tmp_path_factory.mktemp("world"), shared_data)
+
+
+def _bad_copy(cls: str, src: Path, bad: Path, world: Path) -> Path:
+    """A bad stand-in for the input ``src``, made under ``bad``; returns its path."""
+    target = bad / src.name
+    if cls == "missing":
+        return bad / "no_such" / src.name
+    if src.is_dir():
+        target.mkdir()
+        files = [p for p in sorted(src.iterdir()) if p.is_file()]
+        if cls == "empty":
+            return target
+        if cls == "truncated":
+            for p in files:
+                (target / p.name).write_bytes(p.read_bytes()[: p.stat().st_size // 2])
+            return target
+        if cls == "wrong-kind":  # the files' names, another format's content
+            for p in files:
+                (target / p.name).write_bytes(b'{"format": "thermogis.cameras"}\n')
+            return target
+        if cls == "directory":  # a file where a folder is expected
+            target.rmdir()
+            target.write_bytes((world / "scene" / "cameras.json").read_bytes())
+            return target
+    data = src.read_bytes()
+    if cls == "empty":
+        target.write_bytes(b"")
+    elif cls == "truncated":
+        target.write_bytes(data[: len(data) // 2])
+    elif cls == "wrong-kind":  # another format's content under the expected name
+        other = world / ("fused.laz" if src.suffix == ".json" else "scene/cameras.json")
+        target.write_bytes(other.read_bytes())
+    elif cls == "directory":
+        target.mkdir()
+    elif cls in ("unknown-crs", "nan"):
+        doc = json.loads(data)
+        if cls == "unknown-crs":
+            doc["crs"] = "EPSG:999999"
+        elif doc.get("images"):
+            doc["images"][0]["t"][0] = float("nan")
+        else:
+            for entry in doc["rig"].values():
+                entry["t"][0] = float("nan")
+        target.write_text(json.dumps(doc))
+    return target
+
+
+def read_only_folder(tmp_path: Path) -> Path:
+    """A folder nobody may create files in (chmod 0555; /sys for root), checked."""
+    if os.geteuid() != 0:
+        d = tmp_path / "ro"
+        d.mkdir()
+        d.chmod(0o555)
+    else:
+        d = Path("/sys")
+    probe = d / "thermogis-write-probe"
+    try:
+        probe.write_bytes(b"")
+    except OSError:
+        return d
+    probe.unlink()
+    pytest.fail(f"{d} is writable: no read-only folder to test with")
+
+
+@pytest.mark.parametrize("case", [_param(c) for c in CASE_LIST])
+def test_bad_input_gives_one_line_and_changes_nothing(world, tmp_path, case):
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    argv_t = valid_argv(case.command)
+    if case.cls == "out-is-input":
+        argv_t = list(CASES[case.command][case.slot])
+    argv = [a.replace("{w}", str(world)) for a in argv_t]
+    if "{out}" in argv_t:
+        argv[argv_t.index("{out}")] = str(out_dir / OUTPUT[case.command][1])
+    named: str
+    if case.cls == "read-only-out":
+        argv[case.slot] = str(read_only_folder(tmp_path) / OUTPUT[case.command][1])
+        named = argv[case.slot]
+    elif case.cls == "out-folder-missing":
+        argv[case.slot] = str(out_dir / "no" / "such" / OUTPUT[case.command][1])
+        named = str(out_dir / "no")
+    elif case.cls == "out-is-input":
+        named = ""
+    elif case.slot == -1:  # --crs EPSG:999999
+        if "--crs" in argv:
+            argv[argv.index("--crs") + 1] = "EPSG:999999"
+        else:
+            argv += ["--crs", "EPSG:999999"]
+        named = "EPSG:999999"
+    else:
+        src = Path(argv[case.slot])
+        argv[case.slot] = str(_bad_copy(case.cls, src, bad, world))
+        named = argv[case.slot]
+    if case.command == "rig-poses" and case.cls not in ("read-only-out", "out-folder-missing",
+                                                        "out-is-input"):
+        i = argv_t.index("{out}")  # its output must lie beside --cameras
+        argv[i] = str(Path(argv[argv.index("--cameras") + 1]).parent / OUTPUT[case.command][1])
+    before_w, before_t = snapshot(world), snapshot(tmp_path)
+    r = CliRunner().invoke(main, case.command.split() + argv)
+    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output and isinstance(r.exception, SystemExit), r.output
+    assert len(lines) == 1 and lines[0].startswith("error: "), r.output
+    assert " — " in lines[0], f"no fix in: {lines[0]}"
+    assert named in lines[0], f"{named} not named in: {lines[0]}"
+    assert snapshot(world) == before_w, "an input changed"
+    assert snapshot(tmp_path) == before_t, "something was left behind"
+    shutil.rmtree(bad)
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["fuse", "--cameras", "c.json", "--out", "f.laz"],
+     "error: --cloud: required option not given — see thermogis fuse --help"),
+    (["fuse", "--cloud", "a.laz", "--cameras", "c.json", "--out", "f.laz", "--method", "x"],
+     "error: --method: 'x' is not one of 'zbuffer', 'ray'. — see thermogis fuse --help"),
+    (["poses", "import", "m", "--format", "colmap", "--out", "c.json", "--crs", "EPSG:999999"],
+     "error: --crs: unknown CRS 'EPSG:999999'; give an EPSG code such as EPSG:25832 — see "
+     "thermogis poses import --help"),
+    (["thermal", "info"], "error: FILES: required argument not given — see thermogis "
+     "thermal info --help"),
+    (["no-such-command"], "error: thermogis: No such command 'no-such-command' — see "
+     "thermogis --help"),
+])
+def test_click_usage_errors_are_one_line(argv, expected):
+    r = CliRunner().invoke(main, argv)
+    assert r.exit_code == 2 and r.output.strip() == expected, r.output
+
+
+def test_max_distance_negative_names_the_option(world, tmp_path):
+    r = CliRunner().invoke(main, ["fuse", "--cloud", str(world / "scene" / "cloud.laz"),
+                                  "--cameras", str(world / "scene" / "cameras.json"),
+                                  "--out", str(tmp_path / "f.laz"), "--max-distance", "-1"])
+    assert r.exit_code == 2 and r.output.strip() == (
+        "error: --max-distance: -1 is negative; give metres ≥ 0 or 'none' — see thermogis "
+        "fuse --help"), r.output
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["fuse", "export-ept", "info", "poses export"])
+def test_folder_given_for_a_file_says_it_is_a_folder(world, tmp_path, command):
+    folder = tmp_path / "cloud.laz" if command != "poses export" else tmp_path / "cameras.json"
+    folder.mkdir()
+    argv = {"fuse": ["--cloud", str(folder), "--cameras", str(world / "scene" / "cameras.json"),
+                     "--out", str(tmp_path / "f.laz")],
+            "export-ept": [str(folder), "--out", str(tmp_path / "ept")],
+            "info": [str(folder)],
+            "poses export": [str(folder), "--out", str(tmp_path / "colmap")]}[command]
+    r = CliRunner().invoke(main, command.split() + argv)
+    assert r.exit_code == 2 and r.output.startswith(f"error: {folder}: is a folder, not a"), \
+        r.output
+    assert "does not exist" not in r.output and "no such file" not in r.output
