@@ -17,6 +17,7 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -325,3 +326,40 @@ def test_folder_given_for_a_file_says_it_is_a_folder(world, tmp_path, command):
     assert r.exit_code == 2 and r.output.startswith(f"error: {folder}: is a folder, not a"), \
         r.output
     assert "does not exist" not in r.output and "no such file" not in r.output
+
+
+@pytest.fixture()
+def batch(world, tmp_path) -> list[Path]:
+    """Two radiometric JPEGs around a plain (non-radiometric) board photo."""
+    a, b = tmp_path / "a.jpg", tmp_path / "b.jpg"
+    shutil.copy(world / "rjpeg" / "e40bx.jpg", a)
+    shutil.copy(world / "rjpeg" / "e40bx.jpg", b)
+    plain = tmp_path / "plain.jpg"
+    shutil.copy(sorted((world / "boards").glob("*.jpg"))[0], plain)
+    return [a, plain, b]
+
+
+def test_thermal_info_batch_shows_good_files_and_one_line_per_bad_one(batch):
+    r = CliRunner().invoke(main, ["thermal", "info", *map(str, batch)])
+    assert r.exit_code == 2, r.output
+    rows = [ln.split()[0] for ln in r.stdout.splitlines()]
+    assert rows == ["file", "a.jpg", "b.jpg"], r.stdout
+    errors = r.stderr.splitlines()
+    assert len(errors) == 1 and errors[0].startswith(f"error: {batch[1]}: ") and " — " in \
+        errors[0], r.stderr
+
+
+def test_thermal_convert_batch_converts_good_files_and_reports_the_bad_one(batch, tmp_path):
+    out = tmp_path / "conv"
+    r = CliRunner().invoke(main, ["thermal", "convert", *map(str, batch), "--out", str(out),
+                                  "--quiet"])
+    assert r.exit_code == 2, r.output
+    assert r.stdout.strip() == f"wrote 2 image(s) to {out}"
+    errors = r.stderr.splitlines()
+    assert len(errors) == 1 and errors[0].startswith(f"error: {batch[1]}: "), r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["a.json", "a.tiff", "b.json", "b.tiff"]
+    from thermogis.images import read_temperature
+    from thermogis.thermal import read_thermal
+
+    np.testing.assert_array_equal(read_temperature(out / "b.tiff"),
+                                  read_thermal(batch[2]).celsius)

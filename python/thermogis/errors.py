@@ -59,6 +59,15 @@ def article(word: str) -> str:
     return ("an " if word[:1].lower() in "aeiou" else "a ") + word
 
 
+class BatchFailed(ThermogisError):
+    """Some inputs of a batch failed; the good ones were processed (their outputs are kept)."""
+
+    def __init__(self, errors: list[ThermogisError]) -> None:
+        self.errors = list(errors)
+        super().__init__(f"{len(self.errors)} input(s) failed",
+                         fix="see the error lines above each")
+
+
 class Cancelled(ThermogisError):
     """The progress callback asked to stop."""
 

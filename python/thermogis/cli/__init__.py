@@ -5,6 +5,8 @@ modules are listed in ``_COMMAND_MODULES``. Commands only parse parameters, call
 show progress. A :class:`~thermogis.errors.ThermogisError` becomes one line on stderr,
 ``error: <file>: <what> — <how to fix>``, and exit status 2; so does a usage error (missing
 option, bad value, unknown command): ``error: <option>: <what> — see thermogis <cmd> --help``.
+Batch commands (``thermal info``, ``thermal convert``) process every good file, print one such
+line per bad one and exit 2 at the end (:class:`~thermogis.errors.BatchFailed`).
 Each command runs inside one output run (:func:`thermogis.atomic.output_run`): when it fails or
 is interrupted, every file it wrote is removed again and nothing else is touched. Every command
 that writes gets ``--overwrite``, which lets that run replace existing output files (never
@@ -22,7 +24,7 @@ from typing import Any
 import click
 
 from ..atomic import current_run, output_run
-from ..errors import ThermogisError
+from ..errors import BatchFailed, ThermogisError
 
 _COMMAND_MODULES = (
     "calibration",
@@ -65,7 +67,13 @@ class _Group(click.Group):
     def invoke(self, ctx: click.Context) -> Any:
         try:
             with output_run():
-                return super().invoke(ctx)
+                try:
+                    return super().invoke(ctx)
+                except BatchFailed as e:  # the good inputs' outputs are kept (committed)
+                    failed = e
+            for err in failed.errors:
+                click.echo(f"error: {err.one_line()}", err=True)
+            sys.exit(2)
         except ThermogisError as e:
             click.echo(f"error: {e.one_line()}", err=True)
             sys.exit(2)

@@ -31,18 +31,33 @@ def info(files: tuple[str, ...], as_json: bool) -> None:
 
     Time is the first frame's for a sequence; --json has every field.
     """
+    from ..errors import BatchFailed, ThermogisError
     from ..thermal import read_info
     from ..thermal.convert import jsonable
 
-    if as_json:
-        out = {f: jsonable(read_info(f)) for f in files}
+    metas: dict[str, dict] = {}
+    failed: list[ThermogisError] = []
+    for f in files:  # every good file is shown, every bad one gets its line at the end
+        try:
+            metas[f] = read_info(f)
+        except ThermogisError as e:
+            if len(files) == 1:
+                raise
+            failed.append(e)
+    if as_json and metas:
+        out = {f: jsonable(m) for f, m in metas.items()}
         click.echo(json.dumps(out, indent=1, ensure_ascii=False))
-        return
+    elif metas:
+        _table(metas)
+    if failed:
+        raise BatchFailed(failed)
+
+
+def _table(metas: dict[str, dict]) -> None:
     cols = ("file", "format", "size", "frames", "camera", "E", "dist_m", "refl_C", "air_C", "RH_%",
             "time", "lat", "lon", "alt_m")
     rows = []
-    for f in files:
-        m = read_info(f)
+    for f, m in metas.items():
         s = m.get("summary", {})
         rows.append((Path(f).name, m.get("format"), f"{m.get('width')}×{m.get('height')}"
                      + (" SR" if m.get("SuperResolution") else ""), m.get("frames"),
@@ -86,14 +101,20 @@ def convert(inputs: tuple[str, ...], out_dir: str, emissivity: float | None,
 
     Every frame of a FLIR SEQ sequence is converted, one TIFF and sidecar per frame.
     """
+    from ..errors import BatchFailed, InputError
     from ..thermal.convert import convert as run
 
+    failed: list[InputError] = []
     with progress_bar("converting", quiet=quiet) as cb:
         written = run(inputs, out_dir, emissivity=emissivity, distance=distance,
                       reflected_temperature=reflected_temperature,
                       air_temperature=air_temperature, humidity=humidity, params=params,
-                      model=model, tiff_scale=tiff_scale, tiff_offset=tiff_offset, progress=cb)
-    click.echo(f"wrote {len(written)} image(s) to {out_dir}")
+                      model=model, tiff_scale=tiff_scale, tiff_offset=tiff_offset, progress=cb,
+                      failed=failed if len(inputs) > 1 else None)
+    if written:
+        click.echo(f"wrote {len(written)} image(s) to {out_dir}")
+    if failed:
+        raise BatchFailed(failed)
 
 
 commands = [thermal]

@@ -77,27 +77,31 @@ def convert(inputs: Sequence[str | os.PathLike[str]], out_dir: str | os.PathLike
             humidity: float | None = None, params: str | os.PathLike[str] | Overrides | None = None,
             model: str = "flir", tiff_scale: float | None = None,
             tiff_offset: float | None = None,
-            progress: ProgressCallback | None = None) -> list[Path]:
+            progress: ProgressCallback | None = None,
+            failed: list[InputError] | None = None) -> list[Path]:
     """Convert each input to ``out_dir/<stem>.tiff`` (float32 °C) and ``<stem>.json``.
 
     Every frame of a multi-frame sequence is converted, to ``<stem>_f0000.tiff`` … (see the
     module doc). ``params`` is a CSV/JSON table of per-survey and per-image values (see
     :mod:`thermogis.thermal.overrides`). Returns the TIFF paths written. ``out_dir`` may be an
     existing folder that holds none of these files; a failed or cancelled run removes the files
-    it wrote and nothing else.
+    it wrote and nothing else. With ``failed`` (a list), an input that cannot be read is skipped
+    and its error appended there, and the others are converted (the CLI's batch behaviour);
+    without it the first such error is raised.
     """
     with output_run():
         return _convert(inputs, Path(out_dir), params, call={
             "emissivity": emissivity, "distance": distance,
             "reflected_temperature": reflected_temperature, "air_temperature": air_temperature,
             "humidity": humidity}, model=model, tiff_scale=tiff_scale, tiff_offset=tiff_offset,
-            progress=progress)
+            progress=progress, failed=failed)
 
 
 def _convert(inputs: Sequence[str | os.PathLike[str]], out: Path,
              params: str | os.PathLike[str] | Overrides | None, *, call: dict[str, Any],
              model: str, tiff_scale: float | None, tiff_offset: float | None,
-             progress: ProgressCallback | None) -> list[Path]:
+             progress: ProgressCallback | None,
+             failed: list[InputError] | None = None) -> list[Path]:
     from . import read_thermal
 
     table = load_overrides(params) if isinstance(params, (str, os.PathLike)) else \
@@ -105,7 +109,7 @@ def _convert(inputs: Sequence[str | os.PathLike[str]], out: Path,
     paths = [Path(p) for p in inputs]
     if not paths:
         raise InputError("no input images given", fix="name one or more thermal images")
-    plan = _plan(paths)
+    plan = _plan(paths, failed)
     stems: dict[str, Path] = {}
     for p, _, stem in plan:
         key = stem.lower()
@@ -122,8 +126,14 @@ def _convert(inputs: Sequence[str | os.PathLike[str]], out: Path,
         report(progress, i / len(plan), p.name if frame is None else f"{p.name} frame {frame}")
         target = out / f"{stem}.tiff"
         values = table.for_image(p, call)
-        image = read_thermal(p, model=model, tiff_scale=tiff_scale, tiff_offset=tiff_offset,
-                             frame=frame, **values)
+        try:
+            image = read_thermal(p, model=model, tiff_scale=tiff_scale, tiff_offset=tiff_offset,
+                                 frame=frame, **values)
+        except InputError as e:
+            if failed is None:
+                raise
+            failed.append(e)
+            continue
         side = sidecar(image)
         if frame is not None:
             side["frame"] = frame
@@ -143,13 +153,21 @@ def frame_stem(stem: str, frame: int, frames: int) -> str:
     return f"{stem}_f{frame:0{max(4, len(str(frames - 1)))}d}"
 
 
-def _plan(paths: list[Path]) -> list[tuple[Path, int | None, str]]:
-    """(input, frame or None, output stem) of every image to write, frames of sequences too."""
+def _plan(paths: list[Path], failed: list[InputError] | None = None,
+          ) -> list[tuple[Path, int | None, str]]:
+    """(input, frame or None, output stem) of every image to write, frames of sequences too;
+    with ``failed``, an unreadable sequence is recorded there and left out."""
     from . import seq
 
     plan: list[tuple[Path, int | None, str]] = []
     for p in paths:
-        n = len(seq.index(p)) if seq.is_seq(p) else 1
+        try:
+            n = len(seq.index(p)) if seq.is_seq(p) else 1
+        except InputError as e:
+            if failed is None:
+                raise
+            failed.append(e)
+            continue
         if n == 1:
             plan.append((p, None, p.stem))
         else:
