@@ -65,15 +65,8 @@ SLOT_NOT_APPLICABLE: dict[tuple[str, str, str], str] = {
     **{("poses thermal", "--thermal-images", k): "pairs the thermal images by file name only; "
        "their content is first read by fuse" for k in ("truncated", "wrong-kind")},
 }
-# Known gaps, run and expected to fail (strict): OpenCV decodes a truncated JPEG without an
-# error (the missing rows grey), so the calibration commands see a board-less image and report
-# the pair count instead of the damaged file.
-KNOWN_GAPS: dict[tuple[str, str, str], str] = {
-    ("calibrate-rig", "--thermal", "truncated"): "a truncated board image is decoded, grey",
-    ("register-images", "--rgb", "truncated"): "a truncated image is decoded, grey; the pair is "
-    "skipped with a warning and 0 files are written",
-    ("register-images", "--thermal", "truncated"): "as --rgb",
-}
+# Known gaps, run and expected to fail (strict), with the reason: none left.
+KNOWN_GAPS: dict[tuple[str, str, str], str] = {}
 
 
 @dataclass(frozen=True)
@@ -363,3 +356,15 @@ def test_thermal_convert_batch_converts_good_files_and_reports_the_bad_one(batch
 
     np.testing.assert_array_equal(read_temperature(out / "b.tiff"),
                                   read_thermal(batch[2]).celsius)
+
+
+def test_truncated_board_jpeg_is_named_not_decoded_grey(world, tmp_path):
+    from thermogis.calibration.boards import read_board_image
+    from thermogis.errors import FormatError
+
+    src = sorted((world / "boards").glob("*.jpg"))[0]
+    cut = tmp_path / src.name
+    cut.write_bytes(src.read_bytes()[: src.stat().st_size // 2])
+    assert read_board_image(src).shape == (720, 1280)  # the complete file reads
+    with pytest.raises(FormatError, match="truncated JPEG"):
+        read_board_image(cut)

@@ -73,3 +73,24 @@ def read_temperature(path: str | os.PathLike[str], frame: int | None = None) -> 
     known = sorted({s for sfx, _ in _READERS for s in sfx})
     raise FormatError(f"no temperature reader for {suffix!r} files", path=path,
                       fix=f"use one of {', '.join(known)}")
+
+
+def require_complete_jpeg(path: str | os.PathLike[str], *, fix: str) -> None:
+    """Refuse a truncated JPEG, which decoders (OpenCV, Pillow) would fill with grey silently.
+
+    A complete JPEG has an EOI marker (FF D9) after the start of its last scan (SOS, FF DA);
+    markers cannot occur inside entropy-coded data, where FF is always followed by 00 or a
+    restart marker (ITU-T T.81, B.1.1.2 and F.1.2.3). Data appended after EOI is allowed.
+    Files that are not JPEG (by their first bytes) are left to the caller's reader.
+    """
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError:
+        return  # the caller's reader reports what is wrong
+    if not data.startswith(b"\xff\xd8"):
+        return
+    sos = data.rfind(b"\xff\xda")
+    if sos < 0 or data.rfind(b"\xff\xd9") < sos:
+        raise FormatError("truncated JPEG (no end-of-image marker after the image data)",
+                          path=p, fix=fix)

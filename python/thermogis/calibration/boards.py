@@ -141,6 +141,9 @@ def read_board_image(path: str | os.PathLike[str], *, thermal: bool = False) -> 
             return read_temperature(path)
         except FormatError:
             pass
+    from ..images import require_complete_jpeg
+
+    require_complete_jpeg(path, fix="copy the image again, or remove it from the folder")
     img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if img is None:
         if path.suffix.lower() in (".tif", ".tiff"):

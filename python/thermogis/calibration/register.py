@@ -23,6 +23,7 @@ import numpy as np
 from ..atomic import atomic_path, ensure_folder, output_run
 from ..cameras import RigEntry, Sensor
 from ..errors import InputError
+from ..images import require_complete_jpeg
 from ..progress import ProgressCallback, report
 from .boards import list_images, to_8bit
 from .opencv import undistort_points
@@ -124,6 +125,7 @@ def read_thermal(path: Path) -> np.ndarray:
     try:
         return read_temperature(path)
     except FormatError:
+        require_complete_jpeg(path, fix="copy the image again, or remove it from the folder")
         img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         if img is None:
             raise FormatError("not a readable thermal image", path=path,
@@ -171,6 +173,7 @@ def _register(pairs: list[tuple[str, Path, Path]], out_dir: Path, rgb_sensor: Se
     written = []
     for i, (key, rp, tp) in enumerate(pairs):
         report(progress, i / len(pairs), f"registering {tp.name}")
+        require_complete_jpeg(rp, fix="copy the image again, or remove it from the folder")
         img = cv2.imread(str(rp), cv2.IMREAD_UNCHANGED)
         if img is None:
             raise InputError("not a readable image", path=rp, fix="give JPEG/PNG/TIFF RGB images")

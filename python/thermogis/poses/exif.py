@@ -32,7 +32,10 @@ def _deg(v: object) -> float:
 
 def read_exif(path: str | os.PathLike[str]) -> ExifInfo:
     """Size, GPS (WGS84 degrees, metres) and 35 mm-equivalent focal length of an image."""
+    from ..images import require_complete_jpeg
+
     p = Path(path)
+    require_complete_jpeg(p, fix="copy the image again, or remove it from the folder")
     try:
         with Image.open(p) as im:
             w, h = im.size
