@@ -368,3 +368,32 @@ def test_truncated_board_jpeg_is_named_not_decoded_grey(world, tmp_path):
     assert read_board_image(src).shape == (720, 1280)  # the complete file reads
     with pytest.raises(FormatError, match="truncated JPEG"):
         read_board_image(cut)
+
+
+def test_dji_60_m_flight_is_told_its_correction_uses_25_m_and_the_cost(shared_data, tmp_path):
+    pytest.importorskip("dji_thermal_cli", reason="the optional DJI decoder is not installed")
+    import dji_thermal_cli as dtc
+
+    from thermogis.images import read_temperature
+
+    src = shared_data / "thermal" / "thermal-parser" / "M3T" / "DJI_0001_R.JPG"
+    out = tmp_path / "conv"
+    r = CliRunner().invoke(main, ["thermal", "convert", str(src), "--distance", "60",
+                                  "--out", str(out), "--quiet"])
+    assert r.exit_code == 0, r.output
+    # the cost, computed here from the decoder itself at 20 and 25 m
+    t = {d: np.asarray(dtc.measure(src, dtc.Settings(distance=d, unit="C"), unit="C")
+                       .temperature, np.float64) for d in (20.0, 25.0)}
+    missing = (t[25.0] - t[20.0]) / 5.0 * 35.0
+    mean, worst = np.nanmean(missing), np.nanmax(np.abs(missing))
+    assert 1.0 < mean < 2.0 and 3.0 < worst < 6.0  # this image: 1.35 K and 4.56 K
+    assert r.stderr.splitlines() == [
+        f"warning: {src}: distance 60 m is beyond the DJI decoder's 1–25 m: its atmosphere "
+        f"correction uses 25 m, so temperatures read up to {mean:.2f} K too low on average and "
+        f"{worst:.2f} K at the most affected pixels (the decoder's 20→25 m change "
+        "extrapolated to 60 m; an upper bound)"], r.stderr
+    got = read_temperature(out / "DJI_0001_R.tiff")
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(t[25.0]))
+    np.testing.assert_allclose(got[~np.isnan(got)], t[25.0][~np.isnan(got)], atol=1e-4)
+    side = json.loads((out / "DJI_0001_R.json").read_text())
+    assert side["params"]["distance"] == 25.0 and side["params"]["distance_requested"] == 60.0

@@ -49,9 +49,13 @@ def test_without_decoder_says_how_to_install(parser_dir, monkeypatch):
 
 
 def test_sdk_limits_checked(parser_dir, monkeypatch):
+    # beyond 25 m the decoder corrects for 25 m with a warning (test_bad_input.py); below
+    # 1 m, and other parameters outside the SDK's ranges, are refused
     monkeypatch.setattr(dji, "have_decoder", lambda: True)
-    with pytest.raises(InputError, match="distance 40"):
-        read_thermal(parser_dir / "M3T" / "DJI_0001_R.JPG", distance=40.0)
+    with pytest.raises(InputError, match="distance 0.5 is outside .* give a distance within"):
+        read_thermal(parser_dir / "M3T" / "DJI_0001_R.JPG", distance=0.5)
+    with pytest.raises(InputError, match="give an emissivity within"):
+        read_thermal(parser_dir / "M3T" / "DJI_0001_R.JPG", emissivity=0.05)
 
 
 @pytest.mark.parametrize("name", sorted(STATED))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import click
@@ -81,7 +82,9 @@ def _table(metas: dict[str, dict]) -> None:
                    "holding none of them); each frame of a multi-frame SEQ goes to "
                    "<stem>_f0000.tiff, <stem>_f0001.tiff, ….")
 @click.option("--emissivity", type=float, help="Object emissivity (0–1).")
-@click.option("--distance", type=float, help="Object distance in m.")
+@click.option("--distance", type=float,
+              help="Object distance in m (DJI: the decoder corrects 1–25 m; beyond 25 m it "
+                   "uses 25 m and a warning says what that costs).")
 @click.option("--reflected-temperature", type=float, help="Reflected apparent temperature, °C.")
 @click.option("--air-temperature", type=float, help="Atmospheric temperature, °C.")
 @click.option("--humidity", type=float, help="Relative humidity in percent (0–100).")
@@ -105,12 +108,19 @@ def convert(inputs: tuple[str, ...], out_dir: str, emissivity: float | None,
     from ..thermal.convert import convert as run
 
     failed: list[InputError] = []
-    with progress_bar("converting", quiet=quiet) as cb:
+    with warnings.catch_warnings(record=True) as caught, \
+            progress_bar("converting", quiet=quiet) as cb:
+        warnings.simplefilter("always")
         written = run(inputs, out_dir, emissivity=emissivity, distance=distance,
                       reflected_temperature=reflected_temperature,
                       air_temperature=air_temperature, humidity=humidity, params=params,
                       model=model, tiff_scale=tiff_scale, tiff_offset=tiff_offset, progress=cb,
                       failed=failed if len(inputs) > 1 else None)
+    if caught:  # e.g. a distance beyond the DJI decoder's 25 m: the first in full
+        click.echo(f"warning: {caught[0].message}", err=True)
+        if len(caught) > 1:
+            click.echo(f"warning: {len(caught) - 1} more such warning(s), one per image: see "
+                       "each image's JSON sidecar (\"notes\")", err=True)
     if written:
         click.echo(f"wrote {len(written)} image(s) to {out_dir}")
     if failed:

@@ -17,8 +17,10 @@ gets the intrinsics of the array actually used.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import struct
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -109,8 +111,9 @@ def decode(path: Path, emissivity: float | None = None, distance: float | None =
     notes = []
     given = {"emissivity": emissivity, "distance": distance,
              "reflected_temperature": reflected_temperature, "humidity": humidity}
+    far = distance is not None and distance > LIMITS["distance"][1]
     for k, v in given.items():
-        if v is None:
+        if v is None or (k == "distance" and far):
             continue
         lo, hi = LIMITS[k]
         if not lo <= v <= hi:
@@ -118,12 +121,17 @@ def decode(path: Path, emissivity: float | None = None, distance: float | None =
                              path=path, fix=f"give {article(k)} within {lo:g}…{hi:g}")
     import dji_thermal_cli as dtc
 
+    requested = distance
+    if far:
+        distance = LIMITS["distance"][1]
     try:
         settings = dtc.Settings(distance="embedded" if distance is None else float(distance),
                                 humidity=humidity, emissivity=emissivity,
                                 reflected_temp=reflected_temperature,
                                 ambient_temp=air_temperature, unit="C")
         m = dtc.measure(path, settings, unit="C")
+        if far:
+            near = dtc.measure(path, dataclasses.replace(settings, distance=_NEAR), unit="C")
     except dtc.SettingsError as e:
         raise InputError(f"DJI decoder refused the parameters ({e})", path=path,
                          fix="check emissivity, distance, humidity and temperatures") from None
@@ -139,7 +147,37 @@ def decode(path: Path, emissivity: float | None = None, distance: float | None =
               "air_temperature": p.get("ambient_temp"), "humidity": p.get("humidity"),
               "decoder": f"{DECODER} {_version()}", "distance_source": m.distance_source}
     notes.extend(m.notes)
+    if far:
+        assert requested is not None
+        params["distance_requested"] = requested
+        note = far_distance_note(requested, t, near.temperature)
+        notes.append(note)
+        warnings.warn(f"{path}: {note}", UserWarning, stacklevel=2)
     return t, params, notes
+
+
+_NEAR = 20.0  # m: the second distance the decoder is run at to extrapolate beyond its 25 m
+
+
+def far_distance_note(requested: float, t25: np.ndarray, t_near: np.ndarray) -> str:
+    """What correcting the atmosphere for 25 m instead of ``requested`` metres costs.
+
+    The decoder refuses distances beyond 25 m, so its own change from 20 to 25 m is
+    extrapolated linearly to ``requested``; the correction flattens with distance (its
+    per-metre change falls from 1 to 25 m), so the figures are upper bounds.
+    """
+    hi = LIMITS["distance"][1]
+    slope = (np.asarray(t25, np.float64) - np.asarray(t_near, np.float64)) / (hi - _NEAR)
+    missing = slope * (requested - hi)
+    ok = np.isfinite(missing)
+    mean = float(np.mean(missing[ok])) if ok.any() else float("nan")
+    worst = float(np.max(np.abs(missing[ok]))) if ok.any() else float("nan")
+    return (f"distance {requested:g} m is beyond the DJI decoder's "
+            f"{LIMITS['distance'][0]:g}–{hi:g} m: its atmosphere correction uses {hi:g} m, "
+            f"so temperatures read up to {abs(mean):.2f} K too {'high' if mean < 0 else 'low'} "
+            f"on average and {worst:.2f} K "
+            f"at the most affected pixels (the decoder's {_NEAR:g}→{hi:g} m change "
+            f"extrapolated to {requested:g} m; an upper bound)")
 
 
 def _version() -> str:
