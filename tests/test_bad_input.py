@@ -397,3 +397,23 @@ def test_dji_60_m_flight_is_told_its_correction_uses_25_m_and_the_cost(shared_da
     np.testing.assert_allclose(got[~np.isnan(got)], t[25.0][~np.isnan(got)], atol=1e-4)
     side = json.loads((out / "DJI_0001_R.json").read_text())
     assert side["params"]["distance"] == 25.0 and side["params"]["distance_requested"] == 60.0
+
+
+def test_thermal_info_shows_the_dji_values_convert_uses_and_their_source(shared_data, tmp_path):
+    pytest.importorskip("dji_thermal_cli", reason="the optional DJI decoder is not installed")
+    src = shared_data / "thermal" / "thermal-parser" / "M3T" / "DJI_0001_R.JPG"
+    r = CliRunner().invoke(main, ["thermal", "info", str(src)])
+    assert r.exit_code == 0, r.output
+    header, row = r.output.splitlines()
+    cells = dict(zip(header.split(), row.replace("file, read by", "file,read-by").split(),
+                     strict=False))
+    assert cells["params_from"] == "file,read-by"
+    r = CliRunner().invoke(main, ["thermal", "convert", str(src), "--out", str(tmp_path / "c"),
+                                  "--quiet"])
+    assert r.exit_code == 0, r.output
+    used = json.loads((tmp_path / "c" / "DJI_0001_R.json").read_text())["params"]
+    assert (float(cells["E"]), float(cells["dist_m"]), float(cells["refl_C"]),
+            float(cells["air_C"]), float(cells["RH_%"])) == pytest.approx(
+        (used["emissivity"], used["distance"], used["reflected_temperature"],
+         used["air_temperature"], used["humidity"]), abs=0.006)
+    assert used["distance"] == 5.0 and used["humidity"] == 50.0  # not "-"

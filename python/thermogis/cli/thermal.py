@@ -30,6 +30,9 @@ def _fmt(v: object, spec: str = "") -> str:
 def info(files: tuple[str, ...], as_json: bool) -> None:
     """Show format, size, frames, camera, stored parameters, time and position of FILES.
 
+    The parameters (emissivity, distance, reflected and air temperature, humidity) are the
+    values convert uses unless given as options; params_from says where they come from (for
+    DJI models whose parameter block is not public, the optional dji-thermal-cli reads them).
     Time is the first frame's for a sequence; --json has every field.
     """
     from ..errors import BatchFailed, ThermogisError
@@ -56,7 +59,7 @@ def info(files: tuple[str, ...], as_json: bool) -> None:
 
 def _table(metas: dict[str, dict]) -> None:
     cols = ("file", "format", "size", "frames", "camera", "E", "dist_m", "refl_C", "air_C", "RH_%",
-            "time", "lat", "lon", "alt_m")
+            "params_from", "time", "lat", "lon", "alt_m")
     rows = []
     for f, m in metas.items():
         s = m.get("summary", {})
@@ -66,7 +69,7 @@ def _table(metas: dict[str, dict]) -> None:
                      _fmt(m.get("ObjectDistance"), ".2f"),
                      _fmt(m.get("ReflectedApparentTemperature"), ".1f"),
                      _fmt(m.get("AtmosphericTemperature"), ".1f"),
-                     _fmt(m.get("RelativeHumidity"), ".1f"), s.get("time"),
+                     _fmt(m.get("RelativeHumidity"), ".1f"), m.get("ParamsSource"), s.get("time"),
                      _fmt(s.get("latitude"), ".6f"), _fmt(s.get("longitude"), ".6f"),
                      _fmt(s.get("altitude"), ".1f")))
     table = [cols] + [tuple(_fmt(c) for c in r) for r in rows]

@@ -128,14 +128,15 @@ def read_info(path: str | os.PathLike[str]) -> dict[str, Any]:
         if not path.is_file():
             raise InputError("thermal image not found", path=path, fix="check the path")
         t, raw, meta, params = tiff.read_tiff(path)
-        meta.update(format=params["format"], width=t.shape[1], height=t.shape[0], frames=1)
+        meta.update(format=params["format"], width=t.shape[1], height=t.shape[0], frames=1,
+                    ParamsSource="none: °C fixed in the TIFF")
         _finish_meta(meta)
         return meta
     if seq.is_seq(path):
         idx = seq.index(path)
         raw, meta = flir.read_fff(idx.frame(0))
         meta.update(format="flir-seq", frames=len(idx), width=raw.shape[1],
-                    height=raw.shape[0])
+                    height=raw.shape[0], ParamsSource="file")
         _finish_meta(meta)
         return meta
     data = _read_bytes(path)
@@ -143,11 +144,19 @@ def read_info(path: str | os.PathLike[str]) -> dict[str, Any]:
     blob = fff.flir_app1(segs)
     if blob is not None:
         raw, info = _flir_record(blob, meta, path)
-        meta.update(format="flir-rjpeg", width=raw.shape[1], height=raw.shape[0])
+        meta.update(format="flir-rjpeg", width=raw.shape[1], height=raw.shape[0],
+                    ParamsSource="file")
     elif (td := dji.thermal_data(segs)) is not None:
         raw, where = td
         meta.update(dji.sensor_facts(str(meta.get("Model", "")), raw.shape, dji.jpeg_size(segs)))
-        meta.update(dji.thermal_params(segs))
+        stored = dji.thermal_params(segs)
+        meta.update(stored)
+        meta["ParamsSource"] = "file"
+        if not stored:  # the values convert will use, as the decoder reads them from the file
+            described = dji.embedded_params(path)
+            meta.update(described)
+            meta["ParamsSource"] = (f"file, read by {dji.DECODER}" if described else
+                                    f"unknown without {dji.DECODER}")
         meta.update(format="dji-rjpeg", ThermalDataSegment=where, width=raw.shape[1],
                     height=raw.shape[0])
     else:

@@ -180,6 +180,26 @@ def far_distance_note(requested: float, t25: np.ndarray, t_near: np.ndarray) -> 
             f"extrapolated to {requested:g} m; an upper bound)")
 
 
+_DESCRIBED = {"distance": "ObjectDistance", "humidity": "RelativeHumidity",
+              "emissivity": "Emissivity", "reflection": "ReflectedApparentTemperature",
+              "ambient_temp": "AtmosphericTemperature"}
+
+
+def embedded_params(path: Path) -> dict[str, Any]:
+    """The measurement parameters the decoder reads from the file and ``decode`` then uses
+    unless overridden (m, %, 0–1, °C), for the models whose APP4 layout is not public; empty
+    without the decoder or when it cannot describe the file."""
+    if not have_decoder():
+        return {}
+    import dji_thermal_cli as dtc
+
+    try:
+        mp = dtc.describe(path, stats=False)["thermal"]["measurement_params"]
+    except Exception:  # noqa: BLE001 - an external decoder; info then shows the values unknown
+        return {}
+    return {ours: float(mp[k]) for k, ours in _DESCRIBED.items() if mp.get(k) is not None}
+
+
 def _version() -> str:
     from importlib.metadata import PackageNotFoundError, version
 
