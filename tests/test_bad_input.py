@@ -417,3 +417,44 @@ def test_thermal_info_shows_the_dji_values_convert_uses_and_their_source(shared_
         (used["emissivity"], used["distance"], used["reflected_temperature"],
          used["air_temperature"], used["humidity"]), abs=0.006)
     assert used["distance"] == 5.0 and used["humidity"] == 50.0  # not "-"
+
+
+def test_poses_check_of_a_model_without_observations_is_refused(shared_data, tmp_path):
+    d = shared_data / "sfm" / "opensfm-berlin"
+    # the same reconstruction without its tracks: no observations, nothing to check
+    solo = tmp_path / "solo"
+    solo.mkdir()
+    shutil.copy(d / "reconstruction_example.json", solo / "reconstruction.json")
+    before = snapshot(tmp_path)
+    r = CliRunner().invoke(main, ["poses", "check", str(solo / "reconstruction.json"),
+                                  "--format", "opensfm", "--csv", str(tmp_path / "c.csv")])
+    assert r.exit_code == 2 and r.output.splitlines() == [
+        f"error: {solo / 'reconstruction.json'}: the opensfm model holds no 2D observations to "
+        "check — give its observations (OpenSfM: --tracks tracks.csv), or check the "
+        "cameras.json it imports to against a cloud (--cloud)"], r.output
+    assert snapshot(tmp_path) == before
+
+
+def test_poses_check_with_a_cloud_shows_in_frame_not_nan_columns(world, tmp_path):
+    from support.reference import _project
+    from thermogis import read_cameras, read_cloud
+
+    scene = world / "scene"
+    r = CliRunner().invoke(main, ["poses", "check", str(scene / "cameras.json"), "--cloud",
+                                  str(scene / "cloud.laz"), "--csv", str(tmp_path / "c.csv")])
+    assert r.exit_code == 0, r.output
+    assert "nan" not in r.output and "in_frame: share of the cloud's points" in r.output
+    cams, cloud = read_cameras(scene / "cameras.json"), read_cloud(scene / "cloud.laz")
+    expected = []  # the NumPy oracle's share of points in front and inside each frame
+    for im in cams.images:
+        s = cams.sensor_of(im)
+        u, v, z, _, _ = _project(s, im.R, im.t, cloud.xyz - cams.offset)
+        inside = (z > 0) & (u >= -0.5) & (u <= s.width - 0.5) & (v >= -0.5) & (v <= s.height - 0.5)
+        expected.append(inside.mean())
+    rows = (tmp_path / "c.csv").read_text().splitlines()
+    assert rows[0] == "id,in_frame"
+    got = [float(ln.split(",")[1]) for ln in rows[1:]]
+    np.testing.assert_allclose(got, expected, atol=1e-9)
+    assert min(got) > 0.3  # every camera sees the box
+    assert f"overall: images 3, median in_frame {np.median(expected):.3f}, images seeing no " \
+        "point 0" in r.output

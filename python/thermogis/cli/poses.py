@@ -6,6 +6,7 @@ import csv
 from pathlib import Path
 
 import click
+import numpy as np
 
 from ..atomic import check_file, check_folder
 from ..cameras import read_cameras, write_cameras
@@ -145,16 +146,24 @@ def check_cmd(path: Path, fmt: str, cloud: Path | None, images: Path | None,
         result = check.check_poses(path, fmt, cloud=cloud, images=images,
                                    list_file=list_file, tracks=tracks, progress=cb)
     rows, errors = result.rows, result.errors
-    fields = list(check.FIELDS)
+    fields = list(result.fields)
+    if errors is None:
+        click.echo("in_frame: share of the cloud's points in front of each camera and inside "
+                   "its frame (a cloud has no observations, so no reprojection errors)")
     click.echo("  ".join(f"{f:>12}" for f in fields))
     for r in rows:
         click.echo("  ".join(f"{getattr(r, f):>12.3f}" if isinstance(getattr(r, f), float)
                              else f"{getattr(r, f)!s:>12}" for f in fields))
     s = check.summary(rows, errors)
-    click.echo("overall: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) and k.endswith("px")
-                                       else f"{k} {int(v)}" for k, v in s.items()))
+    if errors is None:  # cloud mode: the in_frame figures, not an observation count of 0
+        seen = [r.in_frame for r in rows]
+        s = {"images": s["images"], "median in_frame": float(np.median(seen)) if seen else 0.0,
+             "images seeing no point": float(sum(1 for v in seen if not v > 0))}
+    click.echo("overall: " + ", ".join(
+        f"{k} {v:.3f}" if isinstance(v, float) and (k.endswith("px") or "in_frame" in k)
+        else f"{k} {int(v)}" for k, v in s.items()))
     if csv_out is not None:
-        check.write_table(csv_out, rows)
+        check.write_table(csv_out, rows, result.fields)
 
 
 @poses.command("thermal")

@@ -106,6 +106,8 @@ def summary(checks: list[ImageCheck], errors: np.ndarray | None = None) -> dict[
 
 FIELDS = ("id", "observations", "median_px", "mean_px", "rms_px", "p90_px", "max_px", "behind",
           "in_frame")
+CLOUD_FIELDS = ("id", "in_frame")
+"""The columns that hold numbers when a cloud is checked (it has no observations)."""
 
 
 @dataclass
@@ -119,6 +121,11 @@ class PoseCheck:
     def summary(self) -> dict[str, float]:
         """:func:`summary` of the rows and errors."""
         return summary(self.rows, self.errors)
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """The columns with values: every field for a model, ``id, in_frame`` for a cloud."""
+        return FIELDS if self.errors is not None else CLOUD_FIELDS
 
 
 def check_poses(path: str | os.PathLike[str], format: str = "cameras",  # noqa: A002
@@ -141,18 +148,23 @@ def check_poses(path: str | os.PathLike[str], format: str = "cameras",  # noqa: 
     from .importers import import_poses
 
     model = import_poses(path, format, images, list_file, tracks, None)
+    if len(model.observations) == 0:
+        raise InputError(f"the {format} model holds no 2D observations to check", path=path,
+                         fix="give its observations (OpenSfM: --tracks tracks.csv), or check "
+                             "the cameras.json it imports to against a cloud (--cloud)")
     return PoseCheck(model.cameras, check_model(model, progress=progress),
                      reprojection_errors(model))
 
 
-def write_table(path: str | os.PathLike[str], rows: list[ImageCheck]) -> None:
-    """The rows as CSV (columns :data:`FIELDS`), atomically."""
+def write_table(path: str | os.PathLike[str], rows: list[ImageCheck],
+                fields: tuple[str, ...] = FIELDS) -> None:
+    """The rows as CSV (columns ``fields``, by default :data:`FIELDS`), atomically."""
     import csv
 
     from ..atomic import atomic_path
 
     with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)
-        w.writerow(FIELDS)
+        w.writerow(fields)
         for r in rows:
-            w.writerow([getattr(r, k) for k in FIELDS])
+            w.writerow([getattr(r, k) for k in fields])
