@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -230,6 +231,12 @@ def read_only_folder(tmp_path: Path) -> Path:
     pytest.fail(f"{d} is writable: no read-only folder to test with")
 
 
+# Fail fast (issue 13, item 3): a refused output must be refused before the work. demo, study
+# and sfm work for far longer than this even on the tiny inputs here (demo --quick: ~35 s);
+# fuse's order is checked directly by test_outputs.py::test_fuse_checks_its_output_before_fusing.
+FAIL_FAST_S = 5.0
+
+
 @pytest.mark.parametrize("case", [_param(c) for c in CASE_LIST])
 def test_bad_input_gives_one_line_and_changes_nothing(world, tmp_path, case):
     bad = tmp_path / "bad"
@@ -266,7 +273,9 @@ def test_bad_input_gives_one_line_and_changes_nothing(world, tmp_path, case):
         i = argv_t.index("{out}")  # its output must lie beside --cameras
         argv[i] = str(Path(argv[argv.index("--cameras") + 1]).parent / OUTPUT[case.command][1])
     before_w, before_t = snapshot(world), snapshot(tmp_path)
+    start = time.perf_counter()
     r = CliRunner().invoke(main, case.command.split() + argv)
+    elapsed = time.perf_counter() - start
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
     assert r.exit_code == 2, r.output
     assert "Traceback" not in r.output and isinstance(r.exception, SystemExit), r.output
@@ -275,6 +284,8 @@ def test_bad_input_gives_one_line_and_changes_nothing(world, tmp_path, case):
     assert named in lines[0], f"{named} not named in: {lines[0]}"
     assert snapshot(world) == before_w, "an input changed"
     assert snapshot(tmp_path) == before_t, "something was left behind"
+    if case.cls in ("read-only-out", "out-folder-missing", "out-is-input"):
+        assert elapsed < FAIL_FAST_S, f"output refused only after {elapsed:.1f} s of work"
     shutil.rmtree(bad)
 
 
