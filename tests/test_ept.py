@@ -215,7 +215,7 @@ def test_cancel_leaves_nothing(tmp_path: Path):
 
 
 def test_user_errors(tmp_path: Path):
-    with pytest.raises(InputError, match="does not exist"):
+    with pytest.raises(InputError, match="missing.laz: no such file"):
         write_ept(tmp_path / "missing.laz", tmp_path / "ept")
     (tmp_path / "bad.laz").write_bytes(b"not a las file at all")
     with pytest.raises(FormatError, match="not a readable LAS/LAZ"):

@@ -148,11 +148,19 @@ def calibrate_rig_cmd(rgb: Path, thermal: Path, pattern: str, cols: int, rows: i
 def register_images_cmd(rig_path: Path, rgb: Path, thermal: Path, out: Path, method: str,
                         distance: float | None, no_overlay: bool, quiet: bool) -> None:
     """Warp thermal images onto their RGB images: 4-band RGB+T TIFFs and overlays."""
-    from ..calibration.boards import list_images
+    from ..calibration.boards import IMAGE_SUFFIXES, list_images
     from ..calibration.steps import register_images
+    from ..errors import InputError
 
-    for folder in (rgb, thermal):  # before the work: a file or empty folder names itself
-        list_images(folder)
+    for p, band in ((rgb, "--rgb"), (thermal, "--thermal")):  # before the work
+        if p.is_dir():
+            list_images(p)  # an empty folder, or one without images, names itself
+        elif not p.is_file():
+            raise InputError("no such image or folder", path=p, fix=f"check the {band} path")
+        elif p.suffix.lower() not in IMAGE_SUFFIXES:
+            raise InputError("not an image file", path=p,
+                             fix=f"give {band} an image ({', '.join(IMAGE_SUFFIXES)}) or a "
+                                 "folder of them")
     with progress_bar("registering", quiet=quiet) as cb:
         written, warnings = register_images(rig_path, rgb, thermal, out, method=method,
                                             distance=distance, overlay=not no_overlay,
