@@ -45,6 +45,8 @@ READ_ONLY_ARGS = {"info": ["{w}/fused.laz"], "thermal info": ["{w}/rjpeg/e40bx.j
 _NO_INPUT = "takes no input file (it simulates its own survey)"
 _NO_OUTPUT = "writes nothing (read-only command)"
 _NO_CRS = "reads no CRS: no input or option names one"
+_LAS_CRS = ("its input is LAS/LAZ, whose CRS is an OGC WKT record, not a code that can be "
+            "unknown; a record pyproj cannot parse is reported as no CRS")
 _NO_NAN = "reads no floating-point values from JSON: its inputs are images or integer LAS"
 NOT_APPLICABLE: dict[tuple[str, str], str] = {
     **{(c, k): _NO_INPUT for c in ("demo", "study")
@@ -53,8 +55,8 @@ NOT_APPLICABLE: dict[tuple[str, str], str] = {
     **{(c, k): _NO_OUTPUT for c in READ_ONLY
        for k in ("read-only-out", "out-folder-missing", "out-is-input")},
     **{(c, "unknown-crs"): _NO_CRS
-       for c in ("calibrate", "calibrate-rig", "register-images", "thermal convert",
-                 "thermal info", "info", "export-ept", "evaluate")},
+       for c in ("calibrate", "calibrate-rig", "thermal convert", "thermal info")},
+    **{(c, "unknown-crs"): _LAS_CRS for c in ("info", "export-ept", "evaluate")},
     **{(c, "nan"): _NO_NAN
        for c in ("calibrate", "calibrate-rig", "thermal convert", "thermal info", "info",
                  "export-ept", "evaluate", "sfm", "poses import")},
