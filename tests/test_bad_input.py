@@ -471,3 +471,33 @@ def test_poses_check_with_a_cloud_shows_in_frame_not_nan_columns(world, tmp_path
     assert min(got) > 0.3  # every camera sees the box
     assert f"overall: images 3, median in_frame {np.median(expected):.3f}, images seeing no " \
         "point 0" in r.output
+
+
+@pytest.mark.parametrize("keep", [0.5, 0.9, 0.99])
+@pytest.mark.parametrize("command", ["fuse", "evaluate", "export-ept"])
+def test_truncated_laz_is_one_line_not_a_lazrs_traceback(world, tmp_path, command, keep):
+    src = world / "fused.laz"
+    cut = tmp_path / "cut.laz"
+    cut.write_bytes(src.read_bytes()[: int(src.stat().st_size * keep)])
+    argv = {"fuse": ["--cloud", str(cut), "--cameras", str(world / "scene" / "cameras.json"),
+                     "--out", str(tmp_path / "f.laz"), "--quiet"],
+            "evaluate": [str(cut), "--out", str(tmp_path / "eval"), "--quiet"],
+            "export-ept": [str(cut), "--out", str(tmp_path / "ept"), "-q"]}[command]
+    r = CliRunner().invoke(main, command.split() + argv)
+    assert r.exit_code == 2 and isinstance(r.exception, SystemExit), r.output
+    lines = r.output.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {cut}: not a readable LAS/LAZ"), \
+        r.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cut.laz"]
+
+
+def test_unknown_crs_in_cameras_json_is_one_line_not_a_crs_error(world, tmp_path):
+    doc = json.loads((world / "scene" / "cameras.json").read_text())
+    doc["crs"] = "EPSG:999999"
+    cams = tmp_path / "cameras.json"
+    cams.write_text(json.dumps(doc))
+    r = CliRunner().invoke(main, ["fuse", "--cloud", str(world / "scene" / "cloud.laz"),
+                                  "--cameras", str(cams), "--out", str(tmp_path / "f.laz")])
+    assert r.exit_code == 2 and r.output.splitlines() == [
+        f"error: {cams}: unknown CRS 'EPSG:999999' in \"crs\" — give an EPSG code such as "
+        "EPSG:25832, or null"], r.output
