@@ -49,9 +49,13 @@ def test_without_decoder_says_how_to_install(parser_dir, monkeypatch):
 
 
 def test_sdk_limits_checked(parser_dir, monkeypatch):
+    # beyond 25 m the decoder corrects for 25 m with a warning (test_bad_input.py); below
+    # 1 m, and other parameters outside the SDK's ranges, are refused
     monkeypatch.setattr(dji, "have_decoder", lambda: True)
-    with pytest.raises(InputError, match="distance 40"):
-        read_thermal(parser_dir / "M3T" / "DJI_0001_R.JPG", distance=40.0)
+    with pytest.raises(InputError, match="distance 0.5 is outside .* give a distance within"):
+        read_thermal(parser_dir / "M3T" / "DJI_0001_R.JPG", distance=0.5)
+    with pytest.raises(InputError, match="give an emissivity within"):
+        read_thermal(parser_dir / "M3T" / "DJI_0001_R.JPG", emissivity=0.05)
 
 
 @pytest.mark.parametrize("name", sorted(STATED))
@@ -88,7 +92,13 @@ def test_h20t_stored_parameters(parser_dir):
             meta["ReflectedApparentTemperature"], meta["AtmosphericTemperature"]) == \
         (5.0, 70.0, 1.0, 23.0, 21.0)
     assert set(meta["DJIThermalConstants"]) == {"K1", "K2", "K3", "K4", "KF", "B1", "B2"}
-    assert "Emissivity" not in read_info(parser_dir / "M3T" / "DJI_0001_R.JPG")
+    # The M3T stores no parameter block of its own: without the optional decoder its values are
+    # unknown; with it they are the decoder's reading of the file, and the source says so.
+    m3t = read_info(parser_dir / "M3T" / "DJI_0001_R.JPG")
+    if m3t["ParamsSource"].startswith("unknown"):
+        assert "Emissivity" not in m3t
+    else:
+        assert m3t["ParamsSource"] == f"file, read by {dji.DECODER}" and "Emissivity" in m3t
 
 
 def test_stored_parameters_agree_with_decoder(parser_dir):

@@ -43,6 +43,31 @@ class OutputError(ThermogisError, OSError):
     """An output cannot be written (refused overwrite of an input, no permission, …)."""
 
 
+def require_file(path: str | PathLike[str], *, what: str, fix: str) -> None:
+    """Refuse a missing ``path`` or a folder given where the file ``what`` is expected."""
+    from pathlib import Path
+
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"is a folder, not {what}", path=p, fix=fix)
+    if not p.is_file():
+        raise InputError("no such file", path=p, fix=fix)
+
+
+def article(word: str) -> str:
+    """``word`` with its indefinite article ("an emissivity", "a distance")."""
+    return ("an " if word[:1].lower() in "aeiou" else "a ") + word
+
+
+class BatchFailed(ThermogisError):
+    """Some inputs of a batch failed; the good ones were processed (their outputs are kept)."""
+
+    def __init__(self, errors: list[ThermogisError]) -> None:
+        self.errors = list(errors)
+        super().__init__(f"{len(self.errors)} input(s) failed",
+                         fix="see the error lines above each")
+
+
 class Cancelled(ThermogisError):
     """The progress callback asked to stop."""
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
+import numpy as np
 
 from ..atomic import check_file, check_folder
 from ..cameras import read_cameras, write_cameras
@@ -13,6 +14,20 @@ from ..poses.importers import FORMATS
 from .progressbar import progress_bar
 
 EXPORTS = ("colmap", "contextcapture", "bundler")
+
+
+def check_crs(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    """``--crs`` callback: refuse a CRS pyproj does not know before any work starts."""
+    if value is None:
+        return None
+    import pyproj
+
+    try:
+        pyproj.CRS.from_user_input(value)
+    except pyproj.exceptions.CRSError:
+        raise click.BadParameter(f"unknown CRS {value!r}; give an EPSG code such as "
+                                 "EPSG:25832") from None
+    return value
 
 
 def _import(path: Path, fmt: str, images: Path | None, list_file: Path | None,
@@ -36,7 +51,8 @@ def poses() -> None:
               help="Bundler image list (default list.txt beside bundle.out).")
 @click.option("--tracks", type=click.Path(path_type=Path),
               help="OpenSfM tracks.csv (default: beside reconstruction.json).")
-@click.option("--crs", help="Metashape: projected CRS to write (default: the chunk's, if "
+@click.option("--crs", callback=check_crs,
+              help="Metashape: projected CRS to write (default: the chunk's, if "
               "projected, else UTM); needed, and taken as the chunk's CRS, when a file's "
               "positions are geocentric but it names no CRS.")
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="cameras.json")
@@ -129,16 +145,24 @@ def check_cmd(path: Path, fmt: str, cloud: Path | None, images: Path | None,
         result = check.check_poses(path, fmt, cloud=cloud, images=images,
                                    list_file=list_file, tracks=tracks, progress=cb)
     rows, errors = result.rows, result.errors
-    fields = list(check.FIELDS)
+    fields = list(result.fields)
+    if errors is None:
+        click.echo("in_frame: share of the cloud's points in front of each camera and inside "
+                   "its frame (a cloud has no observations, so no reprojection errors)")
     click.echo("  ".join(f"{f:>12}" for f in fields))
     for r in rows:
         click.echo("  ".join(f"{getattr(r, f):>12.3f}" if isinstance(getattr(r, f), float)
                              else f"{getattr(r, f)!s:>12}" for f in fields))
     s = check.summary(rows, errors)
-    click.echo("overall: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) and k.endswith("px")
-                                       else f"{k} {int(v)}" for k, v in s.items()))
+    if errors is None:  # cloud mode: the in_frame figures, not an observation count of 0
+        seen = [r.in_frame for r in rows]
+        s = {"images": s["images"], "median in_frame": float(np.median(seen)) if seen else 0.0,
+             "images seeing no point": float(sum(1 for v in seen if not v > 0))}
+    click.echo("overall: " + ", ".join(
+        f"{k} {v:.3f}" if isinstance(v, float) and (k.endswith("px") or "in_frame" in k)
+        else f"{k} {int(v)}" for k, v in s.items()))
     if csv_out is not None:
-        check.write_table(csv_out, rows)
+        check.write_table(csv_out, rows, result.fields)
 
 
 PAIRING_HELP = (
@@ -182,8 +206,9 @@ def with_options(options: list):  # noqa: ANN201 - a click decorator
 def pose_thermal(cameras: Path, rig_path: Path | None, sensor: str | None,
                  thermal_images: Path | None, pairs: Path | None, out: Path) -> None:
     """``poses thermal``: thermal poses from the paired RGB poses through the rig."""
-    from ..poses.thermal import thermal_poses
+    from ..poses.thermal import check_thermal_inputs, thermal_poses
 
+    check_thermal_inputs(cameras, rig_path, pairs, thermal_images)
     check_file(out, [p for p in (cameras, rig_path, thermal_images, pairs) if p],
                suffixes=(".json",))
     r = thermal_poses(cameras, out, rig=rig_path, sensor=sensor, thermal_images=thermal_images,
@@ -224,7 +249,8 @@ def thermal_cmd(cameras: Path, rig_path: Path | None, sensor: str | None,
               help="Longest image side (px) used for feature extraction.")
 @click.option("--max-features", type=int, default=8192, show_default=True,
               help="Most SIFT features extracted per image.")
-@click.option("--crs", help="Projected CRS for georeferencing (default: UTM zone).")
+@click.option("--crs", callback=check_crs,
+              help="Projected CRS for georeferencing (default: UTM zone).")
 @click.option("--no-georef", is_flag=True, help="Keep the SfM frame (no GPS georeferencing).")
 @click.option("--quiet", is_flag=True,
               help="No progress bar: only the result line (and errors).")
@@ -260,7 +286,8 @@ def sfm_cmd(images: Path, out: Path, matcher: str, camera_model: str, max_image_
 @click.option("--gcp", type=click.Path(path_type=Path),
               help="Control points CSV (name,X,Y,Z,x,y,z or name,X,Y,Z,image,u,v) instead "
                    "of GPS.")
-@click.option("--crs", help="Projected CRS, e.g. EPSG:25832 (GPS default: UTM zone).")
+@click.option("--crs", callback=check_crs,
+              help="Projected CRS, e.g. EPSG:25832 (GPS default: UTM zone).")
 @click.option("--threshold", type=float, help="Outlier threshold in metres (default: robust).")
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="cameras.json")
 @click.option("--cloud", type=click.Path(path_type=Path), help="A cloud in the model frame.")

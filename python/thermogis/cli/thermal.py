@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import click
@@ -29,20 +30,38 @@ def _fmt(v: object, spec: str = "") -> str:
 def info(files: tuple[str, ...], as_json: bool) -> None:
     """Show format, size, frames, camera, stored parameters, time and position of FILES.
 
+    The parameters (emissivity, distance, reflected and air temperature, humidity) are the
+    values convert uses unless given as options; params_from says where they come from (for
+    DJI models whose parameter block is not public, the optional dji-thermal-cli reads them).
     Time is the first frame's for a sequence; --json has every field.
     """
+    from ..errors import BatchFailed, ThermogisError
     from ..thermal import read_info
     from ..thermal.convert import jsonable
 
-    if as_json:
-        out = {f: jsonable(read_info(f)) for f in files}
+    metas: dict[str, dict] = {}
+    failed: list[ThermogisError] = []
+    for f in files:  # every good file is shown, every bad one gets its line at the end
+        try:
+            metas[f] = read_info(f)
+        except ThermogisError as e:
+            if len(files) == 1:
+                raise
+            failed.append(e)
+    if as_json and metas:
+        out = {f: jsonable(m) for f, m in metas.items()}
         click.echo(json.dumps(out, indent=1, ensure_ascii=False))
-        return
+    elif metas:
+        _table(metas)
+    if failed:
+        raise BatchFailed(failed)
+
+
+def _table(metas: dict[str, dict]) -> None:
     cols = ("file", "format", "size", "frames", "camera", "E", "dist_m", "refl_C", "air_C", "RH_%",
-            "time", "lat", "lon", "alt_m")
+            "params_from", "time", "lat", "lon", "alt_m")
     rows = []
-    for f in files:
-        m = read_info(f)
+    for f, m in metas.items():
         s = m.get("summary", {})
         rows.append((Path(f).name, m.get("format"), f"{m.get('width')}×{m.get('height')}"
                      + (" SR" if m.get("SuperResolution") else ""), m.get("frames"),
@@ -50,7 +69,7 @@ def info(files: tuple[str, ...], as_json: bool) -> None:
                      _fmt(m.get("ObjectDistance"), ".2f"),
                      _fmt(m.get("ReflectedApparentTemperature"), ".1f"),
                      _fmt(m.get("AtmosphericTemperature"), ".1f"),
-                     _fmt(m.get("RelativeHumidity"), ".1f"), s.get("time"),
+                     _fmt(m.get("RelativeHumidity"), ".1f"), m.get("ParamsSource"), s.get("time"),
                      _fmt(s.get("latitude"), ".6f"), _fmt(s.get("longitude"), ".6f"),
                      _fmt(s.get("altitude"), ".1f")))
     table = [cols] + [tuple(_fmt(c) for c in r) for r in rows]
@@ -66,7 +85,9 @@ def info(files: tuple[str, ...], as_json: bool) -> None:
                    "holding none of them); each frame of a multi-frame SEQ goes to "
                    "<stem>_f0000.tiff, <stem>_f0001.tiff, ….")
 @click.option("--emissivity", type=float, help="Object emissivity (0–1).")
-@click.option("--distance", type=float, help="Object distance in m.")
+@click.option("--distance", type=float,
+              help="Object distance in m (DJI: the decoder corrects 1–25 m; beyond 25 m it "
+                   "uses 25 m and a warning says what that costs).")
 @click.option("--reflected-temperature", type=float, help="Reflected apparent temperature, °C.")
 @click.option("--air-temperature", type=float, help="Atmospheric temperature, °C.")
 @click.option("--humidity", type=float, help="Relative humidity in percent (0–100).")
@@ -86,14 +107,27 @@ def convert(inputs: tuple[str, ...], out_dir: str, emissivity: float | None,
 
     Every frame of a FLIR SEQ sequence is converted, one TIFF and sidecar per frame.
     """
+    from ..errors import BatchFailed, InputError
     from ..thermal.convert import convert as run
 
-    with progress_bar("converting", quiet=quiet) as cb:
+    failed: list[InputError] = []
+    with warnings.catch_warnings(record=True) as caught, \
+            progress_bar("converting", quiet=quiet) as cb:
+        warnings.simplefilter("always")
         written = run(inputs, out_dir, emissivity=emissivity, distance=distance,
                       reflected_temperature=reflected_temperature,
                       air_temperature=air_temperature, humidity=humidity, params=params,
-                      model=model, tiff_scale=tiff_scale, tiff_offset=tiff_offset, progress=cb)
-    click.echo(f"wrote {len(written)} image(s) to {out_dir}")
+                      model=model, tiff_scale=tiff_scale, tiff_offset=tiff_offset, progress=cb,
+                      failed=failed if len(inputs) > 1 else None)
+    if caught:  # e.g. a distance beyond the DJI decoder's 25 m: the first in full
+        click.echo(f"warning: {caught[0].message}", err=True)
+        if len(caught) > 1:
+            click.echo(f"warning: {len(caught) - 1} more such warning(s), one per image: see "
+                       "each image's JSON sidecar (\"notes\")", err=True)
+    if written:
+        click.echo(f"wrote {len(written)} image(s) to {out_dir}")
+    if failed:
+        raise BatchFailed(failed)
 
 
 commands = [thermal]

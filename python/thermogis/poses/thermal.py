@@ -59,6 +59,30 @@ def read_pairs(pairs: str | os.PathLike[str], folder: str | os.PathLike[str] | N
     return mapping, [base / r["thermal"] for r in rows if r["thermal"]]
 
 
+def check_thermal_inputs(cameras: str | os.PathLike[str], rig: str | os.PathLike[str] | None,
+                         pairs: str | os.PathLike[str] | None,
+                         thermal_images: str | os.PathLike[str] | None) -> None:
+    """Refuse, before anything is read, an input of :func:`thermal_poses` that is missing,
+    of the wrong kind or (a thermal image folder) empty, naming that input."""
+    from ..calibration.boards import IMAGE_SUFFIXES
+    from ..errors import require_file
+
+    require_file(cameras, what="a cameras.json file",
+                 fix="give the cameras.json with the posed RGB images")
+    if rig is not None:
+        require_file(rig, what="a rig.json file", fix="give the rig.json from calibrate-rig")
+    if pairs is not None:
+        require_file(pairs, what="a pairs CSV", fix="give a CSV with the columns thermal,rgb")
+    if thermal_images is not None:
+        folder = Path(thermal_images)
+        if not folder.is_dir():
+            what = "is a file, not a folder" if folder.exists() else "no such folder"
+            raise InputError(what, path=folder, fix="give the folder of thermal images")
+        if not any(p.suffix.lower() in IMAGE_SUFFIXES for p in folder.iterdir()):
+            raise InputError("holds no images", path=folder,
+                             fix="give the folder of the thermal images to pose")
+
+
 def thermal_poses(cameras: str | os.PathLike[str], out: str | os.PathLike[str], *,
                   rig: str | os.PathLike[str] | None = None, sensor: str | None = None,
                   thermal_images: str | os.PathLike[str] | None = None,
@@ -87,6 +111,7 @@ def thermal_poses(cameras: str | os.PathLike[str], out: str | os.PathLike[str], 
     from ..calibration.boards import list_images
     from ..calibration.posing import derive_rig_poses, read_rig_file, the_rig, update_cameras
 
+    check_thermal_inputs(cameras, rig, pairs, thermal_images)
     cams = read_cameras(cameras)
     if rig is not None:
         rc, _ = read_rig_file(rig)
