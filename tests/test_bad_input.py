@@ -501,3 +501,18 @@ def test_unknown_crs_in_cameras_json_is_one_line_not_a_crs_error(world, tmp_path
     assert r.exit_code == 2 and r.output.splitlines() == [
         f"error: {cams}: unknown CRS 'EPSG:999999' in \"crs\" — give an EPSG code such as "
         "EPSG:25832, or null"], r.output
+
+
+def test_register_images_that_registers_nothing_is_an_error_not_a_silent_success(world, tmp_path):
+    # The world's board images are not of the rig's sensor sizes: every pair is skipped. That
+    # used to exit 0 having written nothing; it is one line naming the thermal input and why.
+    out = tmp_path / "reg"
+    out.mkdir()
+    r = CliRunner().invoke(main, ["register-images", "--rig", str(world / "scene" / "rig.json"),
+                                  "--rgb", str(world / "boards"), "--thermal",
+                                  str(world / "boards_t"), "--out", str(out), "--quiet"])
+    assert r.exit_code == 2, r.output
+    lines = r.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {world / 'boards_t'}:")
+    assert "no image pair could be registered" in lines[0] and "do not match" in lines[0]
+    assert list(out.iterdir()) == []

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..atomic import check_file, check_folder, output_run
-from ..errors import FormatError
+from ..errors import FormatError, InputError
 from ..progress import ProgressCallback
 from .boards import Board
 from .intrinsics import IntrinsicsResult
@@ -132,8 +132,13 @@ def register_images(rig_path: PathLike, rgb: PathLike, thermal: PathLike, out: P
         if "homography" not in reg:
             raise FormatError("has no homography", path=rig_path, fix="use --method rig")
         H = np.asarray(reg["homography"], dtype=np.float64)
-    return register_pairs(
+    written, warnings = register_pairs(
         [rgb] if rgb.is_file() else rgb, [thermal] if thermal.is_file() else thermal, out,
         cams.sensors[rig.from_sensor], cams.sensors[rig.sensor],
         rig=rig if H is None else None, distance=distance, homography=H,
         write_overlay=overlay, progress=progress)
+    if not written:  # every pair skipped: say why instead of a silent success
+        raise InputError(f"no image pair could be registered ({'; '.join(warnings[:2]) or 'none'}"
+                         f"{' …' if len(warnings) > 2 else ''})", path=thermal,
+                         fix="give RGB/thermal pairs named alike and of the rig's sensor sizes")
+    return written, warnings
