@@ -83,8 +83,9 @@ def thermogis_wheel(given: Path | None, wheels: Path, python: str, root: Path = 
         else:
             for old in found:
                 old.unlink()
+            # stdout carries only the zip's path (scripts and tests read it): tools log to stderr
             subprocess.run(["maturin", "build", "--release", "--quiet", "-o", str(wheels),
-                            "-i", python], cwd=root, check=True)
+                            "-i", python], cwd=root, check=True, stdout=sys.stderr)
             wheel = sorted(wheels.glob(f"thermogis-{package_version(root)}-*.whl"),
                            key=lambda p: p.stat().st_mtime)[-1]
     if not wheel.is_file():
@@ -116,7 +117,7 @@ def dependency_wheels(wheelhouse: Path, python: str) -> list[Path]:
     if missing:
         subprocess.run([python, "-m", "pip", "download", "--no-deps", "--only-binary=:all:",
                         "--disable-pip-version-check", "-d", str(wheelhouse), *missing],
-                       check=True)
+                       check=True, stdout=sys.stderr)
     found = [_have(wheelhouse, req) for req in pinned()]
     if None in found:
         raise ReleaseError(f"{wheelhouse}: pip did not fetch every wheel of {PINS.name}")

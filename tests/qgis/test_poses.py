@@ -99,14 +99,19 @@ def test_export_poses_colmap_and_bundler_round_trip(shared_data, tmp_path):
     for im in back.cameras.images:
         np.testing.assert_allclose(im.center + back.cameras.offset,
                                    orig[im.id].center + read_cameras(cameras).offset, atol=1e-4)
+    images = str(shared_data / "sfm" / "opensfm-berlin" / "images")
     with pytest.raises(QgsProcessingException, match="list.txt"):
-        run_alg("thermogis:checkposes", {"INPUT": str(out), "FORMAT": 4,
-                                         "IMAGES": str(shared_data / "sfm" / "opensfm-berlin"
-                                                       / "images")})
-    results, _ = run_alg("thermogis:checkposes", {
-        "INPUT": str(out), "FORMAT": 4, "LIST": str(out.parent / "names.txt"),
-        "IMAGES": str(shared_data / "sfm" / "opensfm-berlin" / "images")})
-    assert results["CHECKED"] == 3
+        run_alg("thermogis:importposes", {"INPUT": str(out), "FORMAT": 3, "IMAGES": images,
+                                          "OUTPUT": str(tmp_path / "back.json")})
+    results, _ = run_alg("thermogis:importposes", {
+        "INPUT": str(out), "FORMAT": 3, "LIST": str(out.parent / "names.txt"), "IMAGES": images,
+        "OUTPUT": str(tmp_path / "back.json")})
+    assert len(read_cameras(tmp_path / "back.json").images) == 3
+    # A Bundler file written from cameras.json holds no 2D observations: checking it is refused
+    # with what is needed, and its LIST parameter is read (the list's name is not the issue).
+    with pytest.raises(QgsProcessingException, match="no 2D observations"):
+        run_alg("thermogis:checkposes", {"INPUT": str(out), "FORMAT": 4, "IMAGES": images,
+                                         "LIST": str(out.parent / "names.txt")})
 
 
 def test_export_poses_refuses_a_wrong_suffix(shared_data, tmp_path):
