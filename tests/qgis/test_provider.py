@@ -111,9 +111,12 @@ def test_export_ept_adds_a_styled_layer(tmp_path, project):
     renderer = layer.renderer()
     assert isinstance(renderer, QgsPointCloudAttributeByRampRenderer)
     assert renderer.attribute() == "thermal_mean"
-    valid = las.thermal_mean[las.thermal_count > 0]
-    assert renderer.minimum() == pytest.approx(float(valid.min()), abs=1e-4)
-    assert renderer.maximum() == pytest.approx(float(valid.max()), abs=1e-4)
+    # The same robust range as Fuse gives: the 2nd–98th percentile of the observed values
+    # (−5 … +15 °C across the patch: −4.66 … +14.66 °C), not the full min–max.
+    valid = las.thermal_mean[las.thermal_count > 0].astype(np.float64)
+    assert renderer.minimum() == pytest.approx(float(np.percentile(valid, 2)), abs=1e-4)
+    assert renderer.maximum() == pytest.approx(float(np.percentile(valid, 98)), abs=1e-4)
+    assert renderer.minimum() == pytest.approx(-4.664, abs=1e-3)
 
     # QGIS decodes the tiles: rendered top-down, the west is blue (cold), the east red (warm).
     settings = QgsMapSettings()

@@ -2,34 +2,27 @@
 
 QGIS 3.22 cannot auto-load point clouds from Processing ("Invalid data provider pointcloud"), and
 builds without PDAL (Debian's) open only EPT: so point-cloud results are added here, as EPT or,
-where the build has the PDAL provider, as LAS/LAZ directly, styled by temperature.
+where the build has the PDAL provider, as LAS/LAZ directly, styled by :mod:`.styling` (the one
+styling of every layer the plugin adds).
 """
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from typing import Any
 
 from qgis.core import (
-    QgsColorRampShader,
-    QgsGradientColorRamp,
-    QgsGradientStop,
-    QgsPointCloudAttributeByRampRenderer,
     QgsPointCloudLayer,
     QgsProcessingContext,
     QgsProcessingFeedback,
     QgsProviderRegistry,
 )
-from qgis.PyQt.QtGui import QColor
 
-THERMAL_ATTRIBUTE = "thermal_mean"
-NO_DATA = -9999.0  # DESIGN.md: thermal extra bytes of unobserved points
-NO_DATA_COLOUR = "#9e9e9e"
-# A cold-to-warm ramp (dark blue, blue, cyan, yellow, orange, dark red), readable for the usual
-# "blue = cold, red = warm" reading of building thermography.
-_RAMP = ["#1a237e", "#1e88e5", "#4dd0e1", "#fff176", "#fb8c00", "#b71c1c"]
+from .styling import display_range, graduated_renderer, style_point_cloud
+
+__all__ = ["add_point_cloud", "add_vector", "display_range", "drop_from_auto_load", "has_pdal",
+           "point_cloud_layer", "write_camera_positions"]
 
 
 def has_pdal() -> bool:
@@ -37,80 +30,14 @@ def has_pdal() -> bool:
     return "pdal" in QgsProviderRegistry.instance().providerList()
 
 
-def thermal_ramp() -> QgsGradientColorRamp:
-    """The temperature colour ramp."""
-    colours = [QColor(c) for c in _RAMP]
-    stops = [QgsGradientStop(i / (len(colours) - 1), c) for i, c in enumerate(colours)][1:-1]
-    return QgsGradientColorRamp(colours[0], colours[-1], False, stops)
-
-
-def ept_range(ept_json: str, attribute: str) -> tuple[float, float] | None:
-    """The (min, max) that thermogis stored for ``attribute`` in ``ept.json`` (no-data left out)."""
-    try:
-        with open(ept_json, encoding="utf-8") as f:
-            schema = json.load(f)["schema"]
-    except (OSError, ValueError, KeyError):
-        return None
-    for entry in schema:
-        # The EPT specification keeps the statistics on the dimension itself; thermogis 0.1
-        # nested them under "stats".
-        stats = entry if "minimum" in entry else (entry.get("stats") or {})
-        if entry.get("name") == attribute and "minimum" in stats:
-            return float(stats["minimum"]), float(stats["maximum"])
-    return None
-
-
-def display_range(values: Any, low: float = 2.0, high: float = 98.0) -> tuple[float, float] | None:
-    """The 2nd–98th percentile of ``values``: a colour range hot spots do not flatten."""
-    import numpy as np
-
-    v = np.asarray(values, dtype=np.float64)
-    v = v[np.isfinite(v) & (v != NO_DATA)]
-    if not v.size:
-        return None
-    lo, hi = np.percentile(v, [low, high])
-    return float(lo), float(hi)
-
-
-def thermal_renderer(minimum: float, maximum: float,
-                     attribute: str = THERMAL_ATTRIBUTE) -> QgsPointCloudAttributeByRampRenderer:
-    """A renderer colouring ``attribute`` from ``minimum`` (blue) to ``maximum`` (red)."""
-    if not (math.isfinite(minimum) and math.isfinite(maximum)) or maximum <= minimum:
-        minimum, maximum = (minimum - 1.0, minimum + 1.0) if math.isfinite(minimum) else (-10, 30)
-    renderer = QgsPointCloudAttributeByRampRenderer()
-    renderer.setAttribute(attribute)
-    renderer.setMinimum(minimum)
-    renderer.setMaximum(maximum)
-    shader = QgsColorRampShader(minimum, maximum, thermal_ramp(),
-                                QgsColorRampShader.Interpolated)
-    shader.classifyColorRamp(len(_RAMP), -1)
-    # Unobserved points carry the no-data value −9999: grey. (3.22 draws points the shader
-    # rejects in an undefined colour, so clipping is no way to hide them.) Real values below
-    # `minimum` lie ~10^4 units from the grey band and so take the coldest colour.
-    grey = QColor(NO_DATA_COLOUR)
-    if minimum > NO_DATA + 1.0:
-        shader.setColorRampItemList(
-            [QgsColorRampShader.ColorRampItem(NO_DATA, grey, "not observed"),
-             QgsColorRampShader.ColorRampItem(NO_DATA + 1.0, grey, "")]
-            + shader.colorRampItemList())
-    renderer.setColorRampShader(shader)
-    renderer.setPointSize(2)
-    return renderer
-
-
 def point_cloud_layer(path: str, name: str,
                       value_range: tuple[float, float] | None = None) -> QgsPointCloudLayer | None:
-    """Open ``path`` (``ept.json``, or LAS/LAZ with PDAL), styled by temperature if it has one."""
+    """Open ``path`` (``ept.json``, or LAS/LAZ with PDAL), styled by :mod:`.styling`."""
     provider = "ept" if os.path.basename(path) == "ept.json" else "pdal"
     layer = QgsPointCloudLayer(path, name, provider)
     if not layer.isValid():
         return None
-    names = [a.name() for a in layer.attributes().attributes()]
-    if THERMAL_ATTRIBUTE in names:
-        if value_range is None and provider == "ept":
-            value_range = ept_range(path, THERMAL_ATTRIBUTE)
-        lo, hi = value_range if value_range is not None else (-10.0, 30.0)
-        layer.setRenderer(thermal_renderer(lo, hi))
+    style_point_cloud(layer, path, value_range)
     return layer
 
 
@@ -239,19 +166,6 @@ def _plain(v: Any) -> Any:
     if isinstance(v, float) and not math.isfinite(v):
         return None
     return v
-
-
-def graduated_renderer(layer: Any, field: str, classes: int = 5) -> Any:
-    """Points coloured by ``field`` in quantile classes of the cold-to-warm ramp."""
-    from qgis.core import QgsGraduatedSymbolRenderer, QgsMarkerSymbol
-
-    symbol = QgsMarkerSymbol.createSimple({"name": "circle", "size": "2.6",
-                                           "outline_color": "#263238"})
-    renderer = QgsGraduatedSymbolRenderer(field)
-    renderer.setSourceSymbol(symbol)
-    renderer.setSourceColorRamp(thermal_ramp())
-    renderer.updateClasses(layer, QgsGraduatedSymbolRenderer.Quantile, classes)
-    return renderer
 
 
 def add_vector(context: QgsProcessingContext, feedback: QgsProcessingFeedback | None,
