@@ -254,3 +254,15 @@ def test_camera_legends_carry_units(added):
     assert checked.classAttribute() == "in_frame"
     for r in checked.ranges():
         assert r.label() == f"{r.lowerValue():.2f} – {r.upperValue():.2f}"
+
+
+def test_plugin_styles_a_thermogis_0_1_nested_ept_in_true_colour(added):
+    """The plugin reads EPT statistics through thermogis.ept.dimension_stats, which still finds
+    thermogis 0.1's nested ones: such a dataset, added by the plugin, draws in colour."""
+    from thermogis_qgis.processing_provider import layers
+
+    path = _nested(added["survey"] / "cloud_ept", added["tmp"] / "nested_for_plugin")
+    layer = layers.point_cloud_layer(str(path), "old demo cloud")
+    assert isinstance(layer.renderer(), QgsPointCloudRgbRenderer)
+    assert layer.renderer().greenContrastEnhancement().maximumValue() == 65535.0
+    assert drawn_mask(render(layer)).mean() >= CLOUD_MIN_DRAWN
