@@ -242,3 +242,17 @@ def test_write_ept_into_an_earlier_ept_replaces_nothing(tmp_path: Path):
     (tmp_path / "empty").mkdir()  # an empty folder receives the dataset
     assert write_ept(tmp_path / "fused2.laz", tmp_path / "empty").points == 250
     assert read_ept(tmp_path / "empty").dims["X"].size == 250
+
+
+def test_dimension_values_reads_one_column_as_read_ept_does(shared_data: Path, tmp_path: Path):
+    """The QGIS plugin's colour range reads one column tile by tile: the same values, in the
+    same order, as the whole dataset read back (autzen_trim: 110 000 points, several tiles)."""
+    from thermogis.ept import dimension_values
+
+    write_ept(shared_data / "las" / "autzen_trim.laz", tmp_path / "ept", max_points=20_000)
+    data = read_ept(tmp_path / "ept")
+    assert len(data.hierarchy) > 1
+    for name in ("X", "Z", "Red", "Intensity", "GpsTime"):
+        np.testing.assert_array_equal(dimension_values(tmp_path / "ept" / "ept.json", name),
+                                      data.dims[name])
+    assert dimension_values(tmp_path / "ept", "thermal_mean") is None

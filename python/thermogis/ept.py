@@ -398,6 +398,38 @@ def _hierarchy(root: Path, key: str = "0-0-0-0") -> dict[str, int]:
     return out
 
 
+def dimension_values(path: str | os.PathLike[str], name: str) -> np.ndarray | None:
+    """All values of one dimension of a binary EPT dataset (None when it has no such dimension),
+    read tile by tile so that memory holds that one column only (X/Y/Z scaled to CRS units)."""
+    path = Path(path)
+    root = path.parent if path.name == "ept.json" else path
+    try:
+        info = json.loads((root / "ept.json").read_text())
+    except (OSError, ValueError) as e:
+        raise FormatError(f"not an EPT dataset ({e})", path=root,
+                          fix="give a folder holding ept.json") from None
+    if info.get("dataType") != "binary":
+        raise FormatError(f"EPT dataType {info.get('dataType')!r} is not supported here",
+                          path=root / "ept.json", fix="write the dataset with thermogis export-ept")
+    entry = next((s for s in info["schema"] if s.get("name") == name), None)
+    if entry is None:
+        return None
+    kinds = {"signed": "i", "unsigned": "u", "float": "f"}
+    record = np.dtype([(s["name"], f"<{kinds[s['type']]}{s['size']}") for s in info["schema"]])
+    parts = []
+    for key, count in sorted(_hierarchy(root).items(),
+                             key=lambda kv: tuple(int(v) for v in kv[0].split("-"))):
+        if count:
+            tile = np.memmap(root / "ept-data" / f"{key}.bin", dtype=record, mode="r",
+                             shape=(count,))
+            parts.append(np.array(tile[name]))
+            del tile
+    v = np.concatenate(parts) if parts else np.empty(0, dtype=record[name])
+    if "scale" in entry:
+        v = v.astype(np.float64) * entry["scale"] + entry.get("offset", 0.0)
+    return v
+
+
 def read_ept(path: str | os.PathLike[str]) -> EptData:
     """Read a binary EPT dataset (folder or its ``ept.json``) back into arrays.
 

@@ -86,17 +86,22 @@ def ept_stats(ept_json: str) -> dict[str, dict[str, float]]:
 
 
 def cloud_values(path: str, attribute: str) -> Any:
-    """All values of ``attribute`` in an EPT (``ept.json``) or LAS/LAZ file; None if unreadable."""
+    """All values of ``attribute`` in an EPT (``ept.json``) or LAS/LAZ file, read one column at
+    a time (a large cloud costs one column of memory); None if absent or unreadable."""
     from . import guard
 
     errors = guard.thermogis("errors")
     try:
         if os.path.basename(path) == "ept.json":
-            return guard.thermogis("ept").read_ept(path).dims.get(attribute)
+            return guard.thermogis("ept").dimension_values(path, attribute)
         import laspy
+        import numpy as np
 
-        las = laspy.read(path)
-        return las[attribute] if attribute in las.point_format.dimension_names else None
+        with laspy.open(path) as reader:
+            if attribute not in reader.header.point_format.dimension_names:
+                return None
+            parts = [np.asarray(p[attribute]) for p in reader.chunk_iterator(1_000_000)]
+        return np.concatenate(parts) if parts else np.zeros(0)
     except (OSError, ValueError, errors.ThermogisError):
         return None
 
