@@ -31,7 +31,6 @@ from qgis.core import (  # noqa: E402
     QgsPointCloudRgbRenderer,
     QgsProcessingAlgorithm,
     QgsProject,
-    QgsSingleSymbolRenderer,
 )
 from qgis.PyQt.QtCore import QSize  # noqa: E402
 from qgis.PyQt.QtGui import QColor, QImage  # noqa: E402
@@ -243,19 +242,6 @@ def test_thermal_legend_reads_degrees_with_one_decimal(added):
     settings = node.settings()
     text = settings.numericFormat().formatDouble(renderer.minimum(), QgsNumericFormatContext())
     assert text + settings.suffix() == f"{renderer.minimum():.1f} °C"
-
-
-def test_cameras_without_figures_get_one_marker_colour_not_a_random_one(added):
-    from thermogis_qgis.processing_provider import styling
-
-    for name in ("SfM cameras", "imported cameras"):
-        renderer = added["layers"][name].renderer()
-        assert isinstance(renderer, QgsSingleSymbolRenderer)
-        assert renderer.symbol().color().name() == styling.CAMERA_COLOUR
-        colours = drawn(render(added["layers"][name], camera_extent(added["layers"][name])))
-        orange = QColor(styling.CAMERA_COLOUR)
-        near = np.abs(colours - [orange.red(), orange.green(), orange.blue()]).max(axis=1) < 8
-        assert near.sum() >= CAMERA_MIN_PIXELS
 
 
 def test_camera_legends_carry_units(added):

@@ -19,7 +19,7 @@ from qgis.core import (
     QgsProviderRegistry,
 )
 
-from .styling import display_range, graduated_renderer, single_renderer, style_point_cloud
+from .styling import display_range, graduated_renderer, style_point_cloud
 
 __all__ = ["add_point_cloud", "add_vector", "display_range", "drop_from_auto_load", "has_pdal",
            "point_cloud_layer", "write_camera_positions"]
@@ -78,8 +78,7 @@ def write_camera_positions(path: str, cameras: Any, values: dict[str, dict[str, 
 
     Fields follow REFERENCE.md §4.9 (``image_index``, ``filename``, ``sensor``, ``datetime_utc``)
     plus, per image id, the ``values`` the API computed (georef residuals, check statistics).
-    With ``style_field`` a graduated style on it, else one marker colour, is stored in the file
-    as the default style (:mod:`.styling`).
+    With ``style_field`` a graduated style on it is stored in the file as the default style.
     Returns the number of points written. The file goes through thermogis' guarded writer: an
     existing GeoPackage is the one file this output updates in place (its other layers are kept,
     only ``cameras`` is replaced); it is written to a copy that is renamed over it at the end,
@@ -151,13 +150,10 @@ def _write_positions(path: str, existed: bool, cameras: Any, values: dict[str, d
         writer.addFeature(f)
         n += 1
     del writer  # closes the file
-    layer = QgsVectorLayer(f"{path}|layername={CAMERA_LAYER}", CAMERA_LAYER, "ogr")
     if style_field and style_field in keys:
+        layer = QgsVectorLayer(f"{path}|layername={CAMERA_LAYER}", CAMERA_LAYER, "ogr")
         layer.setRenderer(graduated_renderer(layer, style_field))
         layer.saveStyleToDatabase(CAMERA_LAYER, f"cameras coloured by {style_field}", True, "")
-    else:
-        layer.setRenderer(single_renderer())
-        layer.saveStyleToDatabase(CAMERA_LAYER, "camera positions", True, "")
     return n
 
 

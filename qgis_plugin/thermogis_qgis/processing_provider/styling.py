@@ -6,8 +6,7 @@
 * RGB clouds: an 8-bit (0–255) or 16-bit (0–65535) stretch, chosen from the EPT statistics of
   ``Red``/``Green``/``Blue`` (or the LAS values), as LAS 1.4 stores colour in 16 bits while many
   producers write 8-bit values.
-* Camera positions: graduated classes of the cold-to-warm ramp, labelled with the field's unit;
-  without figures one orange marker.
+* Camera positions: graduated classes of the cold-to-warm ramp, labelled with the field's unit.
 """
 
 from __future__ import annotations
@@ -41,7 +40,6 @@ DECIMALS = 1
 # "blue = cold, red = warm" reading of building thermography.
 _RAMP = ["#1a237e", "#1e88e5", "#4dd0e1", "#fff176", "#fb8c00", "#b71c1c"]
 RGB = ("Red", "Green", "Blue")
-CAMERA_COLOUR = "#ff6f00"  # cameras without figures: one colour that stands out on a cloud
 # Units of the camera-position fields (REFERENCE.md §4.9 and the pose steps' figures).
 _FIELD_UNITS = {"distance": "m", "dx": "m", "dy": "m", "dz": "m", "in_frame": "share"}
 
@@ -227,14 +225,6 @@ def camera_symbol(colour: str | None = None) -> Any:
     if colour:
         props["color"] = colour
     return QgsMarkerSymbol.createSimple(props)
-
-
-def single_renderer() -> Any:
-    """Cameras without per-image figures (SfM, Import poses): one marker colour, not QGIS'
-    random one."""
-    from qgis.core import QgsSingleSymbolRenderer
-
-    return QgsSingleSymbolRenderer(camera_symbol(CAMERA_COLOUR))
 
 
 def graduated_renderer(layer: Any, field: str, classes: int = 5) -> Any:
