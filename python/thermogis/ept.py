@@ -398,9 +398,9 @@ def _hierarchy(root: Path, key: str = "0-0-0-0") -> dict[str, int]:
     return out
 
 
-def dimension_values(path: str | os.PathLike[str], name: str) -> np.ndarray | None:
-    """All values of one dimension of a binary EPT dataset (None when it has no such dimension),
-    read tile by tile so that memory holds that one column only (X/Y/Z scaled to CRS units)."""
+def _open_binary_ept(path: str | os.PathLike[str]) -> tuple[Path, dict[str, Any], np.dtype]:
+    """The dataset folder, its ``ept.json`` and the point record type of a binary EPT dataset
+    (its folder or ``ept.json``); a one-line :class:`FormatError` for anything else."""
     path = Path(path)
     root = path.parent if path.name == "ept.json" else path
     try:
@@ -411,11 +411,18 @@ def dimension_values(path: str | os.PathLike[str], name: str) -> np.ndarray | No
     if info.get("dataType") != "binary":
         raise FormatError(f"EPT dataType {info.get('dataType')!r} is not supported here",
                           path=root / "ept.json", fix="write the dataset with thermogis export-ept")
+    kinds = {"signed": "i", "unsigned": "u", "float": "f"}
+    record = np.dtype([(s["name"], f"<{kinds[s['type']]}{s['size']}") for s in info["schema"]])
+    return root, info, record
+
+
+def dimension_values(path: str | os.PathLike[str], name: str) -> np.ndarray | None:
+    """All values of one dimension of a binary EPT dataset (None when it has no such dimension),
+    read tile by tile so that memory holds that one column only (X/Y/Z scaled to CRS units)."""
+    root, info, record = _open_binary_ept(path)
     entry = next((s for s in info["schema"] if s.get("name") == name), None)
     if entry is None:
         return None
-    kinds = {"signed": "i", "unsigned": "u", "float": "f"}
-    record = np.dtype([(s["name"], f"<{kinds[s['type']]}{s['size']}") for s in info["schema"]])
     parts = []
     for key, count in sorted(_hierarchy(root).items(),
                              key=lambda kv: tuple(int(v) for v in kv[0].split("-"))):
@@ -435,18 +442,7 @@ def read_ept(path: str | os.PathLike[str]) -> EptData:
 
     Points come node by node in hierarchy-key order; X, Y and Z are scaled to CRS units.
     """
-    path = Path(path)
-    root = path.parent if path.name == "ept.json" else path
-    try:
-        info = json.loads((root / "ept.json").read_text())
-    except (OSError, ValueError) as e:
-        raise FormatError(f"not an EPT dataset ({e})", path=root,
-                          fix="give a folder holding ept.json") from None
-    if info.get("dataType") != "binary":
-        raise FormatError(f"EPT dataType {info.get('dataType')!r} is not supported here",
-                          path=root / "ept.json", fix="write the dataset with thermogis export-ept")
-    kinds = {"signed": "i", "unsigned": "u", "float": "f"}
-    record = np.dtype([(s["name"], f"<{kinds[s['type']]}{s['size']}") for s in info["schema"]])
+    root, info, record = _open_binary_ept(path)
     hierarchy = _hierarchy(root)
     parts = []
     for key in sorted(hierarchy, key=lambda k: tuple(int(v) for v in k.split("-"))):
