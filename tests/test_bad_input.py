@@ -12,7 +12,6 @@ fails for a (command, class) pair that is neither run nor listed.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import time
 from dataclasses import dataclass
@@ -22,7 +21,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from support.cli_cases import CASES, leaf_commands, make_world, snapshot
+from support.cli_cases import CASES, leaf_commands, make_world, read_only_folder, snapshot
 from thermogis.cli import READ_ONLY, main
 
 CLASSES = ("missing", "empty", "truncated", "wrong-kind", "directory", "unknown-crs", "nan",
@@ -216,21 +215,6 @@ def _bad_copy(cls: str, src: Path, bad: Path, world: Path) -> Path:
     return target
 
 
-def read_only_folder(tmp_path: Path) -> Path:
-    """A folder nobody may create files in (chmod 0555; /sys for root), checked."""
-    if os.geteuid() != 0:
-        d = tmp_path / "ro"
-        d.mkdir()
-        d.chmod(0o555)
-    else:
-        d = Path("/sys")
-    probe = d / "thermogis-write-probe"
-    try:
-        probe.write_bytes(b"")
-    except OSError:
-        return d
-    probe.unlink()
-    pytest.fail(f"{d} is writable: no read-only folder to test with")
 
 
 # Fail fast (issue 13, item 3): a refused output must be refused before the work. demo, study

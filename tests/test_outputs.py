@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from support.cli_cases import CASES, leaf_commands, make_world, snapshot
+from support.cli_cases import CASES, leaf_commands, make_world, read_only_folder, snapshot
 from thermogis.atomic import atomic_dir, atomic_path, check_file, check_folder, output_run
 from thermogis.cli import READ_ONLY, main
 from thermogis.errors import Cancelled, OutputError
@@ -91,22 +91,6 @@ def test_fuse_onto_an_existing_file_is_refused_and_keeps_it(world, tmp_path):
     assert out.read_bytes() == b"keep me" and [p.name for p in tmp_path.iterdir()] == ["old.laz"]
 
 
-def read_only_folder(tmp_path: Path) -> Path:
-    """A folder nobody may create files in: chmod 0555, or for root (where permission bits do
-    not stop writes) /sys, which refuses new files to root too. Checked, never assumed."""
-    if os.geteuid() != 0:
-        d = tmp_path / "ro"
-        d.mkdir()
-        d.chmod(0o555)
-    else:
-        d = Path("/sys")
-    probe = d / "thermogis-write-probe"
-    try:
-        probe.write_bytes(b"")
-    except OSError:
-        return d
-    probe.unlink()
-    pytest.fail(f"{d} is writable: no read-only folder to test with")
 
 
 @pytest.mark.parametrize("make_out", ["missing", "read-only", "parent-is-a-file"])

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 from pathlib import Path
 
 import click
 import numpy as np
+import pytest
 
 from support.scene import make_box_scene, thermal_sensor
 
@@ -127,3 +129,21 @@ def snapshot(root: Path) -> dict[str, str]:
         rel = str(p.relative_to(root))
         out[rel] = hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "<dir>"
     return out
+
+
+def read_only_folder(tmp_path: Path) -> Path:
+    """A folder nobody may create files in: chmod 0555, or for root (where permission bits do
+    not stop writes) /sys, which refuses new files to root too. Checked, never assumed."""
+    if os.geteuid() != 0:
+        d = tmp_path / "ro"
+        d.mkdir()
+        d.chmod(0o555)
+    else:
+        d = Path("/sys")
+    probe = d / "thermogis-write-probe"
+    try:
+        probe.write_bytes(b"")
+    except OSError:
+        return d
+    probe.unlink()
+    pytest.fail(f"{d} is writable: no read-only folder to test with")
