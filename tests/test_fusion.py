@@ -17,7 +17,7 @@ from support.scene import (
     box_mesh,
     look_at,
     make_box_scene,
-    render,
+    random_box_scene,
 )
 from thermogis.cameras import CameraSet, ImageEntry
 from thermogis.cloud import Cloud
@@ -100,27 +100,10 @@ def test_viewing_geometry(box):
     assert np.all(r.angle[roof] <= angles.max(axis=1) + 0.5)
 
 
-def random_scene(tmp_path, seed, distortion=True):
+def random_scene(tmp_path, seed):
     """Random points on the box scene's surfaces (no grid ties), images rendered analytically."""
-    rng = np.random.default_rng(seed)
-    n = 6000
-    ground = np.column_stack([rng.uniform(-12, 12, n), rng.uniform(-12, 12, n), np.zeros(n)])
-    ground = ground[~((np.abs(ground[:, 0]) < 4) & (np.abs(ground[:, 1]) < 3))]
-    roof = np.column_stack([rng.uniform(-4, 4, 1500), rng.uniform(-3, 3, 1500), np.full(1500, 6.0)])
-    wall = np.column_stack([rng.uniform(-4, 4, 1500), np.full(1500, -3.0), rng.uniform(0, 6, 1500)])
-    pts = np.concatenate([ground, roof, wall])
-    sensor = thermogis.Sensor(160, 128, 180.0, 181.0, 80.3, 63.2)
-    images = []
-    (tmp_path / "t").mkdir()
-    for k in range(5):
-        a = rng.uniform(0, 2 * np.pi)
-        c = np.array([18 * np.cos(a), 18 * np.sin(a), rng.uniform(12, 20)])
-        R, t = look_at(c, rng.normal(0, 1, 3) + [0, 0, 2])
-        img, _ = render(sensor, R, t)
-        img[rng.uniform(size=img.shape) < 0.01] = np.nan  # no-data pixels
-        tifffile.imwrite(tmp_path / f"t/{k}.tiff", img)
-        images.append(ImageEntry(str(k), "thermal", f"t/{k}.tiff", R, t))
-    return pts, CameraSet({"thermal": sensor}, images, root=tmp_path)
+    return random_box_scene(tmp_path, seed, ground=6000, face=1500, cameras=5, nodata=0.01,
+                            sensor=thermogis.Sensor(160, 128, 180.0, 181.0, 80.3, 63.2))
 
 
 @pytest.mark.parametrize("method", ["zbuffer", "ray"])

@@ -7,12 +7,10 @@ it. A point on the visible surface is then at distance ≈ 0 however sparse the 
 
 import numpy as np
 import pytest
-import tifffile
 
 import thermogis
 from support.reference import fuse_reference
-from support.scene import ROOF, box_mesh, look_at, make_box_scene, render
-from thermogis.cameras import CameraSet, ImageEntry
+from support.scene import ROOF, box_mesh, make_box_scene, random_box_scene
 from thermogis.cloud import Cloud
 from thermogis.fusion import fuse_sweep
 
@@ -46,23 +44,8 @@ def test_max_distance_keeps_the_roof_observations_of_a_1m_spaced_cloud(sparse_bo
 def random_box(tmp_path, seed):
     """Random points (no grid ties) on the ground, the roof and one wall of the box scene,
     three cameras rendered analytically."""
-    rng = np.random.default_rng(seed)
-    ground = np.column_stack([rng.uniform(-12, 12, 5000), rng.uniform(-12, 12, 5000), np.zeros(5000)])
-    ground = ground[~((np.abs(ground[:, 0]) < 4) & (np.abs(ground[:, 1]) < 3))]
-    roof = np.column_stack([rng.uniform(-4, 4, 800), rng.uniform(-3, 3, 800), np.full(800, 6.0)])
-    wall = np.column_stack([rng.uniform(-4, 4, 800), np.full(800, -3.0), rng.uniform(0, 6, 800)])
-    pts = np.concatenate([ground, roof, wall])
-    sensor = thermogis.Sensor(120, 96, 140.0, 141.0, 60.3, 47.2)
-    images = []
-    (tmp_path / "t").mkdir()
-    for k in range(3):
-        a = rng.uniform(0, 2 * np.pi)
-        c = np.array([18 * np.cos(a), 18 * np.sin(a), rng.uniform(12, 20)])
-        R, t = look_at(c, rng.normal(0, 1, 3) + [0, 0, 2])
-        img, _ = render(sensor, R, t)
-        tifffile.imwrite(tmp_path / f"t/{k}.tiff", img)
-        images.append(ImageEntry(str(k), "thermal", f"t/{k}.tiff", R, t))
-    return pts, CameraSet({"thermal": sensor}, images, root=tmp_path)
+    return random_box_scene(tmp_path, seed, ground=5000, face=800, cameras=3,
+                            sensor=thermogis.Sensor(120, 96, 140.0, 141.0, 60.3, 47.2))
 
 
 @pytest.mark.parametrize("max_distance", [0.3, None])

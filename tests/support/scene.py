@@ -194,3 +194,31 @@ def make_box_scene(
         write_cloud(out / "cloud.laz", cloud)
         cloud.path = out / "cloud.laz"
     return BoxScene(cloud=cloud, cameras=cameras, truth=truth, part=part, local=local)
+
+
+def random_box_scene(folder: Path, seed: int, *, ground: int, face: int, sensor: Sensor,
+                     cameras: int, nodata: float = 0.0) -> tuple[np.ndarray, CameraSet]:
+    """Random points (no grid ties) on the ground, the roof and one wall of the box scene, and
+    ``cameras`` images rendered analytically from random oblique views into ``folder/t``
+    (a share ``nodata`` of their pixels NaN)."""
+    import tifffile
+
+    rng = np.random.default_rng(seed)
+    g = np.column_stack([rng.uniform(-12, 12, ground), rng.uniform(-12, 12, ground),
+                         np.zeros(ground)])
+    g = g[~((np.abs(g[:, 0]) < 4) & (np.abs(g[:, 1]) < 3))]
+    roof = np.column_stack([rng.uniform(-4, 4, face), rng.uniform(-3, 3, face), np.full(face, 6.0)])
+    wall = np.column_stack([rng.uniform(-4, 4, face), np.full(face, -3.0), rng.uniform(0, 6, face)])
+    pts = np.concatenate([g, roof, wall])
+    images = []
+    (folder / "t").mkdir()
+    for k in range(cameras):
+        a = rng.uniform(0, 2 * np.pi)
+        c = np.array([18 * np.cos(a), 18 * np.sin(a), rng.uniform(12, 20)])
+        R, t = look_at(c, rng.normal(0, 1, 3) + [0, 0, 2])
+        img, _ = render(sensor, R, t)
+        if nodata:
+            img[rng.uniform(size=img.shape) < nodata] = np.nan
+        tifffile.imwrite(folder / f"t/{k}.tiff", img)
+        images.append(ImageEntry(str(k), "thermal", f"t/{k}.tiff", R, t))
+    return pts, CameraSet({"thermal": sensor}, images, root=folder)
