@@ -39,5 +39,5 @@ def test_overview_map_colour_bar_spans_2_to_98_percent_with_scale_bar(tmp_path):
 
 
 def test_scale_bar_lengths_are_round():
-    assert [figures._nice_length(s) for s in (7.0, 120.0, 260.0, 1500.0)] == [1.0, 20.0, 50.0,
+    assert [figures.nice_length(s) for s in (7.0, 120.0, 260.0, 1500.0)] == [1.0, 20.0, 50.0,
                                                                              200.0]

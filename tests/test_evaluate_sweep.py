@@ -76,7 +76,9 @@ def test_evaluate_cli_with_a_truth_field(scene, swept, tmp_path):
     assert {"roof", "facade", "ground", "all buildings"} <= set(doc["groups"])
     roof = doc["groups"]["roof"]
     assert roof["points"] == int((scene.part == 64).sum())
-    for f in ("sd_histogram.png", "sd_density.png", "cloud_sd.png", "report.md"):
+    pictures = ["oblique_thermal_mean.png", "oblique_thermal_sd.png", "oblique_classes.png"]
+    assert doc["figures"] == ["sd_histogram.png", "sd_density.png", "cloud_sd.png", *pictures]
+    for f in ("sd_histogram.png", "sd_density.png", "cloud_sd.png", "report.md", *pictures):
         assert (out / f).stat().st_size > 1000
     # a cloud without thermal fields: one-line error, exit 2
     res = CliRunner().invoke(main, ["evaluate", str(scene.cloud.path), "--out",

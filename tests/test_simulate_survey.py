@@ -203,5 +203,8 @@ def test_demo_outputs_exist_and_parse(demo):
         assert {"bias", "mae", "rmse"} <= set(g["truth"])
     md = (demo / "report.md").read_text()
     assert "| roof |" in md and "RMSE (K)" in md and "EMD (K), points seen ≥ 2 times" in md
-    for png in ("sd_histogram.png", "overview.png"):
+    pictures = ["oblique_thermal_mean.png", "oblique_thermal_sd.png", "oblique_classes.png"]
+    assert rep["pictures"] == pictures and not (demo / "overview.png").exists()
+    for png in ["sd_histogram.png", *pictures]:
         assert (demo / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert f"({png})" in md

@@ -22,6 +22,18 @@ CLASS_NAMES: dict[int, str] = {
 }
 """Code → name for every class thermogis writes or reads."""
 
+CLASS_COLOURS: dict[int, str] = {
+    UNCLASSIFIED: "#bdbdbd", GROUND: "#a1887f", LOW_VEGETATION: "#aed581",
+    MEDIUM_VEGETATION: "#7cb342", HIGH_VEGETATION: "#33691e", BUILDING: "#e57373",
+    LOW_NOISE: "#f06292", WATER: "#4fc3f7", HIGH_NOISE: "#ad1457",
+    ROOF: "#d32f2f", FACADE: "#fbc02d", ROOF_EQUIPMENT: "#7b1fa2", GLAZING: "#00acc1",
+    GROUND_EQUIPMENT: "#f57c00", VEHICLE: "#1e88e5", OTHER_STRUCTURE: "#5d4037",
+}
+"""Code → display colour (``#rrggbb``) of every named class: the 3-D views and the reports'
+class pictures use this one table."""
+OTHER_CLASS_COLOUR = "#424242"
+"""The colour of a code thermogis does not name (0 = never classified among them)."""
+
 BUILDING_CODES: tuple[int, ...] = (BUILDING, ROOF, FACADE, ROOF_EQUIPMENT, GLAZING)
 """Classes counted as building points (building of unknown part and the envelope's parts)."""
 
@@ -33,6 +45,12 @@ _SHORT = {MEDIUM_VEGETATION: "medium veg", GROUND_EQUIPMENT: "ground equip"}
 def class_name(code: int) -> str:
     """The display name of ``code`` (``"class <code>"`` for a code thermogis does not name)."""
     return CLASS_NAMES.get(int(code), f"class {int(code)}")
+
+
+def class_colour(code: int) -> tuple[int, int, int]:
+    """The display colour of ``code`` as 8-bit RGB (:data:`OTHER_CLASS_COLOUR` when unnamed)."""
+    h = CLASS_COLOURS.get(int(code), OTHER_CLASS_COLOUR)
+    return int(h[1:3], 16), int(h[3:5], 16), int(h[5:7], 16)
 
 
 def lookup_name(code: int) -> str:

@@ -59,6 +59,10 @@ def article(word: str) -> str:
     return ("an " if word[:1].lower() in "aeiou" else "a ") + word
 
 
+class DependencyError(ThermogisError):
+    """An optional package (or the system library it needs) is missing."""
+
+
 class BatchFailed(ThermogisError):
     """Some inputs of a batch failed; the good ones were processed (their outputs are kept)."""
 

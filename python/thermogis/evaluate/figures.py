@@ -132,7 +132,7 @@ def cloud_by_sd(path: str | os.PathLike[str], xyz: np.ndarray, sd: np.ndarray,
              from_zero=True)
 
 
-def _nice_length(span: float) -> float:
+def nice_length(span: float) -> float:
     """A round scale-bar length near a fifth of ``span`` (1, 2 or 5 × 10^k m)."""
     raw = max(span / 5.0, 1e-3)
     k = 10.0 ** np.floor(np.log10(raw))
@@ -195,7 +195,7 @@ def plan_map(path: str | os.PathLike[str], xyz: np.ndarray, value: np.ndarray, l
     ax.ticklabel_format(useOffset=False, style="plain")
     ax.set_xlabel("easting (m)")
     ax.set_ylabel("northing (m)")
-    length = _nice_length(float(span[0]))
+    length = nice_length(float(span[0]))
     ax.add_artist(AnchoredSizeBar(ax.transData, length, f"{length:g} m", "lower left",
                                   pad=0.4, frameon=True, size_vertical=cell))
     from matplotlib.patches import Rectangle

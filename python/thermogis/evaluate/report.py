@@ -1,7 +1,8 @@
 """``evaluate``: a fused cloud's quality per subgroup, against a truth when one exists; the report.
 
 Writes into ``out``: ``report.json`` (all numbers), ``report.md`` (the tables), and the figures
-after Hou (2021) (``sd_histogram.png``, ``sd_density.png``, ``cloud_sd.png``). The demo's report
+after Hou (2021) (``sd_histogram.png``, ``sd_density.png``, ``cloud_sd.png``) and the oblique 3-D
+pictures of :mod:`thermogis.view.pictures` (``oblique_*.png``). The demo's report
 uses the same numbers (:func:`evaluate_fused`) and the same table (:func:`group_table`).
 """
 
@@ -17,6 +18,7 @@ import numpy as np
 from ..atomic import atomic_path, check_folder, ensure_folder, output_run
 from ..errors import InputError
 from ..progress import ProgressCallback, report
+from ..view.pictures import PICTURES
 from . import figures
 from .quality import ALL, BUILDINGS, ENVELOPE, evaluate_groups, subgroups
 
@@ -113,7 +115,8 @@ def evaluate(fused_path: str | os.PathLike[str], out: str | os.PathLike[str],
         return _evaluate(fused_path, Path(out), groups_field, truth, progress)
 
 
-OUTPUTS = ("report.json", "report.md", "sd_histogram.png", "sd_density.png", "cloud_sd.png")
+OUTPUTS = ("report.json", "report.md", "sd_histogram.png", "sd_density.png", "cloud_sd.png",
+           *PICTURES.values())
 """The files :func:`evaluate` adds to its folder."""
 
 
@@ -147,6 +150,15 @@ def _evaluate(fused_path: str | os.PathLike[str], out: Path, groups_field: str |
     figures.cloud_by_sd(out / "cloud_sd.png", fused["xyz"], fused["sd"], fused["count"],
                         "fused cloud coloured by SD", crs=fused["cloud"].crs)
     doc["figures"] = ["sd_histogram.png", "sd_density.png", "cloud_sd.png"]
+    from ..view.pictures import fused_view_cloud, oblique_pictures
+
+    report(progress, 0.8, "3-D pictures")
+    seen = fused_view_cloud(fused["xyz"], fused["mean"], fused["sd"], fused["count"],
+                            fused["classification"], fused["cloud"].crs)
+    pictures, note = oblique_pictures(out, seen)
+    doc["figures"] += pictures
+    if note:
+        doc["notes"] = [note]
     write_report(out, doc, markdown(doc))
     report(progress, 1.0, "done")
     return doc
@@ -216,4 +228,5 @@ def markdown(doc: dict[str, Any]) -> str:
         lines += [f"Truth: {doc['truth']}.", ""]
     lines += group_table(doc["groups"])
     lines += ["", *[f"![{f}]({f})" for f in doc.get("figures", [])], ""]
+    lines += [f"{n}." for n in doc.get("notes", [])]
     return "\n".join(lines)

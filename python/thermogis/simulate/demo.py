@@ -3,8 +3,10 @@
 Outputs in the demo folder: ``survey/`` (the simulated survey), ``fused.laz`` (the cloud with the
 thermal extra bytes), ``report.json`` + ``report.md`` (points, images, coverage, SAV, EMD, bias /
 MAE / RMSE against the truth per subgroup: the numbers and the table of ``thermogis evaluate
-fused.laz --truth survey/``), ``sd_histogram.png`` (as ``evaluate`` draws it) and ``overview.png``
-(a plan map of the fused cloud coloured by temperature).
+fused.laz --truth survey/``), ``sd_histogram.png`` (as ``evaluate`` draws it) and the oblique
+3-D pictures of the fused cloud (``oblique_thermal_mean.png``, ``oblique_thermal_sd.png``,
+``oblique_classes.png``: see :mod:`thermogis.view.pictures`; a note in the report instead when
+pyvista is missing).
 """
 
 from __future__ import annotations
@@ -107,12 +109,18 @@ def _run_demo(out: Path, style: str, seed: int, config: SurveyConfig | None, met
     report(progress, 0.96, "plotting")
     from ..evaluate import figures
     from ..evaluate.report import component_groups
+    from ..view.pictures import fused_view_cloud, oblique_pictures
 
     figures.stacked_histogram(out / "sd_histogram.png", result.sd, result.count,
                               component_groups(cloud.classification, len(cloud)),
                               "SD per point, stacked by component")
-    figures.plan_map(out / "overview.png", cloud.xyz, result.mean, "thermal_mean (°C)",
-                     "fused cloud, thermal_mean", crs=cameras.crs)
+    t2 = time.perf_counter()
+    seen = fused_view_cloud(cloud.xyz, result.mean, result.sd, result.count,
+                            cloud.classification, cameras.crs)
+    doc["pictures"], note = oblique_pictures(out, seen, progress=scaled(progress, 0.97, 0.99))
+    if note:
+        doc["warnings"].append(note)
+    timings["pictures_s"] = time.perf_counter() - t2
     timings["total_s"] = time.perf_counter() - t0
     doc["timings"] = timings
     with atomic_path(out / "report.json") as tmp:
@@ -243,5 +251,8 @@ def _markdown(doc: dict[str, Any]) -> str:
     if tm:
         lines += ["Timings on this machine: "
                   + ", ".join(f"{k[:-2]} {v:.1f} s" for k, v in tm.items()), ""]
-    lines += ["![SD histogram](sd_histogram.png)", "", "![overview](overview.png)", ""]
+    lines += ["![SD histogram](sd_histogram.png)", ""]
+    for name in doc.get("pictures", []):
+        lines += [f"![{name[:-4].replace('_', ' ')}]({name})", ""]
+    lines += [f"{w}." for w in doc["warnings"] if w.startswith("3-D pictures not drawn")]
     return "\n".join(lines)
