@@ -7,24 +7,28 @@ PIP     := $(VENV)/bin/pip
 PYTHON3 ?= python3
 export PYO3_PYTHON := $(abspath $(PY))
 
-.PHONY: install demo test test-deps test-rust lint test-python bench fuzz clean
+.PHONY: install render-deps demo test test-deps test-rust lint test-python bench fuzz clean
 
 $(PY):
 	$(PYTHON3) -m venv $(VENV)
 	$(PIP) install --quiet --upgrade pip
 
 # Build the extension in release mode into the package folder (editable install) with the
-# package's dependencies and the dev tools.
+# package's dependencies, the dev tools and the 3-D views (pyvista).
 install: $(PY)
 	$(PIP) install --quiet "maturin>=1.5,<2"
-	$(VENV)/bin/maturin develop --release --extras dev --quiet
+	$(VENV)/bin/maturin develop --release --extras dev,view --quiet
 
-demo: install
+# Mesa's EGL, through which VTK renders the 3-D pictures off-screen (no display, no GPU).
+render-deps:
+	bash scripts/render-deps.sh
+
+demo: install render-deps
 	$(VENV)/bin/thermogis demo --out demo_out
 
 # The optional DJI decoder (AGPL, never required by the package) is installed for the tests of
 # the DJI reader; it declares Python ≥ 3.12 but runs on 3.11.
-test-deps: install
+test-deps: install render-deps
 	$(PIP) install --quiet --ignore-requires-python dji-thermal-cli
 
 test: install test-deps test-rust lint test-python test-qgis

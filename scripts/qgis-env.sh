@@ -18,17 +18,7 @@ export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$ROOT/target}
 # NumPy 1.24 (PyPI's current SciPy, pyproj and Matplotlib wheels need a newer NumPy).
 DEBS=(python3-qgis qgis-providers python3-pytest python3-venv python3-pip python3-scipy
       python3-pyproj python3-matplotlib python3-click)
-missing=()
-for p in "${DEBS[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if ((${#missing[@]})); then
-  echo "qgis-env: installing ${missing[*]}"
-  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO=sudo
-  $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends \
-    "${missing[@]}" >/dev/null
-fi
+bash "$ROOT/scripts/apt-ensure.sh" qgis-env "${DEBS[@]}"
 $SYS_PY -c "import qgis.core" || { echo "qgis-env: qgis.core does not import" >&2; exit 1; }
 
 NUMPY=$($SYS_PY -c "import numpy; print(numpy.__version__)")

@@ -37,6 +37,7 @@ OUTPUT = {
     "poses check": ("--csv", "check_new.csv"), "poses thermal": ("--out", "cams_new.json"),
     "sfm": ("--out", "sfm_new"), "georef": ("--out", "cams_new.json"),
     "thermal convert": ("--out", "conv_new"), "export-ept": ("--out", "ept_new"),
+    "view": ("--screenshot", "view_new.png"),
 }
 # The read-only commands' valid arguments.
 READ_ONLY_ARGS = {"info": ["{w}/fused.laz"], "thermal info": ["{w}/rjpeg/e40bx.jpg"]}

@@ -4,7 +4,8 @@ every option its parameter, and the reverse (issue 13 item 11).
 ``PARITY`` is the declared mapping, sub-command → (algorithm, {option: parameter}); options are
 named by their first flag as click declares it, arguments by their upper-case name. What one
 side has and the other cannot have is listed, with the reason, in ``CLI_ONLY`` and
-``PLUGIN_ONLY``. A new option, argument, parameter or sub-command on either side fails
+``PLUGIN_ONLY``; a whole sub-command without an algorithm, in ``CLI_ONLY_COMMANDS``. A new
+option, argument, parameter or sub-command on either side fails
 ``test_every_cli_option_has_its_parameter`` or ``test_every_parameter_has_its_cli_option``
 until it is mapped here.
 """
@@ -85,6 +86,11 @@ PARITY: dict[str, tuple[str, dict[str, str]]] = {
     "info": ("cloudinfo", {"PATH": "INPUT", "--quick": "QUICK"}),
 }
 
+CLI_ONLY_COMMANDS = {
+    "view": "a desktop viewer of its own (pyvista window, or --screenshot PNG); QGIS has its "
+            "own 3-D map view for the point-cloud layers the algorithms add",
+}
+
 CLI_ONLY = {
     "--quiet": "the progress bar on the terminal; the dialog shows its own progress",
     "-q": "export-ept's --quiet",
@@ -135,7 +141,8 @@ def algorithms() -> dict[str, object]:
 
 
 def test_every_sub_command_is_mapped_to_an_existing_algorithm():
-    assert set(cli_commands()) == set(PARITY)
+    assert set(cli_commands()) == set(PARITY) | set(CLI_ONLY_COMMANDS)
+    assert not set(PARITY) & set(CLI_ONLY_COMMANDS)
     assert {alg for alg, _ in PARITY.values()} == set(algorithms())
 
 
@@ -143,6 +150,8 @@ def test_every_cli_option_has_its_parameter():
     algs = algorithms()
     missing = []
     for path, cmd in cli_commands().items():
+        if path in CLI_ONLY_COMMANDS:
+            continue
         alg_name, mapping = PARITY[path]
         params = {p.name() for p in algs[alg_name].parameterDefinitions()}
         for option in cli_options(cmd):

@@ -119,6 +119,11 @@ CASES: dict[str, tuple[list[str], list[str]]] = {
                         ["{w}/rjpeg/e40bx.jpg", "--out", "{w}/rjpeg", "--quiet"]),
     "export-ept": (["{w}/fused.laz", "--out", "{w}/fused.laz", "-q"],
                    ["{w}/fused.laz", "--out", "{w}", "-q"]),
+    # without --screenshot, view opens a window and writes nothing
+    "view": (["{w}/fused.laz", "--cameras", "{w}/scene/cameras.json", "--size", "64x48",
+              "--screenshot", "{w}/fused.laz"],
+             ["{w}/fused.laz", "--cameras", "{w}/scene/cameras.json", "--size", "64x48",
+              "--screenshot", "{w}/scene"]),
 }
 
 

@@ -104,7 +104,8 @@ def _add_points(pl: Any, pv: Any, scene: Scene, point_size: float) -> None:
         pl.add_mesh(cloud, scalars="colours", rgb=True, show_scalar_bar=False, **style)
     if layer.legend:
         pl.add_legend([[name, _hex(rgb)] for name, rgb in layer.legend], bcolor="white",
-                      face="rectangle", loc="upper right", size=(0.3, 0.05 * len(layer.legend)))
+                      face="rectangle", loc="upper left",
+                      size=(0.2, min(0.03 * len(layer.legend), 0.5)))
 
 
 def _add_lines(pl: Any, pv: Any, scene: Scene) -> None:
@@ -181,7 +182,7 @@ def plotter(scene: Scene, *, off_screen: bool, size: tuple[int, int] = (1280, 96
     if point_size is None:
         metres_per_pixel = 2.0 * pl.camera.parallel_scale / size[1]
         spacing = point_spacing(scene.points.xyz)
-        point_size = float(np.clip(np.ceil(2.5 * spacing / metres_per_pixel), 2.0, 16.0))
+        point_size = float(np.clip(np.ceil(3.0 * spacing / metres_per_pixel), 2.0, 16.0))
     pl.actors["cloud"].prop.point_size = point_size
     info["point_size_px"] = point_size
     if title:
