@@ -19,7 +19,7 @@ from support.cli_cases import snapshot
 from thermogis.classes import FACADE, ROOF, class_colour
 from thermogis.cli import main
 from thermogis.view import render
-from thermogis.view.scene import (
+from thermogis.view.layers import (
     ViewCloud,
     _thermal_cmap,
     build_scene,

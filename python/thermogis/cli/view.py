@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from ..view.scene import COLOURS
+from ..view.layers import COLOURS
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -51,7 +51,7 @@ def view_command(cloud: Path, colour: str | None, colour_range: str | None,
     from ..cameras import read_cameras
     from ..errors import DependencyError
     from ..view import render
-    from ..view.scene import build_scene, parse_range, read_view_cloud
+    from ..view.layers import build_scene, parse_range, read_view_cloud
 
     size = _size(size_text)
     bounds = parse_range(colour_range)

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import DependencyError
 from ..progress import ProgressCallback, report
-from .scene import DEFAULT_RANGE, ViewCloud, build_scene, has_classes
+from .layers import DEFAULT_RANGE, ViewCloud, build_scene, has_classes
 
 PICTURES = {"thermal_mean": "oblique_thermal_mean.png", "thermal_sd": "oblique_thermal_sd.png",
             "classification": "oblique_classes.png"}

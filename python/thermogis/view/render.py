@@ -1,4 +1,4 @@
-"""Drawing a :class:`~thermogis.view.scene.Scene` with pyvista (VTK): the interactive window
+"""Drawing a :class:`~thermogis.view.layers.Scene` with pyvista (VTK): the interactive window
 and off-screen pictures.
 
 pyvista is the optional extra ``view`` (``pip install 'thermogis[view]'``); without it every
@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import DependencyError
-from .scene import NO_DATA_COLOUR, Scene, describe_point
+from .layers import NO_DATA_COLOUR, Scene, describe_point
 
 INSTALL = "pip install 'thermogis[view]' (make install does)"
 MESA = ("install Mesa's EGL (Debian: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri), or "
