@@ -146,6 +146,37 @@ def test_a_picked_point_shows_its_attributes(planes):
     x, y, z = planes.xyz[i]
     assert f"x {x:.3f}, y {y:.3f}, z {z:.3f}" in text
     assert "classification 65 (facade)" in text and "thermal_mean 25.00 °C" in text
+    # a click near a west-plane point (local coordinates, as VTK reports it) names that point
+    shown, told = [], []
+
+    class Window:
+        def add_text(self, text, **kw):
+            shown.append((text, kw["name"]))
+
+    j = 1234
+    near = scene.points.xyz[j] + np.float32(0.02)
+    render.pick_handler(scene, Window(), told.append)(near)
+    assert shown == [(describe_point(scene, j), "picked")] and told == [shown[0][0]]
+    assert "thermal_mean 5.00 °C" in told[0] and "(roof)" in told[0]
+
+
+def test_rgb_picture_shows_the_points_own_colours(planes):
+    rgb = np.zeros((len(planes), 3), np.uint8)
+    n = len(planes) // 2
+    rgb[:n], rgb[n:] = (200, 30, 120), (20, 160, 60)
+    scene = build_scene(ViewCloud(planes.xyz, rgb=rgb), "rgb")
+    img, (west, east), _ = _render(scene)
+    assert np.abs(_patch(img, west) - (200, 30, 120)).max() <= 2
+    assert np.abs(_patch(img, east) - (20, 160, 60)).max() <= 2
+
+
+def test_report_sd_picture_leaves_points_seen_once_without_value():
+    from thermogis.view.pictures import fused_view_cloud
+
+    vc = fused_view_cloud(np.zeros((3, 3)), np.array([1.0, 2.0, 3.0]),
+                          np.array([0.0, 0.5, 0.7]), np.array([1, 2, 0]), None, None)
+    np.testing.assert_array_equal(np.isnan(vc.fields["thermal_sd"]), [True, False, True])
+    assert vc.fields["thermal_sd"][1] == 0.5 and vc.fields["thermal_mean"][0] == 1.0
 
 
 @pytest.fixture(scope="module")

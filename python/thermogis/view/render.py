@@ -104,7 +104,7 @@ def _add_points(pl: Any, pv: Any, scene: Scene, point_size: float) -> None:
         pl.add_mesh(cloud, scalars="colours", rgb=True, show_scalar_bar=False, **style)
     if layer.legend:
         pl.add_legend([[name, _hex(rgb)] for name, rgb in layer.legend], bcolor="white",
-                      face="rectangle", loc="upper left",
+                      face="rectangle", loc="upper right",
                       size=(0.2, min(0.03 * len(layer.legend), 0.5)))
 
 
@@ -120,7 +120,7 @@ def _add_lines(pl: Any, pv: Any, scene: Scene) -> None:
 
 def _add_map_furniture(pl: Any, pv: Any, scene: Scene, azimuth: float) -> dict[str, float]:
     """A scale bar (across the picture, on the ground in front of the cloud), a grid-north
-    arrow beside it, and the CRS in the upper-left corner."""
+    arrow beside it, and the CRS in the lower-left corner."""
     from ..evaluate.figures import crs_label, nice_length
 
     lo, hi = scene.bounds
@@ -217,22 +217,31 @@ def screenshot(scene: Scene, path: str | os.PathLike[str], *, size: tuple[int, i
 def show(scene: Scene, *, size: tuple[int, int] = (1280, 960), point_size: float | None = None,
          off_screen: bool = False, on_pick: Callable[[str], None] | None = None) -> Any:
     """The interactive window: turn, zoom, and click a point to see its attributes (shown in
-    the lower-left corner). ``off_screen`` renders once and closes (for tests); returns the
+    the upper-left corner). ``off_screen`` renders once and closes (for tests); returns the
     closed plotter."""
+    pl, _ = plotter(scene, off_screen=off_screen, size=size, point_size=point_size,
+                    eye_dome=True)
+    pl.add_text("click a point to see its attributes", position="upper_left", font_size=10,
+                color="black", name="picked")
+    pl.enable_point_picking(callback=pick_handler(scene, pl, on_pick), show_message=False,
+                            left_clicking=True, show_point=True, color="black", point_size=12)
+    pl.show(auto_close=True)
+    return pl
+
+
+def pick_handler(scene: Scene, pl: Any, on_pick: Callable[[str], None] | None = None
+                 ) -> Callable[..., None]:
+    """The picking callback: the cloud point nearest the picked position (local coordinates),
+    its attributes written in the window's upper-left corner (and passed to ``on_pick``)."""
     from scipy.spatial import cKDTree
 
-    pl, _ = plotter(scene, off_screen=off_screen, size=size, point_size=point_size,
-                    title="click a point to see its attributes", eye_dome=True)
     tree = cKDTree(scene.points.xyz)
 
     def picked(point: Any, *_: Any) -> None:
         _, index = tree.query(np.asarray(point, np.float64))
         text = describe_point(scene, int(index))
-        pl.add_text(text, position="lower_left", font_size=10, color="black", name="picked")
+        pl.add_text(text, position="upper_left", font_size=10, color="black", name="picked")
         if on_pick is not None:
             on_pick(text)
 
-    pl.enable_point_picking(callback=picked, show_message=False, left_clicking=True,
-                            show_point=True, color="black", point_size=12)
-    pl.show(auto_close=True)
-    return pl
+    return picked
