@@ -91,7 +91,9 @@ class Fuser:
     ) -> tuple[list[list[int]], dict[str, npt.NDArray[np.generic]]]:
         """``add_frames`` and the batch's single observations: ``point`` (uint32, input order),
         ``image`` (uint32, position in the batch), ``value`` (°C), ``gap`` (m, the distance
-        ``max_distance`` is compared with, unthresholded), ``angle`` (degrees), ``range`` (m);
+        ``max_distance`` is compared with, unthresholded), ``angle`` (degrees), ``range`` (m),
+        ``pixel`` (uint32, ``y * width + x`` of the pixel the observation came from: the one
+        containing the point's projection (zbuffer) or whose ray went to the point (ray));
         those counted for the widest threshold."""
     def result(self, index: int = 0) -> dict[str, npt.NDArray[np.generic]]:
         """count, mean, sd, min, max, angle, range per point for threshold ``index``."""

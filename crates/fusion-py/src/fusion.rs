@@ -95,7 +95,8 @@ impl PyFuser {
     }
 
     /// `add_frames`, and also the batch's single observations as arrays: point (input order),
-    /// image (position in the batch), value, gap (m), angle (degrees), range (m).
+    /// image (position in the batch), value, gap (m), angle (degrees), range (m), pixel (the
+    /// row-major index of the image pixel the observation came from).
     fn add_frames_observed<'py>(
         &mut self,
         py: Python<'py>,
@@ -114,6 +115,7 @@ impl PyFuser {
         d.set_item("gap", o.gap.into_pyarray(py))?;
         d.set_item("angle", o.angle.into_pyarray(py))?;
         d.set_item("range", o.range.into_pyarray(py))?;
+        d.set_item("pixel", o.pixel.into_pyarray(py))?;
         Ok((counts, d))
     }
 

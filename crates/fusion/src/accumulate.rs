@@ -261,6 +261,11 @@ pub struct Observations {
     pub angle: Vec<f32>,
     /// Camera-to-point distance, m.
     pub range: Vec<f32>,
+    /// Row-major index (`y · width + x`) of the image pixel the observation came from: the
+    /// pixel containing the point's projection (z-buffer) or the pixel whose ray went to the
+    /// point (ray). Lets any per-pixel data of the view (class probabilities) follow the
+    /// fusion's visibility.
+    pub pixel: Vec<u32>,
 }
 
 impl Observations {
@@ -276,8 +281,10 @@ impl Observations {
 
     /// Add one observation.
     #[inline]
-    pub fn push(&mut self, point: u32, image: u32, value: f32, gap: f32, angle: f32, range: f32) {
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(&mut self, point: u32, image: u32, value: f32, gap: f32, angle: f32, range: f32, pixel: u32) {
         self.point.push(point);
+        self.pixel.push(pixel);
         self.image.push(image);
         self.value.push(value);
         self.gap.push(gap);
@@ -286,14 +293,15 @@ impl Observations {
     }
 
     /// Add the observations of a run of points seen in image `image`: entry `k` of the slices
-    /// (point `points[k]`) is kept when `gap[k] ≤ limit` (NaN = no observation), the test
-    /// [`Columns::add_within`] makes, so the kept records are those the statistics counted.
+    /// (point `points[k]`, at pixel `pixel[k]`) is kept when `gap[k] ≤ limit` (NaN = no
+    /// observation), the test [`Columns::add_within`] makes, so the kept records are those the
+    /// statistics counted.
     #[allow(clippy::too_many_arguments)]
-    pub fn extend_within(&mut self, limit: f64, image: u32, points: &[u32], gap: &[f32], value: &[f32], angle: &[f32], range: &[f32]) {
+    pub fn extend_within(&mut self, limit: f64, image: u32, points: &[u32], gap: &[f32], value: &[f32], angle: &[f32], range: &[f32], pixel: &[u32]) {
         let limit = crate::simd::f32_at_most(limit);
         for (k, &g) in gap.iter().enumerate().take(points.len()) {
             if g <= limit {
-                self.push(points[k], image, value[k], g, angle[k], range[k]);
+                self.push(points[k], image, value[k], g, angle[k], range[k], pixel[k]);
             }
         }
     }
@@ -306,6 +314,7 @@ impl Observations {
         self.gap.append(&mut other.gap);
         self.angle.append(&mut other.angle);
         self.range.append(&mut other.range);
+        self.pixel.append(&mut other.pixel);
     }
 }
 
@@ -399,10 +408,11 @@ mod tests {
         let mut cols = Columns::new(5);
         let added = cols.add_within(0.3, &dist, &value, &angle, &range);
         let mut obs = Observations::default();
-        obs.extend_within(0.3, 7, &[40, 41, 42, 43, 44], &dist, &value, &angle, &range);
+        obs.extend_within(0.3, 7, &[40, 41, 42, 43, 44], &dist, &value, &angle, &range, &[5, 6, 7, 8, 9]);
         assert_eq!(obs.len() as u64, added);
         assert_eq!((obs.point.as_slice(), obs.value.as_slice()), ([40, 42].as_slice(), [1.0, 3.0].as_slice()));
         assert_eq!((obs.image.as_slice(), obs.gap.as_slice()), ([7, 7].as_slice(), [0.0, 0.25].as_slice()));
+        assert_eq!(obs.pixel, [5, 7]);
         let mut more = obs.clone();
         obs.append(&mut more);
         assert_eq!(obs.len(), 4);

@@ -29,8 +29,9 @@
 //! the CPU has them; the next frame's pixels are prefetched while one frame is sampled.
 //!
 //! Optionally ([`Fuser::add_frames_observed`]) a batch also returns its single observations
-//! (point, image, value, distance to the visible surface, incidence angle, range) as
-//! [`Observations`], for corrections and studies; the plain [`Fuser::add_frames`] keeps none.
+//! (point, image, pixel, value, distance to the visible surface, incidence angle, range) as
+//! [`Observations`], for corrections, studies and for carrying any per-pixel data of the
+//! views (class probabilities) to the points with the fusion's own visibility; the plain [`Fuser::add_frames`] keeps none.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -168,6 +169,8 @@ struct Observed {
 
 struct Obs {
     point: u32,
+    /// Row-major index of the pixel.
+    pixel: u32,
     value: f32,
     angle: f32,
     range: f32,
@@ -296,8 +299,9 @@ impl Fuser {
     /// [`Fuser::add_frames`], and also return the batch's single observations: every one that
     /// counted for the widest threshold (and passed the incidence and range limits), with its
     /// unthresholded distance to the visible surface so that a tighter threshold is a mask.
-    /// Image indices are positions in `frames`; point indices are in input order. Memory:
-    /// 24 bytes per observation of the batch. The order is deterministic (z-buffer: tile by
+    /// Image indices are positions in `frames`; point indices are in input order; each record
+    /// names the pixel it came from ([`Observations::pixel`]). Memory: 28 bytes per
+    /// observation of the batch. The order is deterministic (z-buffer: tile by
     /// tile, frame by frame; ray: frame by frame, pixel row by row).
     pub fn add_frames_observed(&mut self, frames: &[Frame]) -> Result<(Vec<Vec<u64>>, Observations)> {
         self.add_frames_kept(frames, true)
@@ -395,7 +399,7 @@ impl Fuser {
                     counts[fi * nl + j].fetch_add(added, Ordering::Relaxed);
                 }
                 if KEEP {
-                    records.extend_within(widest, fi as u32, order, &obs.dist, &obs.value, &cur.angle, &cur.range);
+                    records.extend_within(widest, fi as u32, order, &obs.dist, &obs.value, &cur.angle, &cur.range, &cur.pix);
                 }
                 std::mem::swap(&mut cur, &mut next);
             }
@@ -443,7 +447,7 @@ impl Fuser {
             for o in frame_obs {
                 if keep {
                     let p = self.order[o.point as usize];
-                    kept.push(p, fi as u32, o.value, o.dist as f32, o.angle, o.range);
+                    kept.push(p, fi as u32, o.value, o.dist as f32, o.angle, o.range, o.pixel);
                 }
                 let (t, k) = (o.point as usize / TILE, o.point as usize % TILE);
                 for ((cols, &limit), c) in self.stats[t].iter_mut().zip(&self.limits).zip(n.iter_mut()) {
@@ -494,7 +498,7 @@ impl Fuser {
                         continue;
                     }
                     let Some((angle, range)) = self.geometry(i as usize, &c) else { continue };
-                    row.push(Obs { point: i, value, angle, range, dist });
+                    row.push(Obs { point: i, pixel: (y * w + x) as u32, value, angle, range, dist });
                 }
                 row
             })
@@ -551,7 +555,7 @@ fn concat(parts: Vec<Observations>) -> Observations {
     if n == 0 {
         return out;
     }
-    for v in [&mut out.point, &mut out.image] {
+    for v in [&mut out.point, &mut out.image, &mut out.pixel] {
         v.reserve_exact(n);
     }
     for v in [&mut out.value, &mut out.gap, &mut out.angle, &mut out.range] {
@@ -734,6 +738,39 @@ mod tests {
                 let c = cams[obs.image[k] as usize].center();
                 let d = (c - Point3::from(pts[obs.point[k] as usize])).norm();
                 assert!((f64::from(obs.range[k]) - d).abs() < 1e-4, "{method:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn records_name_the_pixel_they_came_from() {
+        // An image whose value is its own pixel index (exact in f32): the ray method's record
+        // carries the value of its pixel; the z-buffer's pixel is the one containing the point's
+        // projection. Both for a distorted lens too.
+        let (pts, cams, _) = step_scene();
+        let index: Vec<f32> = (0..64 * 48).map(|i| i as f32).collect();
+        let lens = Intrinsics { k1: -0.1, p2: 4e-4, ..cams[1].intr };
+        let cams = [cams[0], Camera::new(lens, cams[1].r, cams[1].t).unwrap()];
+        let frames: Vec<Frame> = cams
+            .iter()
+            .map(|c| Frame { camera: *c, image: ImageView { width: 64, height: 48, data: &index } })
+            .collect();
+        for method in [Method::ZBuffer, Method::Ray] {
+            let opts = FusionOptions { method, ..Default::default() };
+            let mut fu = Fuser::new(&pts, None, None, opts).unwrap();
+            let (_, obs) = fu.add_frames_observed(&frames).unwrap();
+            assert!(obs.len() > 1000 && obs.pixel.len() == obs.len(), "{method:?}");
+            for k in 0..obs.len() {
+                let pix = obs.pixel[k];
+                assert!(pix < 64 * 48);
+                if method == Method::Ray {
+                    assert_eq!(obs.value[k], pix as f32);
+                } else {
+                    let cam = &cams[obs.image[k] as usize];
+                    let pr = cam.project(&Point3::from(pts[obs.point[k] as usize])).unwrap();
+                    let (x, y) = (crate::image::nearest_pixel(pr.u), crate::image::nearest_pixel(pr.v));
+                    assert_eq!(i64::from(pix), y * 64 + x, "{k}");
+                }
             }
         }
     }
