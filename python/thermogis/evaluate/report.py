@@ -1,12 +1,21 @@
 """``evaluate``: a fused cloud's quality per subgroup, against a truth when one exists; the report.
 
-Writes into ``out``: ``report.json`` (all numbers), ``report.md`` (the tables), and the figures
-after Hou (2021) (``sd_histogram.png``, ``sd_density.png``, ``cloud_sd.png``). The demo's report
-uses the same numbers (:func:`evaluate_fused`) and the same table (:func:`group_table`).
+Writes into ``out``: ``report.json`` (all numbers), ``report.md`` (the tables), ``groups.csv``
+(one row per subgroup: every component, the envelope, all buildings, each building) and the
+figures after Hou (2021) (``sd_histogram.png``, ``sd_density.png``, ``cloud_sd.png``). The demo's
+report uses the same numbers (:func:`evaluate_fused`) and the same table (:func:`group_table`).
+
+Classes come from the cloud (:func:`point_classes`: the fine ``component`` extra byte where a
+cloud written in the ASPRS-compatible mode has one, else ``classification``); a cloud whose
+points are all unclassified (codes 0 and 1) has none, and gets no component or envelope
+groups. With a truth that holds classes (a simulated survey's ``component``) the report also
+scores the cloud's classification against it (:mod:`thermogis.evaluate.classification`).
 """
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
 from pathlib import Path
@@ -15,9 +24,11 @@ from typing import Any
 import numpy as np
 
 from ..atomic import atomic_path, check_folder, ensure_folder, output_run
+from ..classes import UNCLASSIFIED
 from ..errors import InputError
 from ..progress import ProgressCallback, report
 from . import figures
+from .classification import classification_accuracy, classification_section
 from .quality import ALL, BUILDINGS, ENVELOPE, evaluate_groups, subgroups
 
 NO_DATA = -9999.0
@@ -49,9 +60,26 @@ def load_fused(path: str | os.PathLike[str]) -> dict[str, Any]:
         a = _field(las, name, path).astype(np.float64)
         return np.where(a <= NO_DATA + 0.5, np.nan, a)
 
-    return {"cloud": cloud, "xyz": cloud.xyz, "classification": cloud.classification,
+    return {"cloud": cloud, "xyz": cloud.xyz, "classification": point_classes(cloud),
             "sd": f32("thermal_sd"), "mean": f32("thermal_mean"),
             "count": _field(las, "thermal_count", path).astype(np.int64)}
+
+
+def point_classes(cloud: Any) -> np.ndarray | None:
+    """The class code of every point, or None when the cloud is not classified.
+
+    The fine code of the ``component`` extra byte (written beside an ASPRS-compatible
+    ``classification``, where building parts are 6 and vehicles 1) wherever it is set (> 0),
+    else ``classification``; None when every code is 0 (never classified) or 1 (unclassified).
+    """
+    c = None if cloud.classification is None else np.asarray(cloud.classification, np.uint8)
+    las = getattr(cloud, "las", None)
+    if las is not None and "component" in set(las.point_format.dimension_names):
+        comp = np.asarray(las["component"]).astype(np.uint8)
+        c = comp if c is None else np.where(comp > 0, comp, c).astype(np.uint8)
+    if c is None or np.all(c <= UNCLASSIFIED):
+        return None
+    return c
 
 
 def read_truth(spec: str | os.PathLike[str], fused: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -113,7 +141,8 @@ def evaluate(fused_path: str | os.PathLike[str], out: str | os.PathLike[str],
         return _evaluate(fused_path, Path(out), groups_field, truth, progress)
 
 
-OUTPUTS = ("report.json", "report.md", "sd_histogram.png", "sd_density.png", "cloud_sd.png")
+OUTPUTS = ("report.json", "report.md", "groups.csv", "sd_histogram.png", "sd_density.png",
+           "cloud_sd.png")
 """The files :func:`evaluate` adds to its folder."""
 
 
@@ -137,6 +166,9 @@ def _evaluate(fused_path: str | os.PathLike[str], out: Path, groups_field: str |
     doc.update(evaluate_fused(fused["sd"], fused["count"], mean=fused["mean"], building=building,
                               classification=fused["classification"],
                               truth=None if t is None else t["temperature"]))
+    classes = fused["classification"]
+    if t is not None and "component" in t and classes is not None:
+        doc["classification"] = classification_accuracy(classes, t["component"])
     ensure_folder(out)
     report(progress, 0.6, "figures")
     comps = component_groups(fused["classification"], len(fused["count"]))
@@ -148,6 +180,8 @@ def _evaluate(fused_path: str | os.PathLike[str], out: Path, groups_field: str |
                         "fused cloud coloured by SD", crs=fused["cloud"].crs)
     doc["figures"] = ["sd_histogram.png", "sd_density.png", "cloud_sd.png"]
     write_report(out, doc, markdown(doc))
+    with atomic_path(out / "groups.csv") as tmp:
+        tmp.write_text(group_csv(doc["groups"]), encoding="utf-8")
     report(progress, 1.0, "done")
     return doc
 
@@ -158,6 +192,25 @@ def write_report(out: Path, doc: dict[str, Any], md: str) -> None:
         tmp.write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n", encoding="utf-8")
     with atomic_path(out / "report.md") as tmp:
         tmp.write_text(md, encoding="utf-8")
+
+
+CSV_COLUMNS = ("subgroup", "points", "seen_1", "coverage", "seen_2", "sav_k", "emd_k",
+               "bias_k", "mae_k", "rmse_k")
+"""Columns of groups.csv: the figures of :func:`group_table` (truth columns empty without one)."""
+
+
+def group_csv(groups: dict[str, Any]) -> str:
+    """groups.csv: one row per subgroup, full precision, empty cells for missing values."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    for name, g in groups.items():
+        tr = g.get("truth") or {}
+        cells = (g["points"], g["observed"], g["coverage"], g["multi"], g["sav"], g["emd"],
+                 tr.get("bias"), tr.get("mae"), tr.get("rmse"))
+        w.writerow([name, *("" if v is None else repr(v) if isinstance(v, float) else v
+                            for v in cells)])
+    return buf.getvalue()
 
 
 def fmt(v: Any, digits: int = 3) -> str:
@@ -215,5 +268,7 @@ def markdown(doc: dict[str, Any]) -> str:
     if doc.get("truth"):
         lines += [f"Truth: {doc['truth']}.", ""]
     lines += group_table(doc["groups"])
+    if doc.get("classification"):
+        lines += ["", *classification_section(doc["classification"])]
     lines += ["", *[f"![{f}]({f})" for f in doc.get("figures", [])], ""]
     return "\n".join(lines)

@@ -1,0 +1,1 @@
+"""Point classification: components (roof, facade, glazing, …) on every point."""
