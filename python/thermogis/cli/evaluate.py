@@ -18,8 +18,8 @@ from .progressbar import progress_bar
               help="Simulated survey folder, its truth/points.npz, or a true-temperature field "
                    "of the cloud: adds bias, MAE, RMSE, error percentiles and coverage.")
 @click.option("--out", "out_dir", required=True, type=click.Path(path_type=Path),
-              help="Folder for report.md, report.json and the figures (new, or one holding "
-                   "none of them).")
+              help="Folder for report.md, report.json, groups.csv and the figures (new, or "
+                   "one holding none of them).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def evaluate_command(fused: Path, groups_field: str | None, truth: str | None, out_dir: Path,
                      quiet: bool) -> None:

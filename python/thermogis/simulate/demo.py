@@ -239,6 +239,10 @@ def _markdown(doc: dict[str, Any]) -> str:
                       "that the splat depth buffer rejects; that part is not measured "
                       "separately."]
         lines.append("")
+    if doc.get("classification"):  # a classification scored against the truth
+        from ..evaluate.classification import classification_section
+
+        lines += [*classification_section(doc["classification"]), ""]
     tm = doc.get("timings", {})
     if tm:
         lines += ["Timings on this machine: "
