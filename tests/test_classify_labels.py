@@ -203,3 +203,98 @@ def test_bad_maps_and_classes_are_input_errors(scene):
         project_labels(scene.cloud, cams, _truth_maps(cams), CLASSES, weight="area")  # type: ignore[arg-type]
     with pytest.raises(InputError, match="unknown sensor"):
         project_labels(scene.cloud, cams, _truth_maps(cams), CLASSES, sensors=["rgb"])
+
+
+COLOURS = {GROUND: (128, 128, 128), ROOF: (200, 40, 40), WALL: (40, 40, 200)}
+
+
+@pytest.fixture(scope="module")
+def rig_scene(tmp_path_factory):
+    """The box seen by an RGB camera (PNG colours by part, sky pale blue) with a thermal camera
+    mounted 5 cm beside it (TIFF °C), both listed in cameras.json with the rig."""
+    import cv2
+    import tifffile
+
+    from support.scene import ring_poses, sample_cloud
+    from thermogis.camera import apply_rig
+    from thermogis.cameras import ImageEntry, RigEntry
+
+    folder = tmp_path_factory.mktemp("rig")
+    (folder / "rgb").mkdir()
+    (folder / "t").mkdir()
+    rgb = Sensor(200, 160, 300.0, 300.0, 99.5, 79.5)
+    rig = RigEntry("thermal", "rgb", np.eye(3), np.array([0.05, 0.0, 0.0]))
+    local, part = sample_cloud(0.25)
+    images = []
+    for k, (R, t) in enumerate(ring_poses(6, 25.0, 22.0)):
+        img, p = render(rgb, R, t)
+        code = _part(p)
+        colour = np.full(img.shape + (3,), (190, 205, 225), np.uint8)
+        for c, col in COLOURS.items():
+            colour[(code == c) & ~np.isnan(img)] = col
+        cv2.imwrite(str(folder / f"rgb/{k}.png"), colour[..., ::-1])
+        Rt, tt = apply_rig(R, t, rig)
+        tifffile.imwrite(folder / f"t/{k}.tiff", render(SENSOR, Rt, tt)[0])
+        when = f"2026-01-20T07:30:{k:02d}Z"
+        images += [ImageEntry(f"rgb{k}", "rgb", f"rgb/{k}.png", R, t, when),
+                   ImageEntry(f"{k}", "thermal", f"t/{k}.tiff", Rt, tt, when)]
+    return local, part, CameraSet({"rgb": rgb, "thermal": SENSOR}, images, rig={"thermal": rig},
+                                  root=folder)
+
+
+class ColourModel:
+    """A stand-in segmentation model: classes from the RGB colour; with ``"rgbt"`` walls from the
+    thermal channel (warm: > 5 °C), NaN where the thermal camera does not see."""
+
+    classes = CLASSES
+
+    def __init__(self, channels: str) -> None:
+        self.channels = channels
+        self.thermal_cover: list[float] = []
+
+    def predict(self, rgb: np.ndarray, thermal: np.ndarray | None) -> np.ndarray:
+        assert rgb.dtype == np.uint8 and rgb.shape == (160, 200, 3)
+        p = np.stack([np.all(rgb == COLOURS[c], axis=-1) for c in CLASSES], -1).astype(np.float32)
+        if thermal is not None:
+            assert thermal.shape == rgb.shape[:2] and thermal.dtype == np.float32
+            self.thermal_cover.append(float(np.isfinite(thermal).mean()))
+            wall = thermal > 5.0
+            p[wall] = (0.0, 0.0, 1.0)
+            p[~wall & (p[..., 2] == 1)] = (0.0, 0.5, 0.5)  # a wall colour the thermal calls cold
+            p[np.isnan(thermal)] = np.nan
+        p[p.sum(axis=-1) == 0] = np.nan  # sky
+        return p
+
+
+@pytest.mark.parametrize("channels", ["rgb", "rgbt"])
+def test_a_models_maps_of_the_rgb_frames_label_the_points(rig_scene, channels):
+    from thermogis.classify.labels import model_probabilities, thermal_partner
+
+    local, part, cams = rig_scene
+    assert thermal_partner(cams, cams.images[2]) is cams.images[3]
+    model = ColourModel(channels)
+    v = project_labels(local, cams, model_probabilities(model, cams), model.classes)
+    seen = ~v.unseen
+    # (rgbt: RGB pixels outside the thermal field of view have no probabilities)
+    assert seen.mean() > (0.85 if channels == "rgb" else 0.8)
+    assert (v.classification[seen] == part[seen]).mean() > 0.99
+    assert set(v.votes_per_image) == {f"rgb{k}" for k in range(6)}  # only the RGB frames vote
+    if channels == "rgbt":  # every RGB frame got its thermal partner, warped onto it
+        assert len(model.thermal_cover) == 6 and min(model.thermal_cover) > 0.5
+        walls = seen & (part == WALL)  # told by the thermal channel (edges at the foot aside)
+        assert (v.classification[walls] == WALL).mean() > 0.98
+
+
+def test_missing_rgb_images_and_thermal_partners_are_input_errors(rig_scene, tmp_path):
+    from thermogis.cameras import ImageEntry
+    from thermogis.classify.labels import model_probabilities
+
+    local, _, cams = rig_scene
+    lonely = CameraSet(cams.sensors, [cams.images[0]], rig=cams.rig, root=cams.root)
+    with pytest.raises(InputError, match="no thermal image was taken with RGB image 'rgb0'"):
+        project_labels(local, lonely, model_probabilities(ColourModel("rgbt"), lonely), CLASSES)
+    im = cams.images[0]
+    gone = CameraSet(cams.sensors, [ImageEntry("x", "rgb", "rgb/none.png", im.R, im.t)],
+                     rig=cams.rig, root=cams.root)
+    with pytest.raises(InputError, match="no such image"):
+        project_labels(local, gone, model_probabilities(ColourModel("rgb"), gone), CLASSES)

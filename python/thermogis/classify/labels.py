@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -201,6 +201,94 @@ def project_labels(
     return LabelVotes(classes=codes, probabilities=prob, classification=classification,
                       confidence=confidence, views=views, method=method,
                       max_distance=max_distance, votes_per_image=per_image)
+
+
+class SegmentationModel(Protocol):
+    """What :func:`model_probabilities` needs of a 2-D segmentation model."""
+
+    @property
+    def classes(self) -> Sequence[int]:
+        """Class code of each output channel."""
+        ...
+
+    @property
+    def channels(self) -> str:
+        """``"rgb"`` or ``"rgbt"`` (RGB + thermal registered onto it)."""
+        ...
+
+    def predict(self, rgb: np.ndarray, thermal: np.ndarray | None) -> np.ndarray:
+        """H×W×3 uint8 RGB (and H×W float32 °C registered onto it) → H×W×C probabilities."""
+        ...
+
+
+def thermal_partner(cameras: CameraSet, image: ImageEntry) -> ImageEntry | None:
+    """The thermal image taken with RGB ``image`` (a sensor mounted on ``image``'s by the rig):
+    the one with the same time, else the one whose centre is within 0.5 m of its centre."""
+    mounted = {r.sensor for r in cameras.rig.values() if r.from_sensor == image.sensor}
+    candidates = [im for im in cameras.images if im.sensor in mounted]
+    if image.time is not None:
+        same = [im for im in candidates if im.time == image.time]
+        if same:
+            return same[0]
+    if not candidates:
+        return None
+    d = [float(np.linalg.norm(im.center - image.center)) for im in candidates]
+    k = int(np.argmin(d))
+    return candidates[k] if d[k] <= 0.5 else None
+
+
+def model_probabilities(model: SegmentationModel, cameras: CameraSet, *,
+                        distance: float | None = None) -> ProbabilityMaps:
+    """The probability maps of ``model`` for the RGB images of ``cameras`` (for
+    :func:`project_labels` with ``classes=model.classes``).
+
+    A ``"rgbt"`` model also gets the thermal image taken with each RGB image
+    (:func:`thermal_partner`), warped onto the RGB image through the rig with the scene plane
+    at ``distance`` metres (``None`` = far field; :mod:`thermogis.calibration.register`);
+    RGB pixels the thermal camera does not see are NaN there.
+    """
+    from ..calibration.register import registration_maps, warp_thermal
+    from ..images import read_temperature
+
+    maps_cache: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
+
+    def maps(image: ImageEntry) -> np.ndarray:
+        rgb = _read_rgb(cameras, image)
+        thermal = None
+        if model.channels == "rgbt":
+            partner = thermal_partner(cameras, image)
+            if partner is None:
+                raise InputError(f"no thermal image was taken with RGB image {image.id!r}",
+                                 path=cameras.image_path(image),
+                                 fix="list the thermal images with the same time, and the rig, "
+                                     "in cameras.json, or use an RGB-only model")
+            key = (image.sensor, partner.sensor)
+            if key not in maps_cache:
+                maps_cache[key] = registration_maps(
+                    cameras.sensor_of(image), cameras.sensor_of(partner),
+                    rig=cameras.rig[partner.sensor], distance=distance)
+            t = read_temperature(cameras.image_path(partner), partner.frame)
+            thermal = warp_thermal(t, maps_cache[key])
+        return model.predict(rgb, thermal)
+
+    return maps
+
+
+def _read_rgb(cameras: CameraSet, image: ImageEntry) -> np.ndarray:
+    """An RGB image as H×W×3 uint8 (RGB order), checked against its sensor's size."""
+    import cv2
+
+    path = cameras.image_path(image)
+    a = cv2.imread(str(path), cv2.IMREAD_COLOR) if path.is_file() else None
+    if a is None:
+        raise InputError("cannot read the RGB image" if path.is_file() else "no such image",
+                         path=path, fix="check the image path in cameras.json")
+    s = cameras.sensor_of(image)
+    if a.shape[:2] != (s.height, s.width):
+        raise InputError(f"image is {a.shape[1]}×{a.shape[0]} but sensor {image.sensor!r} is "
+                         f"{s.width}×{s.height}", path=path,
+                         fix="fix the sensor size in cameras.json or give the matching image")
+    return np.ascontiguousarray(a[..., ::-1])
 
 
 def _records(fuser: Any, cameras: CameraSet, images: list[ImageEntry],
