@@ -15,15 +15,19 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
-from scipy import ndimage
+
+# The truth maps are test support, outside the installed package.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 
 def survey(style: str, spacing: float, blur: float, noise: float):
-    from thermogis import _fusion
-    from thermogis.camera import apply_rig, sensor_array
+    from support.classmaps import TruthMaps
+    from thermogis.camera import apply_rig
     from thermogis.cameras import CameraSet, ImageEntry
     from thermogis.simulate.cloud import sample_cloud
     from thermogis.simulate.district import district
@@ -37,28 +41,15 @@ def survey(style: str, spacing: float, blur: float, noise: float):
     th = thermal_sensor()
     plan = flight(d.extent, cfg.pattern, cfg.altitude, cfg.camera_angle, cfg.front_overlap,
                   cfg.side_overlap, sensor=th)
-    scene = _fusion.RenderScene(d.vertices, d.triangles)
-    classes = tuple(int(c) for c in np.unique(d.component))
-    channel = np.full(256, -1)
-    channel[list(classes)] = np.arange(len(classes))
+    truth = TruthMaps(d, blur=blur, noise=noise)
     model, rig = SensorModel(), duo_pro_rig()
     images, maps = [], {}
     for i in range(len(plan)):
-        Rt, tt = apply_rig(plan.R[i], plan.t[i], rig)
-        _, face, _, _ = scene.render(sensor_array(th), np.ascontiguousarray(Rt), tt)
-        hit = face >= 0
-        p = np.zeros(face.shape + (len(classes),), np.float32)
-        p[hit, channel[d.component[face[hit]]]] = 1.0
-        rng = np.random.default_rng([7, i])
-        p = ndimage.gaussian_filter(p, (blur, blur, 0.0))
-        p += rng.uniform(0.0, noise, p.shape).astype(np.float32)
-        p /= p.sum(axis=-1, keepdims=True)
-        p[~hit] = np.nan
         R, t = model.perturb_pose(plan.R[i], plan.t[i], np.random.default_rng([cfg.seed, 1, i]))
         Rr, tr = apply_rig(R, t, rig)
         images.append(ImageEntry(f"{i:04d}", "thermal", f"thermal/{i:04d}.tiff", Rr, tr))
-        maps[f"{i:04d}"] = p
-    return pc, CameraSet({"thermal": th}, images), maps, classes
+        maps[f"{i:04d}"] = truth.render(th, *apply_rig(plan.R[i], plan.t[i], rig), i)
+    return pc, CameraSet({"thermal": th}, images), maps, truth.classes
 
 
 def core_fusion_s(xyz: np.ndarray, cameras, maps, method: str) -> float:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import ndimage
 
 from thermogis.classes import GLAZING
 from thermogis.classify.labels import label_sensors, project_labels
@@ -21,8 +20,8 @@ BOUNDS = {"zbuffer": (0.97, 0.78, 0.94), "ray": (0.965, 0.75, 0.94)}
 
 @pytest.fixture(scope="module")
 def survey():
-    from thermogis import _fusion
-    from thermogis.camera import apply_rig, sensor_array
+    from support.classmaps import TruthMaps
+    from thermogis.camera import apply_rig
     from thermogis.cameras import CameraSet, ImageEntry, RigEntry
     from thermogis.simulate.cloud import sample_cloud
     from thermogis.simulate.district import district
@@ -33,31 +32,18 @@ def survey():
     pc = sample_cloud(d, 0.5, 0.02, 0)
     th, rgb = thermal_sensor(), rgb_sensor(0.08)
     plan = flight(d.extent, "grid", 60.0, 30.0, 0.5, 0.4, sensor=th)
-    scene = _fusion.RenderScene(d.vertices, d.triangles)
-    classes = tuple(int(c) for c in np.unique(d.component))
-    channel = np.full(256, -1)
-    channel[list(classes)] = np.arange(len(classes))
+    truth = TruthMaps(d, blur=1.0, noise=0.3)
     model, rig = SensorModel(), duo_pro_rig()
     images, maps = [], {}
     for i in range(len(plan)):
-        _, face, _, _ = scene.render(sensor_array(rgb), np.ascontiguousarray(plan.R[i]),
-                                     plan.t[i])
-        hit = face >= 0
-        onehot = np.zeros(face.shape + (len(classes),), np.float32)
-        onehot[hit, channel[d.component[face[hit]]]] = 1.0
-        rng = np.random.default_rng([7, i])
-        p = ndimage.gaussian_filter(onehot, (1.0, 1.0, 0.0))
-        p += rng.uniform(0.0, 0.3, p.shape).astype(np.float32)
-        p /= p.sum(axis=-1, keepdims=True)
-        p[~hit] = np.nan  # sky: no probabilities
         R, t = model.perturb_pose(plan.R[i], plan.t[i], np.random.default_rng([0, 1, i]))
         images.append(ImageEntry(f"rgb_{i:04d}", "rgb", f"rgb/{i:04d}.jpg", R, t))
         Rt, tt = apply_rig(R, t, rig)
         images.append(ImageEntry(f"{i:04d}", "thermal", f"thermal/{i:04d}.tiff", Rt, tt))
-        maps[f"rgb_{i:04d}"] = p
+        maps[f"rgb_{i:04d}"] = truth.render(rgb, plan.R[i], plan.t[i], i)
     cameras = CameraSet({"rgb": rgb, "thermal": th}, images,
                         rig={"thermal": RigEntry("thermal", "rgb", rig.R, rig.t)})
-    return pc, cameras, maps, classes
+    return pc, cameras, maps, truth.classes
 
 
 def _maps(maps):
