@@ -179,12 +179,21 @@ def test_cos_weights_follow_the_incidence_of_each_view(scene):
     np.testing.assert_array_equal(v.classification[clear], win[clear])
 
 
-def test_coordinates_alone_give_the_same_votes_as_the_cloud(scene):
+def test_coordinates_alone_give_the_same_votes_and_unseen_points_fall_back(scene):
+    from thermogis.classify.labels import with_fallback
+
     maps = _truth_maps(scene.cameras)
     a = project_labels(scene.cloud, scene.cameras, maps, CLASSES)
     b = project_labels(scene.cloud.xyz, scene.cameras, maps, CLASSES)
     np.testing.assert_array_equal(a.views, b.views)
     np.testing.assert_array_equal(a.classification, b.classification)
+    n = len(scene.part)
+    codes, conf = with_fallback(a, np.full(n, 70, np.uint8), np.full(n, 0.25, np.float32))
+    unseen = a.unseen
+    assert unseen.sum() > 100
+    assert np.all(codes[unseen] == 70) and np.all(conf[unseen] == 0.25)
+    np.testing.assert_array_equal(codes[~unseen], a.classification[~unseen])
+    np.testing.assert_array_equal(conf[~unseen], a.confidence[~unseen])
 
 
 def test_bad_maps_and_classes_are_input_errors(scene):
@@ -217,7 +226,7 @@ def rig_scene(tmp_path_factory):
 
     from support.scene import ring_poses, sample_cloud
     from thermogis.camera import apply_rig
-    from thermogis.cameras import ImageEntry, RigEntry
+    from thermogis.cameras import ImageEntry, RigEntry, read_cameras, write_cameras
 
     folder = tmp_path_factory.mktemp("rig")
     (folder / "rgb").mkdir()
@@ -238,8 +247,9 @@ def rig_scene(tmp_path_factory):
         when = f"2026-01-20T07:30:{k:02d}Z"
         images += [ImageEntry(f"rgb{k}", "rgb", f"rgb/{k}.png", R, t, when),
                    ImageEntry(f"{k}", "thermal", f"t/{k}.tiff", Rt, tt, when)]
-    return local, part, CameraSet({"rgb": rgb, "thermal": SENSOR}, images, rig={"thermal": rig},
-                                  root=folder)
+    write_cameras(folder / "cameras.json", CameraSet({"rgb": rgb, "thermal": SENSOR}, images,
+                                                     rig={"thermal": rig}, root=folder))
+    return local, part, read_cameras(folder / "cameras.json")  # the project's reader
 
 
 class ColourModel:

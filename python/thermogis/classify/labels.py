@@ -83,6 +83,19 @@ class LabelVotes:
         }
 
 
+def with_fallback(votes: LabelVotes, classification: np.ndarray, confidence: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Class codes and confidences per point: the votes where a view saw the point, the given
+    (geometric) ``classification`` and ``confidence`` where none did."""
+    c = np.asarray(classification)
+    f = np.asarray(confidence, np.float32)
+    if c.shape != votes.classification.shape or f.shape != votes.confidence.shape:
+        raise ValueError("the fallback classification does not match the points")
+    unseen = votes.unseen
+    return (np.where(unseen, c, votes.classification).astype(np.uint8),
+            np.where(unseen, f, votes.confidence).astype(np.float32))
+
+
 def check_classes(classes: Sequence[int]) -> tuple[int, ...]:
     """The class codes of the channels, checked (known codes, no repeats, at least one)."""
     codes = tuple(int(c) for c in classes)
