@@ -30,7 +30,7 @@ CLASSES = ("missing", "empty", "truncated", "wrong-kind", "directory", "unknown-
 # The output option of each writing command and a fresh name for it there.
 OUTPUT = {
     "calibrate": ("--out", "sensor_new.json"), "calibrate-rig": ("--out", "rig_new.json"),
-    "register-images": ("--out", "registered"), "rig-poses": ("--out", "cams_new.json"),
+    "register-images": ("--out", "registered"), "classify": ("--out", "classified_new.laz"), "rig-poses": ("--out", "cams_new.json"),
     "demo": ("--out", "demo_new"), "evaluate": ("--out", "eval_new"),
     "study": ("--out", "study_new"), "fuse": ("--out", "fused_new.laz"),
     "poses import": ("--out", "cams_new.json"), "poses export": ("--out", "colmap_new"),
@@ -55,10 +55,10 @@ NOT_APPLICABLE: dict[tuple[str, str], str] = {
        for k in ("read-only-out", "out-folder-missing", "out-is-input")},
     **{(c, "unknown-crs"): _NO_CRS
        for c in ("calibrate", "calibrate-rig", "thermal convert", "thermal info")},
-    **{(c, "unknown-crs"): _LAS_CRS for c in ("info", "export-ept", "evaluate")},
+    **{(c, "unknown-crs"): _LAS_CRS for c in ("info", "export-ept", "evaluate", "classify")},
     **{(c, "nan"): _NO_NAN
        for c in ("calibrate", "calibrate-rig", "thermal convert", "thermal info", "info",
-                 "export-ept", "evaluate", "sfm", "poses import")},
+                 "export-ept", "evaluate", "sfm", "poses import", "classify")},
 }
 
 

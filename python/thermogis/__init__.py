@@ -6,6 +6,8 @@ The public API (names fixed for scripts and the QGIS plugin)::
     cameras = thermogis.read_cameras("cameras.json")
     result = thermogis.fuse(cloud, cameras, method="zbuffer", max_distance=0.3)
     thermogis.write_cloud("fused.laz", cloud, result)
+    classes = thermogis.classify(cloud)   # method="geometric"
+    thermogis.write_cloud("classified.laz", cloud, classified=classes)
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ _EXPORTS = {
     "Cloud": "cloud",
     "read_cloud": "cloud",
     "write_cloud": "cloud",
+    "Classification": "classify",
+    "classify": "classify",
     "FusionResult": "fusion",
     "fuse": "fusion",
     "read_temperature": "images",

@@ -10,7 +10,10 @@ __all__ = [
     "Fuser",
     "RenderScene",
     "__version__",
+    "connected_components",
     "ept_octree",
+    "ground_heights",
+    "local_features",
     "project",
     "undistort",
 ]
@@ -48,6 +51,46 @@ def ept_octree(
 
     Returns ``(keys, counts, order)``: node keys flat (M*4: depth, x, y, z; sorted), points per
     node (M,), and input indices node by node (N,).
+    """
+
+def local_features(
+    points: npt.NDArray[np.float64], k: int = 16
+) -> dict[str, npt.NDArray[np.uint32] | npt.NDArray[np.float32]]:
+    """Covariance features of every point (N, 3) over its ``k`` nearest neighbours.
+
+    Returns a dict of ``neighbours`` (N, k) u32 (nearest first, the point itself included),
+    ``radius`` (N,) f32 (distance to the k-th), ``normal`` (N, 3) f32 (nz ≥ 0),
+    ``linearity``, ``planarity``, ``scattering`` (N,) f32.
+    """
+
+def connected_components(
+    points: npt.NDArray[np.float64],
+    neighbours: npt.NDArray[np.uint32],
+    selected: npt.NDArray[np.bool_],
+    max_distance: float,
+    normals: npt.NDArray[np.float32] | None = None,
+    max_angle: float | None = None,
+) -> npt.NDArray[np.uint32]:
+    """Connected components of the selected points over the neighbour graph (links shorter
+    than ``max_distance``; with normals and ``max_angle`` degrees, only agreeing normals).
+
+    Labels 1…C by decreasing size, 0 = not selected.
+    """
+
+def ground_heights(
+    points: npt.NDArray[np.float64],
+    cell: float = 1.0,
+    max_window: float = 40.0,
+    slope: float = 0.2,
+    initial_threshold: float = 0.15,
+    max_threshold: float = 2.5,
+) -> tuple[
+    npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.bool_], tuple[float, float]
+]:
+    """Progressive morphological ground filter (Zhang et al. 2003).
+
+    Returns heights above the terrain (N,), the terrain raster (ny, nx), its ground cells
+    (ny, nx) and the raster origin (x0, y0) (cell centres at origin + (col + ½, row + ½)·cell).
     """
 
 @final

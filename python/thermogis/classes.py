@@ -7,6 +7,8 @@ for the seed's components. ``CLASS_NAMES`` is the display name (reports, evaluat
 
 from __future__ import annotations
 
+import numpy as np
+
 UNCLASSIFIED, GROUND = 1, 2
 LOW_VEGETATION, MEDIUM_VEGETATION, HIGH_VEGETATION = 3, 4, 5
 BUILDING, LOW_NOISE, WATER, HIGH_NOISE = 6, 7, 9, 18
@@ -25,6 +27,14 @@ CLASS_NAMES: dict[int, str] = {
 BUILDING_CODES: tuple[int, ...] = (BUILDING, ROOF, FACADE, ROOF_EQUIPMENT, GLAZING)
 """Classes counted as building points (building of unknown part and the envelope's parts)."""
 
+ASPRS_OF: dict[int, int] = {
+    ROOF: BUILDING, FACADE: BUILDING, ROOF_EQUIPMENT: BUILDING, GLAZING: BUILDING,
+    GROUND_EQUIPMENT: UNCLASSIFIED, VEHICLE: UNCLASSIFIED, OTHER_STRUCTURE: UNCLASSIFIED,
+}
+"""Fine code → ASPRS-compatible code (DESIGN.md: 6 for building parts, equipment standing on a
+roof included as in :data:`BUILDING_CODES`; 1 for vehicles and ground equipment); codes not
+listed are ASPRS codes already."""
+
 # The lookup VLR holds 15 characters; words stay separated by spaces because some readers,
 # laspy among them, drop other punctuation.
 _SHORT = {MEDIUM_VEGETATION: "medium veg", GROUND_EQUIPMENT: "ground equip"}
@@ -38,3 +48,11 @@ def class_name(code: int) -> str:
 def lookup_name(code: int) -> str:
     """The Classification Lookup VLR text of a named code (at most 15 ASCII characters)."""
     return _SHORT.get(code, CLASS_NAMES[code])
+
+
+def to_asprs(codes: np.ndarray) -> np.ndarray:
+    """``codes`` (uint8) with the fine user codes replaced by their ASPRS codes."""
+    table = np.arange(256, dtype=np.uint8)
+    for fine, asprs in ASPRS_OF.items():
+        table[fine] = asprs
+    return table[np.asarray(codes, dtype=np.uint8)]

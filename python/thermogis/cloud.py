@@ -44,6 +44,7 @@ if TYPE_CHECKING:
     import laspy
     import pyproj
 
+    from .classify.result import Classification
     from .fusion import FusionResult
 
 NO_DATA = -9999.0
@@ -389,9 +390,11 @@ def write_cloud(
     cloud: Cloud,
     result: FusionResult | None = None,
     *,
+    classified: Classification | None = None,
     summary: dict[str, Any] | None = None,
 ) -> None:
-    """Write ``cloud`` (and a fusion ``result``) as LAS 1.4 / LAZ (by suffix), atomically.
+    """Write ``cloud`` (and a fusion ``result``, a classification ``classified``) as LAS 1.4 /
+    LAZ (by suffix), atomically.
 
     Refuses an existing file, the cloud's own input file (:func:`thermogis.atomic.check_file`)
     and ``.copc.laz`` outputs. What the output cannot keep (:func:`las_notes`) is warned about
@@ -416,6 +419,8 @@ def write_cloud(
     check_file(path, [cloud.path] if cloud.path is not None else [], suffixes=(".las", ".laz"))
     if result is not None and len(result.mean) != len(cloud):
         raise ValueError("the fusion result does not belong to this cloud (sizes differ)")
+    if classified is not None and len(classified) != len(cloud):
+        raise ValueError("the classification does not belong to this cloud (sizes differ)")
     notes = las_notes(cloud)
     las = _base_las(cloud)
     if cloud.crs is not None:
@@ -424,6 +429,10 @@ def write_cloud(
         las.header.add_crs(cloud.crs)
     if result is not None:
         _set_thermal(las, result)
+    if classified is not None:
+        from .classify.output import set_classification
+
+        set_classification(las, classified)
     las.vlrs = [v for v in las.vlrs if not (v.user_id == "LASF_Spec" and v.record_id in (0, 3))]
     las.vlrs.append(classification_lookup_vlr())
     for note in notes:

@@ -1,16 +1,20 @@
-"""The run summary stored in a fused cloud (the Text Area Description VLR, DESIGN.md).
+"""The run summary stored in a fused or classified cloud (the Text Area Description VLR, DESIGN.md).
 
 One function builds it for every face of the program, so the CLI's ``thermogis fuse`` and the
-QGIS Fuse algorithm write the same record: inputs, parameters, software version and the
+QGIS Fuse algorithm write the same record (and ``thermogis classify`` and the Classify
+algorithm theirs): inputs, parameters, software version and the
 fusion's numbers (:meth:`thermogis.fusion.FusionResult.summary`).
 """
 
 from __future__ import annotations
 
 import os
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .fusion import DEFAULT_SPLAT_SCALE, FusionResult
+
+if TYPE_CHECKING:
+    from .classify.result import Classification
 
 
 def fuse_summary(
@@ -37,4 +41,16 @@ def fuse_summary(
         "max_range": max_range,
         "splat_scale": DEFAULT_SPLAT_SCALE if splat_scale is None else float(splat_scale),
         **result.summary(),
+    }
+
+
+def classify_summary(result: Classification, *,
+                     cloud: str | os.PathLike[str]) -> dict[str, Any]:
+    """The JSON-able summary of one ``classify`` run (input path as given, options, counts)."""
+    from . import __version__
+
+    return {
+        "software": f"thermogis {__version__}",
+        "inputs": {"cloud": str(cloud)},
+        "classification": result.summary(),
     }

@@ -87,6 +87,8 @@ CASES: dict[str, tuple[list[str], list[str]]] = {
          "--out", "{w}/scene/cameras.json"],
         ["--cameras", "{w}/scene/cameras.json", "--rig", "{w}/scene/rig.json",
          "--thermal", "{w}/scene/thermal", "--out", "{w}/scene/thermal"]),
+    "classify": (["{w}/fused.laz", "--out", "{w}/fused.laz", "--quiet"],
+                 ["{w}/fused.laz", "--out", "{w}", "--quiet"]),
     "demo": (["--out", "{w}/fused.laz", "--quick", "--quiet"],
              ["--out", "{w}/scene", "--quick", "--quiet"]),
     "evaluate": (["{w}/fused.laz", "--out", "{w}/fused.laz", "--quiet"],

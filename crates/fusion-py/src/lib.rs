@@ -7,6 +7,7 @@
 use pyo3::prelude::*;
 
 mod camera;
+mod classify;
 mod ept;
 mod errors;
 mod fusion;
@@ -20,5 +21,6 @@ fn _fusion(m: &Bound<'_, PyModule>) -> PyResult<()> {
     fusion::register(m)?;
     ept::register(m)?;
     render::register(m)?;
+    classify::register(m)?;
     Ok(())
 }

@@ -90,12 +90,26 @@ impl KdTree {
 
     /// The `k` nearest points to `q`, nearest first: `(id, squared distance)`.
     pub fn knn(&self, q: &[f64; 3], k: usize) -> Vec<(u32, f64)> {
+        let mut best = Vec::new();
+        self.knn_into(q, k, &mut best);
+        best
+    }
+
+    /// Item ids in the tree's storage order (leaf by leaf): neighbouring positions are close,
+    /// so queries made in this order reuse the cache.
+    pub fn order(&self) -> &[u32] {
+        &self.ids
+    }
+
+    /// [`KdTree::knn`] into a reused buffer (cleared first): no allocation per query.
+    pub fn knn_into(&self, q: &[f64; 3], k: usize, best: &mut Vec<(u32, f64)>) {
+        best.clear();
         let k = k.min(self.pts.len());
         if k == 0 {
-            return Vec::new();
+            return;
         }
         // Sorted best list; insertion from the end (k is small).
-        let mut best: Vec<(u32, f64)> = vec![(u32::MAX, f64::INFINITY); k];
+        best.resize(k, (u32::MAX, f64::INFINITY));
         let mut worst = f64::INFINITY;
         let mut stack: [(u32, f64); 64] = [(0, 0.0); 64];
         let mut top = 1;
@@ -127,7 +141,9 @@ impl KdTree {
             stack[top + 1] = (near, bound);
             top += 2;
         }
-        best.into_iter().map(|(s, d)| (self.ids[s as usize], d)).collect()
+        for b in best.iter_mut() {
+            b.0 = self.ids[b.0 as usize];
+        }
     }
 }
 

@@ -5,10 +5,13 @@
 
 pub mod accumulate;
 pub mod camera;
+pub mod components;
 pub mod depthmap;
 pub mod ept;
 pub mod error;
+pub mod features;
 pub mod fusion;
+pub mod ground;
 pub mod image;
 pub mod kdtree;
 pub mod mesh;

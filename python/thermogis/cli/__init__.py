@@ -28,6 +28,7 @@ from ..errors import BatchFailed, ThermogisError
 
 _COMMAND_MODULES = (
     "calibration",
+    "classify",
     "demo",
     "evaluate",
     "fusion",

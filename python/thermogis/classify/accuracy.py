@@ -1,0 +1,53 @@
+"""Accuracy of a classification against the truth: per class and per building.
+
+Per class: recall (share of the class's true points given that class), precision (share of
+the points given the class that truly have it), and overall accuracy (share of points with the
+right class). Per building, with a true building index per point (−1 = none) and the found
+``building_id`` (0 = none): completeness (share of a true building's points in the found
+building holding most of them) and purity (share of a found building's points that belong to
+its main true building), each averaged over the buildings.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..classes import class_name
+
+
+def class_scores(truth: np.ndarray, predicted: np.ndarray) -> dict[str, Any]:
+    """Overall accuracy and, per class present in either, recall, precision and counts."""
+    truth = np.asarray(truth).astype(np.int64)
+    predicted = np.asarray(predicted).astype(np.int64)
+    per: dict[str, dict[str, float | int | None]] = {}
+    for code in np.union1d(np.unique(truth), np.unique(predicted)):
+        t, p = truth == code, predicted == code
+        hit = int((t & p).sum())
+        per[class_name(int(code))] = {
+            "code": int(code), "true": int(t.sum()), "predicted": int(p.sum()),
+            "recall": hit / int(t.sum()) if t.any() else None,
+            "precision": hit / int(p.sum()) if p.any() else None,
+        }
+    return {"accuracy": float((truth == predicted).mean()) if len(truth) else None,
+            "points": int(len(truth)), "classes": per}
+
+
+def building_scores(true_building: np.ndarray, building_id: np.ndarray) -> dict[str, Any]:
+    """Completeness and purity of ``building_id`` against the true building of each point."""
+    tb = np.asarray(true_building).astype(np.int64)
+    fb = np.asarray(building_id).astype(np.int64)
+    complete = []
+    for b in np.unique(tb[tb >= 0]):
+        found = fb[tb == b]
+        complete.append(np.bincount(found[found > 0]).max() / len(found) if (found > 0).any()
+                        else 0.0)
+    pure = []
+    for b in np.unique(fb[fb > 0]):
+        true = tb[(fb == b) & (tb >= 0)]
+        pure.append(np.bincount(true).max() / int((fb == b).sum()) if len(true) else 0.0)
+    return {"true_buildings": len(complete), "found_buildings": len(pure),
+            "completeness": float(np.mean(complete)) if complete else None,
+            "min_completeness": float(np.min(complete)) if complete else None,
+            "purity": float(np.mean(pure)) if pure else None}

@@ -1,0 +1,114 @@
+"""``thermogis.classify``: one entry point, one function per method.
+
+Methods are registered in :data:`METHODS` (name → function taking the cloud, its points in
+metres and the method's own keyword arguments); a method needing more inputs (cameras,
+a model) takes them as keyword arguments of :func:`classify`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, fields
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..classes import to_asprs
+from ..errors import InputError
+from ..progress import ProgressCallback
+from ..units import crs_units
+from .geometric import GeometricLabels, GeometricOptions, classify_geometric
+from .result import Classification
+
+if TYPE_CHECKING:
+    from ..cloud import Cloud
+
+MIN_POINTS = 50
+"""Fewer points than this are no scene to classify (k-neighbourhoods need a few dozen)."""
+
+
+def _geometric(cloud: Cloud, xyz_m: np.ndarray, progress: ProgressCallback | None,
+               options: GeometricOptions | None = None, **tuning: float) -> tuple[
+                   GeometricLabels, dict[str, Any]]:
+    base = options or GeometricOptions()
+    known = {f.name for f in fields(GeometricOptions)}
+    unknown = sorted(set(tuning) - known)
+    if unknown:
+        raise TypeError(f"unknown option(s) of the geometric method: {', '.join(unknown)}")
+    opts = GeometricOptions(**{**asdict(base), **tuning})
+    _check_options(opts)
+    return classify_geometric(xyz_m, opts, progress), asdict(opts)
+
+
+def _check_options(o: GeometricOptions) -> None:
+    for f in fields(o):
+        v = getattr(o, f.name)
+        if v is None and f.name == "link_distance":
+            continue
+        if not (np.isfinite(v) and v > 0):
+            raise InputError(f"the option {f.name} must be a positive number, got {v}",
+                             fix="give a value > 0 (metres, m² or degrees)")
+    if o.k < 3 or int(o.k) != o.k:
+        raise InputError(f"the option k must be a whole number ≥ 3, got {o.k}",
+                         fix="give e.g. k=16")
+
+
+METHODS: dict[str, Callable[..., tuple[GeometricLabels, dict[str, Any]]]] = {
+    "geometric": _geometric,
+}
+"""Classification methods by name."""
+
+
+def classify(cloud: Cloud, method: str = "geometric", *, asprs: bool = False,
+             progress: ProgressCallback | None = None, **kwargs: Any) -> Classification:
+    """Classify every point of ``cloud`` into ground, vegetation, building parts, vehicles,
+    equipment (DESIGN.md "Classes").
+
+    Parameters
+    ----------
+    cloud : the point cloud (:func:`thermogis.read_cloud`)
+    method : ``"geometric"`` (no training: ground filter, shape features, components)
+    asprs : write ASPRS-compatible codes in ``classification`` (building parts → 6,
+        vehicles and ground equipment → 1); ``component`` keeps the fine code
+    progress : callback (fraction, message); returning False cancels
+    kwargs : the method's options: for ``geometric`` a
+        :class:`~thermogis.classify.geometric.GeometricOptions` as ``options=`` and/or
+        its fields by name (metres, m², degrees, whatever the CRS's unit)
+
+    Returns
+    -------
+    Classification
+        per-point ``classification``, ``component``, ``building_id``, ``class_confidence``.
+
+    Examples
+    --------
+    >>> import thermogis
+    >>> cloud = thermogis.read_cloud("cloud.laz")
+    >>> c = thermogis.classify(cloud)
+    >>> c.summary()["buildings"], c.classification.dtype
+    (4, dtype('uint8'))
+    """
+    run = METHODS.get(method)
+    if run is None:
+        raise InputError(f"unknown classification method {method!r}",
+                         fix=f"use one of: {', '.join(METHODS)}")
+    xyz = np.asarray(cloud.xyz, dtype=np.float64)
+    if xyz.ndim != 2 or xyz.shape[1] != 3:
+        raise InputError(f"coordinates must have shape (N, 3), got {xyz.shape}",
+                         path=cloud.path)
+    if len(xyz) < MIN_POINTS:
+        raise InputError(f"the cloud has {len(xyz)} points, too few to classify", path=cloud.path,
+                         fix=f"give a cloud of at least {MIN_POINTS} points")
+    if not np.isfinite(xyz).all():
+        bad = int((~np.isfinite(xyz).all(axis=1)).sum())
+        raise InputError(f"{bad} points have NaN or infinite coordinates", path=cloud.path,
+                         fix="remove them (e.g. with PDAL filters.range) and retry")
+    units = crs_units(cloud.crs, cloud.path)
+    xyz_m = (xyz - xyz.min(axis=0)) * units.metres
+    labels, options = run(cloud, xyz_m, progress, **kwargs)
+    fine = labels.classification
+    return Classification(
+        classification=to_asprs(fine) if asprs else fine.copy(), component=fine,
+        building_id=labels.building_id, class_confidence=labels.confidence, method=method,
+        asprs=asprs, options=options,
+        details={"crs_units": units.summary(), **labels.stats})

@@ -1,0 +1,62 @@
+"""Vectorised statistics per label (component, segment), label 0 = none."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def per_label_sum(labels: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """Sum of ``values`` per label 0…n."""
+    return np.bincount(labels, weights=values, minlength=n + 1)[: n + 1]
+
+
+def per_label_max(labels: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """Maximum of ``values`` per label 0…n (−inf for an empty label)."""
+    out = np.full(n + 1, -np.inf)
+    np.maximum.at(out, labels, values)
+    return out
+
+
+def per_label_min(labels: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """Minimum of ``values`` per label 0…n (+inf for an empty label)."""
+    out = np.full(n + 1, np.inf)
+    np.minimum.at(out, labels, values)
+    return out
+
+
+def footprint_extents(labels: np.ndarray, xy: np.ndarray, n: int) -> tuple[np.ndarray,
+                                                                            np.ndarray]:
+    """Length and width (m) of each label's horizontal footprint from its second moments:
+    a uniform rectangle L × W has variances L²/12 and W²/12 along its axes."""
+    cnt = np.maximum(np.bincount(labels, minlength=n + 1)[: n + 1], 1)
+    c = xy - xy.mean(axis=0)
+    mx = per_label_sum(labels, c[:, 0], n) / cnt
+    my = per_label_sum(labels, c[:, 1], n) / cnt
+    sxx = per_label_sum(labels, c[:, 0] ** 2, n) / cnt - mx**2
+    syy = per_label_sum(labels, c[:, 1] ** 2, n) / cnt - my**2
+    sxy = per_label_sum(labels, c[:, 0] * c[:, 1], n) / cnt - mx * my
+    tr, det = sxx + syy, sxx * syy - sxy**2
+    disc = np.sqrt(np.maximum(tr**2 / 4 - det, 0.0))
+    l1, l2 = tr / 2 + disc, np.maximum(tr / 2 - disc, 0.0)
+    return np.sqrt(12 * l1), np.sqrt(12 * l2)
+
+
+def cell_area(labels: np.ndarray, xy: np.ndarray, n: int, cell: float) -> np.ndarray:
+    """Horizontal area (m²) each label covers: its occupied cells of side ``cell``."""
+    sel = labels > 0
+    ij = np.floor((xy[sel] - xy.min(axis=0)) / cell).astype(np.int64)
+    key = (labels[sel].astype(np.int64) << 40) | (ij[:, 0] << 20) | ij[:, 1]
+    uniq = np.unique(key)
+    return np.bincount((uniq >> 40).astype(np.int64), minlength=n + 1)[: n + 1] * cell**2
+
+
+def per_label_median(labels: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """Median (lower middle) of ``values`` per label 0…n (NaN for an empty label)."""
+    order = np.lexsort((values, labels))
+    lab = labels[order]
+    count = np.bincount(lab, minlength=n + 1)[: n + 1]
+    start = np.concatenate([[0], np.cumsum(count)[:-1]])
+    out = np.full(n + 1, np.nan)
+    has = count > 0
+    out[has] = values[order][start[has] + (count[has] - 1) // 2]
+    return out

@@ -1,0 +1,84 @@
+"""``thermogis classify``: classes per point (ground, building parts, vehicles, …) as LAS/LAZ."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import click
+
+from .progressbar import progress_bar
+
+# CLI option → GeometricOptions field, with the unit shown in the help.
+TUNING: tuple[tuple[str, str, str], ...] = (
+    ("--ground-threshold", "ground_threshold",
+     "Points less than this (m) above the filtered terrain are ground."),
+    ("--max-window", "max_window",
+     "Largest window of the ground filter (m): wider than the widest building."),
+    ("--link-distance", "link_distance",
+     "Largest gap (m) between points of one object [default: 0.85 × the median distance "
+     "to the 16th neighbour, 0.55 m at 0.3 m spacing]."),
+    ("--min-building-height", "min_building_height",
+     "Objects at least this tall (m) and large (--min-building-area) are buildings."),
+    ("--min-building-area", "min_building_area", "Smallest building footprint (m²)."),
+    ("--protrusion-height", "protrusion_height",
+     "Roof equipment stands at least this high (m) above the roof plane."),
+    ("--max-equipment-area", "max_equipment_area",
+     "Largest footprint (m²) of roof equipment on a flat roof."),
+    ("--roof-max-slope", "roof_max_slope",
+     "Surfaces steeper than this (degrees from horizontal) are facades, the others roofs."),
+)
+
+
+def _tuning_options(f: click.decorators.FC) -> click.decorators.FC:
+    from ..classify.geometric import GeometricOptions
+
+    defaults = GeometricOptions()
+    for flag, name, text in reversed(TUNING):
+        default = getattr(defaults, name)
+        f = click.option(flag, name, type=click.FloatRange(min=0, min_open=True),
+                         default=default, show_default=default is not None, help=text)(f)
+    return f
+
+
+@click.command("classify")
+@click.argument("cloud_path", metavar="IN", type=click.Path(path_type=Path))
+@click.option("--out", "out_path", required=True, type=click.Path(path_type=Path),
+              help="Output LAS/LAZ to create: every input dimension, classification and the "
+                   "extra bytes component, building_id, class_confidence.")
+@click.option("--method", type=click.Choice(["geometric"]), default="geometric",
+              show_default=True,
+              help="geometric: ground filter, shape features and components (no training).")
+@click.option("--asprs", is_flag=True,
+              help="ASPRS-compatible classification (building parts 6, vehicles and ground "
+                   "equipment 1); the fine class stays in component.")
+@_tuning_options
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def classify_command(cloud_path: Path, out_path: Path, method: str, asprs: bool, quiet: bool,
+                     **tuning: float) -> None:
+    """Classify a point cloud: ground, vegetation, roof, facade, roof equipment, vehicles,
+    ground equipment; numbers the buildings. Lengths are metres whatever the CRS's unit."""
+    from ..atomic import check_file
+    from ..classify import classify
+    from ..cloud import check_output_path, las_notes, read_cloud, write_cloud
+    from ..runsummary import classify_summary
+
+    check_output_path(out_path)
+    check_file(out_path, [cloud_path], suffixes=(".las", ".laz"))  # before the work
+    cloud = read_cloud(cloud_path)
+    for note in las_notes(cloud):
+        click.echo(f"warning: {cloud_path}: {note}", err=True)
+    with progress_bar("classifying", quiet=quiet) as cb:
+        given = {k: v for k, v in tuning.items() if v is not None}
+        result = classify(cloud, method=method, asprs=asprs, progress=cb, **given)
+    summary = classify_summary(result, cloud=cloud_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # las_notes, printed above
+        write_cloud(out_path, cloud, classified=result, summary=summary)
+    counts = result.counts()
+    top = ", ".join(f"{k} {100 * v / len(result):.1f} %"
+                    for k, v in sorted(counts.items(), key=lambda kv: -kv[1])[:5])
+    click.echo(f"{out_path}: {len(result)} points, {result.n_buildings} buildings; {top}")
+
+
+commands = [classify_command]
