@@ -83,6 +83,13 @@ PARITY: dict[str, tuple[str, dict[str, str]]] = {
     "export-ept": ("exportept", {"CLOUD": "INPUT", "--out": "OUTPUT",
                                  "--max-points": "MAX_POINTS", **WRITES}),
     "info": ("cloudinfo", {"PATH": "INPUT", "--quick": "QUICK"}),
+    "classify": ("classify", {
+        "CLOUD_PATH": "INPUT", "--out": "OUTPUT", "--method": "METHOD", "--asprs": "ASPRS",
+        "--ground-threshold": "GROUND_THRESHOLD", "--max-window": "MAX_WINDOW",
+        "--link-distance": "LINK_DISTANCE", "--min-building-height": "MIN_BUILDING_HEIGHT",
+        "--min-building-area": "MIN_BUILDING_AREA", "--protrusion-height": "PROTRUSION_HEIGHT",
+        "--max-equipment-area": "MAX_EQUIPMENT_AREA", "--roof-max-slope": "ROOF_MAX_SLOPE",
+        **WRITES}),
 }
 
 CLI_ONLY = {
@@ -98,13 +105,13 @@ PLUGIN_ONLY = {
     "LOAD": "add the result to the project (no project on the command line)",
     "POSITIONS": "a GeoPackage layer of the camera centres, for the map",
     "CRS": "fuse: override the cloud's CRS (the CLI reads it from the file)",
-    "EPT": "fuse: the EPT copy QGIS without PDAL needs to show the result",
+    "EPT": "fuse, classify: the EPT copy QGIS without PDAL needs to show the result",
     "OVERWRITE": "thermal info: its JSON file replaces the terminal's --json output",
     "SOURCE": "georef: GPS or control points, which the CLI reads off --gcp being given",
 }
-PLUGIN_ONLY_IN = {"LOAD": {"demosurvey", "fuse", "exportept"},
+PLUGIN_ONLY_IN = {"LOAD": {"demosurvey", "fuse", "exportept", "classify"},
                   "POSITIONS": {"importposes", "sfm", "georef", "checkposes"},
-                  "CRS": {"fuse"}, "EPT": {"fuse"}, "OVERWRITE": {"thermalinfo"},
+                  "CRS": {"fuse"}, "EPT": {"fuse", "classify"}, "OVERWRITE": {"thermalinfo"},
                   "SOURCE": {"georef"}}
 
 

@@ -33,6 +33,7 @@ ALGORITHMS = {"thermogis:demosurvey", "thermogis:convertthermal", "thermogis:cal
               "thermogis:importposes", "thermogis:georef", "thermogis:checkposes",
               "thermogis:fuse", "thermogis:evaluate", "thermogis:study",
               "thermogis:exportept", "thermogis:cloudinfo", "thermogis:thermalinfo",
+              "thermogis:classify",
               "thermogis:exportposes", "thermogis:thermalposes"}
 
 

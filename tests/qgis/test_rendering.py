@@ -3,7 +3,7 @@ in the colours its styling promises, with legends in the data's units.
 
 The layers come from running, through ``processing.run``, every algorithm that adds one (the
 test below checks that list against the provider): Demo survey (RGB cloud, EPT), Fuse (thermal
-EPT), Export EPT, Check poses, Import poses, Georeference and SfM (camera positions).
+EPT), Export EPT, Classify (classes EPT), Check poses, Import poses, Georeference and SfM (camera positions).
 """
 
 from __future__ import annotations
@@ -49,12 +49,13 @@ LAYERS = {
     "demo survey cloud": "thermogis:demosurvey",
     "fused": "thermogis:fuse",
     "fused (export)": "thermogis:exportept",
+    "classified": "thermogis:classify",
     "checked cameras": "thermogis:checkposes",
     "imported cameras": "thermogis:importposes",
     "georeferenced cameras": "thermogis:georef",
     "SfM cameras": "thermogis:sfm",
 }
-CLOUDS = ["demo survey cloud", "fused", "fused (export)"]
+CLOUDS = ["demo survey cloud", "fused", "fused (export)", "classified"]
 
 
 def render(layer, extent=None) -> np.ndarray:
@@ -111,6 +112,8 @@ def added(shared_data, tmp_path_factory):
     run_alg("thermogis:exportept", {"INPUT": str(tmp / "export.laz"),
                                     "OUTPUT": str(tmp / "export_ept")})
     project.mapLayersByName("export")[0].setName("fused (export)")
+    run_alg("thermogis:classify", {"INPUT": str(tmp / "fused.laz"),
+                                   "OUTPUT": str(tmp / "classified.laz")})
     run_alg("thermogis:checkposes", {"INPUT": demo["CAMERAS"], "CLOUD": demo["CLOUD"],
                                      "POSITIONS": str(tmp / "checked.gpkg")})
     berlin = shared_data / "sfm" / "opensfm-berlin"
@@ -228,6 +231,22 @@ def test_fuse_and_export_ept_style_the_same_cloud_alike(added):
     warm = (colours[:, 0] > colours[:, 2] + 60).mean()
     print(f"cold pixels {cold:.1%}, warm pixels {warm:.1%}")
     assert cold > 0.02 and warm > 0.02
+
+
+def test_classified_cloud_draws_in_its_class_colours(added):
+    """Ground and roof (the campus's largest classes seen from above) show in their colours."""
+    from thermogis_qgis.processing_provider.styling import CLASS_COLOURS
+
+    layer = added["layers"]["classified"]
+    assert layer.renderer().attribute() == "Classification"
+    colours = drawn(render(layer))
+
+    def share(code):
+        want = np.array(QColor(CLASS_COLOURS[code]).getRgb()[:3], float)
+        return (np.abs(colours - want).max(axis=1) < 30).mean()
+
+    print(f"ground {share(2):.1%}, roof {share(64):.1%} of drawn pixels")
+    assert share(2) > 0.3 and share(64) > 0.03
 
 
 def test_thermal_legend_reads_degrees_with_one_decimal(added):

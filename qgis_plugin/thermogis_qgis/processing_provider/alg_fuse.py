@@ -20,7 +20,7 @@ from qgis.core import (
 )
 
 from . import compat, guard, layers
-from .base import ThermogisAlgorithm
+from .base import ThermogisAlgorithm, las_output_problem
 
 METHODS = ("zbuffer", "ray")
 CORRECTIONS = ("drift", "cos-weight", "median")  # thermogis.corrections.CORRECTIONS
@@ -146,13 +146,9 @@ class Algorithm(ThermogisAlgorithm):
             return f"Fuse: the cameras file '{cameras}' does not exist — choose the survey's " \
                    "cameras.json"
         out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
-        if out and not out.lower().endswith((".las", ".laz")):
-            return f"Fuse: the fused cloud '{out}' must end in .laz or .las"
-        if out and out.lower().endswith(".copc.laz"):
-            return f"Fuse: the fused cloud '{out}' cannot be written as COPC (no COPC writer) " \
-                   "— choose a plain .laz"
-        if out and os.path.abspath(out) == os.path.abspath(cloud):
-            return "Fuse: the fused cloud would overwrite the input — choose another file name"
+        problem = las_output_problem("Fuse", "fused cloud", out, cloud)
+        if problem:
+            return problem
         mesh = self.parameterAsFile(parameters, self.MESH, context)
         if mesh and not os.path.isfile(mesh):
             return f"Fuse: the mesh '{mesh}' does not exist — choose a .ply mesh or leave it empty"

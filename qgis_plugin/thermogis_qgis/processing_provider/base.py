@@ -57,6 +57,19 @@ PROGRESS_LINES = 10  # log lines per step for a repeated message ("image 7 of 10
 _MARKUP = re.compile(r"</?(?:b|i|tt|br)\s*/?>|&(?:[a-zA-Z]+|#\d+);")
 
 
+def las_output_problem(step: str, what: str, out: str, source: str) -> str | None:
+    """Why ``out`` cannot be the LAS/LAZ output ``what`` of ``step`` read from ``source``
+    (wrong suffix, COPC, the input itself), or None."""
+    if out and not out.lower().endswith((".las", ".laz")):
+        return f"{step}: the {what} '{out}' must end in .laz or .las"
+    if out and out.lower().endswith(".copc.laz"):
+        return f"{step}: the {what} '{out}' cannot be written as COPC (no COPC writer) " \
+               "— choose a plain .laz"
+    if out and os.path.abspath(out) == os.path.abspath(source):
+        return f"{step}: the {what} would overwrite the input — choose another file name"
+    return None
+
+
 def safe_html(text: str) -> str:
     """``text`` with every ``<``, ``>`` and ``&`` escaped except the markup the help texts use.
 

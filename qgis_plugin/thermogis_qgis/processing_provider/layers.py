@@ -31,24 +31,27 @@ def has_pdal() -> bool:
 
 
 def point_cloud_layer(path: str, name: str,
-                      value_range: tuple[float, float] | None = None) -> QgsPointCloudLayer | None:
-    """Open ``path`` (``ept.json``, or LAS/LAZ with PDAL), styled by :mod:`.styling`."""
+                      value_range: tuple[float, float] | None = None,
+                      by_class: bool = False) -> QgsPointCloudLayer | None:
+    """Open ``path`` (``ept.json``, or LAS/LAZ with PDAL), styled by :mod:`.styling`
+    (by class with ``by_class``)."""
     provider = "ept" if os.path.basename(path) == "ept.json" else "pdal"
     layer = QgsPointCloudLayer(path, name, provider)
     if not layer.isValid():
         return None
-    style_point_cloud(layer, path, value_range)
+    style_point_cloud(layer, path, value_range, by_class=by_class)
     return layer
 
 
 def add_point_cloud(context: QgsProcessingContext, feedback: QgsProcessingFeedback | None,
                     path: str, name: str,
-                    value_range: tuple[float, float] | None = None) -> QgsPointCloudLayer | None:
+                    value_range: tuple[float, float] | None = None,
+                    by_class: bool = False) -> QgsPointCloudLayer | None:
     """Add a point cloud to the context's project; report (not raise) when it cannot be opened."""
     project = context.project()
     if project is None or not path:
         return None
-    layer = point_cloud_layer(path, name, value_range)
+    layer = point_cloud_layer(path, name, value_range, by_class)
     if layer is None:
         if feedback is not None:
             feedback.reportError(f"QGIS could not open {path} as a point cloud", False)

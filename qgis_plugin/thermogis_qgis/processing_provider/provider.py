@@ -32,6 +32,7 @@ ALGORITHMS = (
     "alg_fuse",
     "alg_evaluate",
     "alg_study",
+    "alg_classify",
     "alg_export_ept",
     "alg_cloud_info",
 )

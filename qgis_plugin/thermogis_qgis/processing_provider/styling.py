@@ -6,6 +6,8 @@
 * RGB clouds: an 8-bit (0–255) or 16-bit (0–65535) stretch, chosen from the EPT statistics of
   ``Red``/``Green``/``Blue`` (or the LAS values), as LAS 1.4 stores colour in 16 bits while many
   producers write 8-bit values.
+* Classified clouds (the Classify algorithm's output): one colour per class of
+  ``Classification``, labelled with thermogis's class names (DESIGN.md "Classes").
 * Camera positions: graduated classes of the cold-to-warm ramp, labelled with the field's unit.
 """
 
@@ -25,6 +27,8 @@ from qgis.core import (
     QgsGradientColorRamp,
     QgsGradientStop,
     QgsPointCloudAttributeByRampRenderer,
+    QgsPointCloudCategory,
+    QgsPointCloudClassifiedRenderer,
     QgsPointCloudLayer,
     QgsPointCloudRgbRenderer,
 )
@@ -40,6 +44,14 @@ DECIMALS = 1
 # "blue = cold, red = warm" reading of building thermography.
 _RAMP = ["#1a237e", "#1e88e5", "#4dd0e1", "#fff176", "#fb8c00", "#b71c1c"]
 RGB = ("Red", "Green", "Blue")
+CLASS_ATTRIBUTE = "Classification"
+# Colours of the class codes thermogis writes (thermogis.classes): earth, greens, the envelope
+# in reds and oranges, non-envelope heat sources in purples and blues.
+CLASS_COLOURS = {
+    1: "#bdbdbd", 2: "#a1887f", 3: "#aed581", 4: "#7cb342", 5: "#33691e", 6: "#e53935",
+    7: "#212121", 9: "#4fc3f7", 18: "#424242", 64: "#c62828", 65: "#ffb74d", 66: "#8e24aa",
+    67: "#29b6f6", 68: "#5e35b1", 69: "#1e88e5", 70: "#795548",
+}
 # Units of the camera-position fields (REFERENCE.md §4.9 and the pose steps' figures).
 _FIELD_UNITS = {"distance": "m", "dx": "m", "dy": "m", "dz": "m", "in_frame": "share"}
 
@@ -192,13 +204,30 @@ def rgb_renderer(maximum: float) -> QgsPointCloudRgbRenderer:
     return renderer
 
 
+def class_renderer() -> QgsPointCloudClassifiedRenderer:
+    """One colour per class code, labelled with thermogis's class names."""
+    from .guard import thermogis
+
+    classes = thermogis("classes")
+    categories = [QgsPointCloudCategory(code, QColor(colour), classes.class_name(code))
+                  for code, colour in CLASS_COLOURS.items()]
+    renderer = QgsPointCloudClassifiedRenderer()  # 3.22 takes no constructor arguments
+    renderer.setAttribute(CLASS_ATTRIBUTE)
+    renderer.setCategories(categories)
+    renderer.setPointSize(2)
+    return renderer
+
+
 def style_point_cloud(layer: QgsPointCloudLayer, path: str,
-                      value_range: tuple[float, float] | None = None) -> None:
-    """Style a cloud the plugin adds: by temperature when it has ``thermal_mean`` (over
-    ``value_range``, else :func:`thermal_range` of the file), else in true colour when it has
-    RGB; other clouds keep QGIS' default renderer."""
+                      value_range: tuple[float, float] | None = None,
+                      by_class: bool = False) -> None:
+    """Style a cloud the plugin adds: by class with ``by_class``; else by temperature when it
+    has ``thermal_mean`` (over ``value_range``, else :func:`thermal_range` of the file), else in
+    true colour when it has RGB; other clouds keep QGIS' default renderer."""
     names = [a.name() for a in layer.attributes().attributes()]
-    if THERMAL_ATTRIBUTE in names:
+    if by_class and CLASS_ATTRIBUTE in names:
+        layer.setRenderer(class_renderer())
+    elif THERMAL_ATTRIBUTE in names:
         if value_range is None:
             value_range = thermal_range(path)
         lo, hi = value_range if value_range is not None else (-10.0, 30.0)

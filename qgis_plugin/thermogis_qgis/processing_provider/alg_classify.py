@@ -1,0 +1,161 @@
+"""Classify a point cloud: ground, vegetation, building parts, vehicles, equipment per point."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from qgis.core import (
+    QgsProcessingContext,
+    QgsProcessingFeedback,
+    QgsProcessingOutputFolder,
+    QgsProcessingOutputNumber,
+    QgsProcessingParameterBoolean,
+    QgsProcessingParameterEnum,
+    QgsProcessingParameterFile,
+    QgsProcessingParameterFileDestination,
+    QgsProcessingParameterNumber,
+)
+
+from . import compat, guard, layers
+from .base import ThermogisAlgorithm, las_output_problem
+
+METHODS = ("geometric",)  # thermogis.classify.METHODS
+# Parameter → (GeometricOptions field, label, default, decimals); the CLI's tuning options.
+TUNING = (
+    ("GROUND_THRESHOLD", "ground_threshold", "Ground threshold (m)", 0.2, 2),
+    ("MAX_WINDOW", "max_window", "Ground filter window (m)", 40.0, 1),
+    ("LINK_DISTANCE", "link_distance", "Link distance (m)", None, 2),
+    ("MIN_BUILDING_HEIGHT", "min_building_height", "Min. building height (m)", 2.5, 1),
+    ("MIN_BUILDING_AREA", "min_building_area", "Min. building footprint (m²)", 20.0, 1),
+    ("PROTRUSION_HEIGHT", "protrusion_height", "Roof equipment height (m)", 0.3, 2),
+    ("MAX_EQUIPMENT_AREA", "max_equipment_area", "Max. roof equipment footprint (m²)", 15.0, 1),
+    ("ROOF_MAX_SLOPE", "roof_max_slope", "Max. roof slope (°)", 65.0, 1),
+)
+
+
+class Algorithm(ThermogisAlgorithm):
+    """thermogis.classify + thermogis.write_cloud (+ thermogis.ept.write_ept without PDAL)."""
+
+    NAME = "classify"
+    DISPLAY_NAME = "Classify point cloud"
+    GROUP_ID = "pointcloud"
+    HELP = (
+        "Classifies every point without training: ground (a progressive morphological filter), "
+        "vegetation, roof, facade, roof equipment, vehicles and ground equipment (shape "
+        "features and connected components), and numbers the buildings (building_id 1…N, 0 = "
+        "none). Lengths are metres whatever the CRS's unit.<br><br>"
+        "<b>Point cloud</b>: LAS/LAZ (a fused cloud keeps its thermal attributes).<br>"
+        "<b>Method</b>: geometric (no training).<br>"
+        "<b>ASPRS-compatible classes</b>: classification 6 for building parts and 1 for "
+        "vehicles and ground equipment; the fine class stays in the component attribute.<br>"
+        "<b>Ground threshold</b>: points less than this above the terrain are ground.<br>"
+        "<b>Ground filter window</b>: wider than the widest building.<br>"
+        "<b>Link distance</b>: largest gap between points of one object; empty: 0.85 × the "
+        "median distance to the 16th neighbour.<br>"
+        "<b>Min. building height / footprint</b>: smaller objects are vehicles, equipment or "
+        "other structures.<br>"
+        "<b>Roof equipment height</b>: how far equipment stands above the roof plane.<br>"
+        "<b>Max. roof equipment footprint</b>: larger protrusions stay roof and facade.<br>"
+        "<b>Max. roof slope</b>: steeper surfaces are facades.<br>"
+        "<b>Classified cloud</b>: LAS 1.4/LAZ with classification, component, building_id and "
+        "class_confidence.<br>"
+        "<b>EPT copy folder</b>: QGIS without PDAL shows point clouds only as EPT; when empty "
+        "there, a copy is written beside the output (&lt;name&gt;_ept) and added to the "
+        "project, coloured by class. A folder given here (new or empty) always gets a copy."
+    )
+
+    INPUT = "INPUT"
+    METHOD = "METHOD"
+    ASPRS = "ASPRS"
+    LOAD = "LOAD"
+    OUTPUT = "OUTPUT"
+    EPT = "EPT"
+    BUILDINGS = "BUILDINGS"
+
+    _load: tuple[str, str] | None = None
+
+    def initAlgorithm(self, config: dict[str, Any] | None = None) -> None:  # noqa: N802
+        """Declare the parameters and outputs."""
+        self.addParameter(QgsProcessingParameterFile(
+            self.INPUT, "Point cloud (LAS/LAZ)", behavior=compat.FILE_FILE,
+            fileFilter="Point clouds (*.las *.laz *.LAS *.LAZ)"))
+        self.addParameter(QgsProcessingParameterEnum(
+            self.METHOD, "Method", options=list(METHODS), defaultValue=0))
+        self.addParameter(QgsProcessingParameterBoolean(
+            self.ASPRS, "ASPRS-compatible classes", defaultValue=False))
+        for name, _field, label, default, decimals in TUNING:
+            p = QgsProcessingParameterNumber(name, label, type=compat.NUMBER_DOUBLE,
+                                             defaultValue=default, minValue=0.0001,
+                                             optional=default is None)
+            p.setMetadata({"widget_wrapper": {"decimals": decimals}})
+            self.addParameter(p)
+        self.addParameter(QgsProcessingParameterBoolean(
+            self.LOAD, "Add the classified cloud to the project", defaultValue=True))
+        self.addParameter(QgsProcessingParameterFileDestination(
+            self.OUTPUT, "Classified cloud", fileFilter="LAZ (*.laz);;LAS (*.las)"))
+        self.addParameter(QgsProcessingParameterFile(
+            self.EPT, "EPT copy folder", behavior=compat.FILE_FOLDER, optional=True))
+        self.addOutput(QgsProcessingOutputFolder(self.EPT, "EPT copy"))
+        self.addOutput(QgsProcessingOutputNumber(self.BUILDINGS, "Buildings found"))
+
+    def check_values(self, parameters: dict[str, Any], context: QgsProcessingContext) -> str | None:
+        """The input must exist; the output must be LAS/LAZ and not the input."""
+        cloud = self.parameterAsFile(parameters, self.INPUT, context)
+        if not cloud or not os.path.isfile(cloud):
+            return f"Classify: the point cloud '{cloud}' does not exist — choose a .las/.laz file"
+        out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
+        return las_output_problem("Classify", "classified cloud", out, cloud)
+
+    def run_step(self, parameters: dict[str, Any], context: QgsProcessingContext,
+                 feedback: QgsProcessingFeedback) -> dict[str, Any]:
+        """read_cloud → classify → write_cloud (→ write_ept)."""
+        method = METHODS[self.parameterAsEnum(parameters, self.METHOD, context)]
+        asprs = self.parameterAsBool(parameters, self.ASPRS, context)
+        load = self.parameterAsBool(parameters, self.LOAD, context)
+        cloud_path = self.parameterAsFile(parameters, self.INPUT, context)
+        out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
+        ept_dir = self.parameterAsString(parameters, self.EPT, context)
+        tg, atomic = guard.thermogis(), guard.thermogis("atomic")
+        progress, callback = guard.thermogis("progress"), self.progress(feedback)
+        tuning = {}
+        for name, field, _label, default, _decimals in TUNING:
+            value = self.optional_double(parameters, name, context)
+            if value is None and default is not None and name not in parameters:
+                value = default
+            if value is not None:
+                tuning[field] = value
+        atomic.check_file(out, [cloud_path], suffixes=(".las", ".laz"))  # before the work
+        if not ept_dir and load and not layers.has_pdal():
+            ept_dir = os.path.splitext(out)[0] + "_ept"
+        if ept_dir:
+            atomic.check_folder(ept_dir, [cloud_path])
+        feedback.pushInfo(f"classifying {cloud_path} ({method}{', ASPRS' if asprs else ''})")
+        cloud = tg.read_cloud(cloud_path)
+        result = tg.classify(cloud, method=method, asprs=asprs,
+                             progress=progress.scaled(callback, 0.0, 0.8), **tuning)
+        callback(0.8, "writing the classified cloud")
+        if feedback.isCanceled():
+            raise guard.thermogis("errors").Cancelled()
+        summary = guard.thermogis("runsummary").classify_summary(result, cloud=cloud_path)
+        tg.write_cloud(out, cloud, classified=result, summary=summary)
+        if ept_dir:  # on failure the output run removes the classified cloud too
+            guard.thermogis("ept").write_ept(out, ept_dir,
+                                             progress=progress.scaled(callback, 0.85, 1.0))
+        feedback.pushInfo(f"{len(result)} points, {result.n_buildings} buildings; "
+                          + ", ".join(f"{k} {v}" for k, v in result.counts().items()))
+        if load:
+            target = os.path.join(ept_dir, "ept.json") if ept_dir and not layers.has_pdal() \
+                else out
+            self._load = (target, self.layer_name(out, "classified cloud"))
+        return {self.OUTPUT: out, self.EPT: ept_dir or None, self.BUILDINGS: result.n_buildings}
+
+    def postProcessAlgorithm(  # noqa: N802 - QGIS API
+        self, context: QgsProcessingContext, feedback: QgsProcessingFeedback
+    ) -> dict[str, Any]:
+        """Add the classified cloud (EPT, or LAS/LAZ with PDAL) coloured by class."""
+        if self._load is not None:
+            target, name = self._load
+            layers.drop_from_auto_load(context, [target, os.path.dirname(target)])
+            layers.add_point_cloud(context, feedback, target, name, by_class=True)
+        return {}

@@ -1,0 +1,73 @@
+"""Classification through the Processing provider on the known box scene (issue 14, item 1)."""
+
+from __future__ import annotations
+
+import laspy
+import numpy as np
+import pytest
+
+pytest.importorskip("qgis.core", reason="needs QGIS' Python bindings (Debian: python3-qgis)")
+from qgis.core import QgsPointCloudClassifiedRenderer, QgsProcessingException  # noqa: E402
+
+import thermogis  # noqa: E402
+from conftest import run_alg  # noqa: E402
+from support.classes_scene import box_scene  # noqa: E402
+from thermogis.classes import BUILDING, ROOF, ROOF_EQUIPMENT, VEHICLE, to_asprs  # noqa: E402
+from thermogis.cloud import Cloud, write_cloud  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    import pyproj
+
+    out = tmp_path_factory.mktemp("classify")
+    xyz, truth = box_scene()
+    thermal = np.linspace(-5, 15, len(xyz)).astype(np.float32)
+    write_cloud(out / "cloud.laz", Cloud(xyz=xyz + [456000.0, 5428000.0, 115.0],
+                                         crs=pyproj.CRS.from_epsg(25832),
+                                         dims={"thermal_mean": thermal}))
+    return out / "cloud.laz", truth, thermal
+
+
+def test_classify_writes_the_classes_and_adds_a_layer_coloured_by_class(scene, tmp_path,
+                                                                        project):
+    cloud, truth, thermal = scene
+    results, _ = run_alg("thermogis:classify", {"INPUT": str(cloud),
+                                                "OUTPUT": str(tmp_path / "classes.laz")})
+    assert results["OUTPUT"] == str(tmp_path / "classes.laz")
+    assert results["BUILDINGS"] == 1
+    las = laspy.read(tmp_path / "classes.laz")
+    component = np.asarray(las["component"])
+    # The algorithm only translates parameters: the API gives the same classes.
+    direct = thermogis.classify(thermogis.read_cloud(cloud))
+    np.testing.assert_array_equal(component, direct.component)
+    np.testing.assert_array_equal(np.asarray(las["building_id"]), direct.building_id)
+    assert np.mean(component == truth) > 0.99
+    np.testing.assert_allclose(np.asarray(las["thermal_mean"]), thermal)  # input kept
+    (layer,) = project.mapLayersByName("classes")
+    assert layer.isValid()
+    renderer = layer.renderer()
+    assert isinstance(renderer, QgsPointCloudClassifiedRenderer)
+    assert renderer.attribute() == "Classification"
+    labels = {c.value(): c.label() for c in renderer.categories()}
+    assert labels[ROOF] == "roof" and labels[VEHICLE] == "vehicle"
+
+
+def test_classify_asprs_and_tuning_reach_the_api(scene, tmp_path, project):
+    cloud, _truth, _thermal = scene
+    run_alg("thermogis:classify", {"INPUT": str(cloud), "ASPRS": True,
+                                   "PROTRUSION_HEIGHT": 0.5, "LOAD": False,
+                                   "OUTPUT": str(tmp_path / "asprs.laz")})
+    las = laspy.read(tmp_path / "asprs.laz")
+    component = np.asarray(las["component"])
+    direct = thermogis.classify(thermogis.read_cloud(cloud), asprs=True, protrusion_height=0.5)
+    np.testing.assert_array_equal(component, direct.component)
+    np.testing.assert_array_equal(np.asarray(las.classification), to_asprs(component))
+    assert np.all(np.asarray(las.classification)[component == ROOF_EQUIPMENT] == BUILDING)
+    assert project.mapLayersByName("asprs") == []
+
+
+def test_classify_refuses_its_input_as_output(scene):
+    cloud, _truth, _thermal = scene
+    with pytest.raises(QgsProcessingException, match="overwrite the input"):
+        run_alg("thermogis:classify", {"INPUT": str(cloud), "OUTPUT": str(cloud)})
