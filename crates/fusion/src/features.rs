@@ -38,14 +38,17 @@ pub fn local_features(points: &[[f64; 3]], k: usize) -> LocalFeatures {
     nb_ord
         .par_chunks_mut(CHUNK * k)
         .zip(rows_ord.par_chunks_mut(CHUNK))
-        .zip(order.par_chunks(CHUNK))
-        .for_each(|((nb, rows), ids)| {
+        .enumerate()
+        .for_each(|(c, (nb, rows))| {
             let mut buf = Vec::with_capacity(k);
-            for (s, &i) in ids.iter().enumerate() {
-                tree.knn_into(&points[i as usize], k, &mut buf);
-                rows[s] = shape(points, &buf);
-                for (slot, &(j, _)) in nb[s * k..(s + 1) * k].iter_mut().zip(&buf) {
-                    *slot = j;
+            for s in 0..rows.len() {
+                // Slots: the query's and the neighbours' coordinates are read from the tree's
+                // own copy, stored in space order (close in memory), not from the input order.
+                let q = tree.point_at((c * CHUNK + s) as u32);
+                tree.knn_slots_into(q, k, &mut buf);
+                rows[s] = shape(|slot| tree.point_at(slot), &buf);
+                for (out, &(slot, _)) in nb[s * k..(s + 1) * k].iter_mut().zip(&buf) {
+                    *out = tree.id_at(slot);
                 }
             }
         });
@@ -76,21 +79,21 @@ struct Row {
     scattering: f32,
 }
 
-fn shape(points: &[[f64; 3]], nn: &[(u32, f64)]) -> Row {
+fn shape<'a>(point: impl Fn(u32) -> &'a [f64; 3], nn: &[(u32, f64)]) -> Row {
     let radius = nn.last().map_or(0.0, |&(_, d2)| d2.sqrt() as f32);
     if nn.len() < 3 {
         return Row { radius, normal: [0.0, 0.0, 1.0], ..Default::default() };
     }
     // Centre on the first neighbour (the point itself) for precision with large coordinates.
-    let o = Vector3::from(points[nn[0].0 as usize]);
+    let o = Vector3::from(*point(nn[0].0));
     let mut c = Vector3::zeros();
     for &(i, _) in nn {
-        c += Vector3::from(points[i as usize]) - o;
+        c += Vector3::from(*point(i)) - o;
     }
     c /= nn.len() as f64;
     let mut cov = Matrix3::zeros();
     for &(i, _) in nn {
-        let d = Vector3::from(points[i as usize]) - o - c;
+        let d = Vector3::from(*point(i)) - o - c;
         cov += d * d.transpose();
     }
     cov /= nn.len() as f64;
@@ -131,7 +134,7 @@ fn eigen3(a: &Matrix3<f64>) -> Option<(f64, f64, f64, Vector3<f64>)> {
     let q = a.trace() / 3.0;
     let p2 = (a[(0, 0)] - q).powi(2) + (a[(1, 1)] - q).powi(2) + (a[(2, 2)] - q).powi(2) + 2.0 * p1;
     let p = (p2 / 6.0).sqrt();
-    if !(p > 0.0) {
+    if p.is_nan() || p <= 0.0 {
         return None;
     }
     let b = (a - Matrix3::identity() * q) / p;

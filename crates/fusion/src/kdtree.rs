@@ -103,6 +103,27 @@ impl KdTree {
 
     /// [`KdTree::knn`] into a reused buffer (cleared first): no allocation per query.
     pub fn knn_into(&self, q: &[f64; 3], k: usize, best: &mut Vec<(u32, f64)>) {
+        self.knn_slots_into(q, k, best);
+        for b in best.iter_mut() {
+            b.0 = self.ids[b.0 as usize];
+        }
+    }
+
+    /// The point stored at `slot` (storage order, see [`KdTree::order`]).
+    #[inline]
+    pub fn point_at(&self, slot: u32) -> &[f64; 3] {
+        &self.pts[slot as usize]
+    }
+
+    /// The item id stored at `slot`.
+    #[inline]
+    pub fn id_at(&self, slot: u32) -> u32 {
+        self.ids[slot as usize]
+    }
+
+    /// [`KdTree::knn_into`] giving storage slots instead of ids: their points
+    /// ([`KdTree::point_at`]) lie close in memory, which a caller reading them gains from.
+    pub fn knn_slots_into(&self, q: &[f64; 3], k: usize, best: &mut Vec<(u32, f64)>) {
         best.clear();
         let k = k.min(self.pts.len());
         if k == 0 {
@@ -140,9 +161,6 @@ impl KdTree {
             stack[top] = (far, diff * diff);
             stack[top + 1] = (near, bound);
             top += 2;
-        }
-        for b in best.iter_mut() {
-            b.0 = self.ids[b.0 as usize];
         }
     }
 }

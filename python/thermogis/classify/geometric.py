@@ -165,12 +165,14 @@ def _object_kinds(local: np.ndarray, h: np.ndarray, nb: Neighbourhoods, comp: np
     hmax = per_label_max(comp, h, c)
     area = cell_area(comp, local[:, :2], c, 0.5)
     length, width = footprint_extents(comp, local[:, :2], c)
-    scatter = per_label_median(comp, nb.scattering.astype(np.float64), c)
+    # Median scattering ≥ threshold ⇔ at least half the points scatter that much.
+    scattered = per_label_sum(comp, (nb.scattering >= o.vegetation_scattering).astype(
+        np.float64), c) >= 0.5 * np.maximum(count, 1)
     kinds = np.full(c + 1, OTHER_STRUCTURE, np.uint8)
     # Small low objects first: at survey densities a car's or a box's neighbourhoods span its
     # edges, so it scatters like foliage; vegetation is what scatters and is not that small.
     small = (hmax < o.max_object_height) & (area < o.max_object_area)
-    vegetation = ~small & (scatter >= o.vegetation_scattering)
+    vegetation = ~small & scattered
     building = (hmax >= o.min_building_height) & (area >= o.min_building_area) & ~vegetation
     kinds[vegetation] = HIGH_VEGETATION
     kinds[small] = GROUND_EQUIPMENT
@@ -248,7 +250,7 @@ def _building_parts(local: np.ndarray, h: np.ndarray, nb: Neighbourhoods,
     g_area = cell_area(groups, local[:, :2], g, 0.5)
     # On a pitched roof only small protrusions (chimneys, vents) are equipment: larger ones
     # are dormers, built into the roof (roof and facade).
-    base_nz = per_label_median(groups, seg_nz[base], g)
+    base_nz = per_label_median(groups[cand], seg_nz[base[cand]], g)
     pitched = base_nz < np.cos(np.radians(o.pitched_roof))
     limit = np.where(pitched, o.max_pitched_equipment_area, o.max_equipment_area)
     # Pieces of wall standing above a lower neighbour's roof touch a large wall; equipment

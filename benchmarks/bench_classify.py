@@ -1,0 +1,94 @@
+"""Geometric classification benchmark: speed against a k-NN baseline, accuracy per class.
+
+    python benchmarks/bench_classify.py [--spacing 0.13] [--repeat 3]
+
+Speed: the simulated campus sampled at ``--spacing`` (0.13 m: about a million points) is
+classified ``--repeat`` times (median counts) and compared, in the same run, with SciPy's
+cKDTree build + 16-nearest-neighbour query of the same points on all cores (the neighbour
+search alone that any local-feature classifier needs). Accuracy: the campus and the city at the
+simulator's 0.3 m spacing (seed 0), against the true component of every point: overall
+accuracy (strict, and with glazing counted as facade, which geometry cannot tell apart),
+recall and precision per class, and building completeness / purity (``building_id`` against
+the true building). Targets (issue 14): ≥ 1 M points/s on 2 cores, ≥ 90 % overall, roof and
+facade recall ≥ 90 %, roof equipment and vehicles ≥ 70 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+
+def _median_time(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def speed(spacing: float, repeat: int) -> None:
+    from scipy.spatial import cKDTree
+
+    from thermogis.classify import classify
+    from thermogis.cloud import Cloud
+    from thermogis.simulate.cloud import sample_cloud
+    from thermogis.simulate.district import district
+
+    xyz = sample_cloud(district("campus", 0), spacing=spacing).xyz
+    cloud = Cloud(xyz=xyz)
+    n = len(xyz)
+    t_cls = _median_time(lambda: classify(cloud), repeat)
+    t_knn = _median_time(lambda: cKDTree(xyz).query(xyz, k=16, workers=-1), repeat)
+    print(f"campus at {spacing} m spacing: {n} points, {os.cpu_count()} cores")
+    print(f"  classify (geometric)         {t_cls:7.3f} s  {n / t_cls / 1e6:6.2f} M points/s")
+    print(f"  baseline cKDTree + 16-NN     {t_knn:7.3f} s  {n / t_knn / 1e6:6.2f} M points/s")
+    print(f"  classify / baseline time     {t_cls / t_knn:7.2f}")
+
+
+def accuracy() -> None:
+    from thermogis.classes import FACADE, GLAZING, HIGH_VEGETATION
+    from thermogis.classify import classify
+    from thermogis.classify.accuracy import building_scores, class_scores
+    from thermogis.cloud import Cloud
+    from thermogis.simulate.cloud import sample_cloud
+    from thermogis.simulate.district import district
+
+    for style in ("campus", "city"):
+        d = district(style, 0)
+        pc = sample_cloud(d)
+        c = classify(Cloud(xyz=pc.xyz))
+        pred = np.where(np.isin(c.component, (3, 4, 5)), HIGH_VEGETATION, c.component)
+        strict = class_scores(pc.component, pred)
+        env = class_scores(np.where(pc.component == GLAZING, FACADE, pc.component), pred)
+        b = building_scores(d.building[pc.face], c.building_id)
+        print(f"\n{style}: {len(pc)} points; overall accuracy {strict['accuracy']:.3f} "
+              f"(glazing as facade {env['accuracy']:.3f})")
+        print(f"  {'class':18s} {'true':>8s} {'found':>8s} {'recall':>7s} {'precision':>9s}")
+        for name, s in env["classes"].items():
+            rec = "-" if s["recall"] is None else f"{s['recall']:.3f}"
+            pre = "-" if s["precision"] is None else f"{s['precision']:.3f}"
+            print(f"  {name:18s} {s['true']:8d} {s['predicted']:8d} {rec:>7s} {pre:>9s}")
+        g = strict["classes"].get("glazing")
+        if g is not None:
+            print(f"  (glazing: {g['true']} true points, found as facade: not told apart)")
+        print(f"  buildings: {b['true_buildings']} true, {b['found_buildings']} found; "
+              f"completeness {b['completeness']:.3f} (min {b['min_completeness']:.3f}), "
+              f"purity {b['purity']:.3f}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    ap.add_argument("--spacing", type=float, default=0.13)
+    ap.add_argument("--repeat", type=int, default=3)
+    a = ap.parse_args()
+    speed(a.spacing, a.repeat)
+    accuracy()
+
+
+if __name__ == "__main__":
+    main()
