@@ -279,3 +279,13 @@ def test_cli_too_few_points_is_one_line(tmp_path):
     assert r.output == (f"error: {tmp_path / 'few.laz'}: the cloud has 20 points, too few to "
                         "classify — give a cloud of at least 50 points\n")
     assert not (tmp_path / "o.laz").exists()
+
+
+def test_cli_cloud_without_points_is_one_line(tmp_path):
+    header = laspy.LasHeader(point_format=7, version="1.4")
+    laspy.LasData(header).write(tmp_path / "none.las")
+    r = CliRunner().invoke(main, ["classify", str(tmp_path / "none.las"), "--out",
+                                  str(tmp_path / "o.laz"), "--quiet"])
+    assert r.exit_code == 2 and r.output.count("\n") == 1, r.output
+    assert r.output.startswith(f"error: {tmp_path / 'none.las'}: the cloud has no points")
+    assert not (tmp_path / "o.laz").exists()
