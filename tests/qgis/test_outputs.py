@@ -6,6 +6,8 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
+import laspy
+import numpy as np
 import pytest
 
 pytest.importorskip("qgis.core", reason="needs QGIS' Python bindings (Debian: python3-qgis)")
@@ -105,3 +107,22 @@ def test_fuse_with_overwrite_replaces_the_earlier_result_and_nothing_else(scene,
     with pytest.raises(QgsProcessingException, match="already holds fused.laz, notes.txt"):
         run_alg("thermogis:fuse", {**params, "OUTPUT": str(earlier.parent / "new.laz"),
                                    "EPT": str(earlier), "OVERWRITE": True})
+
+
+def test_classify_onto_an_earlier_result_is_refused_and_overwrite_replaces_it(scene, earlier,
+                                                                               project):
+    before = snapshot(earlier)
+    params = {"INPUT": str(scene / "fused.laz"), "LOAD": False,
+              "OUTPUT": str(earlier / "fused.laz")}
+    with pytest.raises(QgsProcessingException, match="fused.laz: already exists"):
+        run_alg("thermogis:classify", params)
+    assert snapshot(earlier) == before
+    # the EPT copy into a folder holding other files is refused before any work
+    with pytest.raises(QgsProcessingException, match="already holds fused.laz, notes.txt"):
+        run_alg("thermogis:classify", {**params, "OUTPUT": str(earlier.parent / "c.laz"),
+                                       "EPT": str(earlier)})
+    assert snapshot(earlier) == before and not (earlier.parent / "c.laz").exists()
+    results, _ = run_alg("thermogis:classify", {**params, "OVERWRITE": True})
+    las = laspy.read(earlier / "fused.laz")  # the earlier bytes were not a LAZ
+    assert results["BUILDINGS"] == int(np.asarray(las["building_id"]).max())
+    assert sorted(p.name for p in earlier.iterdir()) == ["fused.laz", "notes.txt"]
