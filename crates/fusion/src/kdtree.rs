@@ -36,10 +36,7 @@ impl KdTree {
     /// Build the tree over `points` (at most 2³² − 1).
     pub fn new(points: &[[f64; 3]]) -> Self {
         let mut ids: Vec<u32> = (0..points.len() as u32).collect();
-        let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 1);
-        if !points.is_empty() {
-            build(points, &mut ids, 0, &mut nodes);
-        }
+        let nodes = if points.is_empty() { Vec::new() } else { build_par(points, &mut ids, 0) };
         let pts = ids.iter().map(|&i| points[i as usize]).collect();
         Self { nodes, pts, ids }
     }
@@ -165,13 +162,37 @@ impl KdTree {
     }
 }
 
-fn build(points: &[[f64; 3]], ids: &mut [u32], offset: u32, nodes: &mut Vec<Node>) -> u32 {
-    let me = nodes.len() as u32;
+/// Above this many points the two halves are built in parallel (each as its own node list,
+/// joined after); below, [`build`] fills one list. Same splits, so the same tree either way.
+const PARALLEL: usize = 1 << 15;
+
+fn build_par(points: &[[f64; 3]], ids: &mut [u32], offset: u32) -> Vec<Node> {
     let n = ids.len();
-    if n <= LEAF {
-        nodes.push(Node { split: 0.0, axis: LEAF_AXIS, a: offset, b: offset + n as u32 });
-        return me;
+    let Some((axis, split, mid)) = (n > PARALLEL).then(|| split_at(points, ids)).flatten() else {
+        let mut nodes = Vec::with_capacity(2 * n / LEAF + 1);
+        build(points, ids, offset, &mut nodes);
+        return nodes;
+    };
+    let (left, right) = ids.split_at_mut(mid);
+    let (l, r) = rayon::join(|| build_par(points, left, offset),
+                             || build_par(points, right, offset + mid as u32));
+    let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
+    nodes.push(Node { split, axis, a: 1, b: 1 + l.len() as u32 });
+    for (part, shift) in [(l, 1u32), (r, nodes[0].b)] {
+        nodes.extend(part.into_iter().map(|mut node| {
+            if node.axis != LEAF_AXIS {
+                node.a += shift;
+                node.b += shift;
+            }
+            node
+        }));
     }
+    nodes
+}
+
+/// The split of `ids` on its widest axis at the median (the ids reordered around it):
+/// `(axis, split value, median index)`; `None` when all points coincide.
+fn split_at(points: &[[f64; 3]], ids: &mut [u32]) -> Option<(u32, f64, usize)> {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for &i in ids.iter() {
@@ -183,16 +204,28 @@ fn build(points: &[[f64; 3]], ids: &mut [u32], offset: u32, nodes: &mut Vec<Node
     }
     let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
     if hi[axis] - lo[axis] <= 0.0 {
-        // All points coincide: one (large) leaf.
-        nodes.push(Node { split: 0.0, axis: LEAF_AXIS, a: offset, b: offset + n as u32 });
-        return me;
+        return None;
     }
-    let mid = n / 2;
+    let mid = ids.len() / 2;
     ids.select_nth_unstable_by(mid, |&a, &b| {
         points[a as usize][axis].total_cmp(&points[b as usize][axis])
     });
-    let split = points[ids[mid] as usize][axis];
-    nodes.push(Node { split, axis: axis as u32, a: 0, b: 0 });
+    Some((axis as u32, points[ids[mid] as usize][axis], mid))
+}
+
+fn build(points: &[[f64; 3]], ids: &mut [u32], offset: u32, nodes: &mut Vec<Node>) -> u32 {
+    let me = nodes.len() as u32;
+    let n = ids.len();
+    if n <= LEAF {
+        nodes.push(Node { split: 0.0, axis: LEAF_AXIS, a: offset, b: offset + n as u32 });
+        return me;
+    }
+    let Some((axis, split, mid)) = split_at(points, ids) else {
+        // All points coincide: one (large) leaf.
+        nodes.push(Node { split: 0.0, axis: LEAF_AXIS, a: offset, b: offset + n as u32 });
+        return me;
+    };
+    nodes.push(Node { split, axis, a: 0, b: 0 });
     let (left, right) = ids.split_at_mut(mid);
     let l = build(points, left, offset, nodes);
     let r = build(points, right, offset + mid as u32, nodes);
@@ -212,6 +245,23 @@ mod tests {
         d.sort_by(f64::total_cmp);
         d.truncate(k);
         d
+    }
+
+    #[test]
+    fn the_parallel_build_makes_the_sequential_tree() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let pts: Vec<[f64; 3]> = (0..100_000)
+            .map(|_| [rng.gen_range(0.0..50.0), rng.gen_range(0.0..50.0), rng.gen_range(0.0..1.0)])
+            .collect();
+        let par = KdTree::new(&pts);
+        let mut ids: Vec<u32> = (0..pts.len() as u32).collect();
+        let mut seq = Vec::new();
+        build(&pts, &mut ids, 0, &mut seq);
+        assert_eq!(par.ids, ids);
+        assert_eq!(par.nodes.len(), seq.len());
+        for (a, b) in par.nodes.iter().zip(&seq) {
+            assert_eq!((a.split, a.axis, a.a, a.b), (b.split, b.axis, b.a, b.b));
+        }
     }
 
     #[test]
