@@ -197,10 +197,10 @@ def test_a_flat_cloud_is_all_ground():
     assert np.all(c.component == GROUND) and c.n_buildings == 0
 
 
-# Measured on seed 0 (0.3 m spacing, 2 cm noise): campus 0.940 overall (0.994 with glazing
+# Measured on seed 0 (0.3 m spacing, 2 cm noise): campus 0.941 overall (0.995 with glazing
 # counted as facade: geometry cannot tell a window from its wall), roof recall 0.994, facade
-# 0.983, roof equipment 0.949, vehicle 0.964, buildings 4/4 found, completeness 0.992, purity
-# 1.0; city 0.954 (0.989), roof 0.989, facade 0.974, roof equipment 0.853, vehicle 0.929.
+# 0.987, roof equipment 0.949, vehicle 0.964, buildings 4/4 found, completeness 0.99, purity
+# 1.0; city 0.955 (0.990), roof 0.989, facade 0.979, roof equipment 0.853, vehicle 0.929.
 THRESHOLDS = {"campus": (0.92, 0.97, 0.96, 0.90, 0.93), "city": (0.93, 0.97, 0.95, 0.78, 0.88)}
 
 

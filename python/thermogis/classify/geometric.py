@@ -14,8 +14,9 @@ Steps (the neighbourhood work in the Rust core, the rest vectorised NumPy):
    ``protrusion_height`` above the nearest roof plane form roof equipment when small (on a
    pitched roof only very small: larger protrusions there are dormers, roof and facade).
    The rest is roof where the normal is within ``roof_max_slope`` of vertical, else facade;
-5. ground points on vertical surfaces next to an object (a wall's or a car's foot), and
-   points a little above the ground inside a vehicle's or a box's footprint, join it.
+5. ground points on vertical surfaces next to an object (a wall's or a car's foot), points a
+   little above the ground inside a vehicle's or a box's footprint, and points clear of the
+   ground's noise on a wall's plane next to it, join that object.
 
 ``class_confidence`` is a margin score in 0.5…1 (how far the deciding feature lies from its
 threshold), not a calibrated probability.
@@ -146,6 +147,7 @@ def classify_geometric(xyz: np.ndarray, options: GeometricOptions | None = None,
     report(progress, 0.75, "building parts")
     in_building = building_id > 0
     stats.update(_building_parts(local, h, nb, in_building, cls, conf, o))
+    _wall_feet(local, h, nb, building_id, cls, o)
     veg = obj & (kind == HIGH_VEGETATION)
     hmax = per_label_max(comp, h, len(kinds) - 1)[comp]
     cls[veg & (hmax < 0.5)] = LOW_VEGETATION
@@ -207,6 +209,29 @@ def _adopt_under(comp: np.ndarray, small: np.ndarray, ground: np.ndarray, h: np.
     pos = np.clip(np.searchsorted(cells, key[cand]), 0, len(cells) - 1)
     hit = cells[pos] == key[cand]
     comp[cand[hit]] = comp[obj[first[pos[hit]]]]
+
+
+def _wall_feet(local: np.ndarray, h: np.ndarray, nb: Neighbourhoods, building_id: np.ndarray,
+               cls: np.ndarray, o: GeometricOptions) -> None:
+    """Ground points clear of the ground's noise (a quarter of ``ground_threshold`` up) lying
+    on a wall's plane (within ``surface_tolerance``) next to its facade points are the wall's
+    foot: facade of that building (in place)."""
+    cand = np.flatnonzero((cls == GROUND) & (h > o.ground_threshold / 4) & (building_id[nb.neighbours[:, 1:].astype(np.int64)]
+                                             > 0).any(axis=1))
+    if len(cand) == 0:
+        return
+    nbr = nb.neighbours[cand].astype(np.int64)
+    wall = (cls[nbr] == FACADE) & (building_id[nbr] > 0)
+    n = nb.normal[nbr].astype(np.float64)  # the wall neighbours' own planes
+    d = np.abs(np.einsum("mkj,mkj->mk", n, local[cand][:, None, :] - local[nbr]))
+    d[~wall] = np.inf
+    best = np.argmin(d, axis=1)
+    rows = np.arange(len(cand))
+    on = d[rows, best] < o.surface_tolerance
+    vertical = np.abs(n[rows, best, 2]) < 0.3
+    hit = on & vertical
+    cls[cand[hit]] = FACADE
+    building_id[cand[hit]] = building_id[nbr[rows, best][hit]]
 
 
 def _building_parts(local: np.ndarray, h: np.ndarray, nb: Neighbourhoods,
