@@ -216,8 +216,8 @@ def _wall_feet(local: np.ndarray, h: np.ndarray, nb: Neighbourhoods, building_id
     """Ground points clear of the ground's noise (a quarter of ``ground_threshold`` up) lying
     on a wall's plane (within ``surface_tolerance``) next to its facade points are the wall's
     foot: facade of that building (in place)."""
-    near_building = (building_id[nb.neighbours[:, 1:].astype(np.int64)] > 0).any(axis=1)
-    cand = np.flatnonzero((cls == GROUND) & (h > o.ground_threshold / 4) & near_building)
+    cand = np.flatnonzero((cls == GROUND) & (h > o.ground_threshold / 4))
+    cand = cand[(building_id[nb.neighbours[cand, 1:].astype(np.int64)] > 0).any(axis=1)]
     if len(cand) == 0:
         return
     nbr = nb.neighbours[cand].astype(np.int64)
