@@ -223,11 +223,18 @@ def test_simulated_district_accuracy(style):
     assert per["vehicle"]["recall"] > vehicle and per["vehicle"]["precision"] > 0.95
     assert per["ground"]["recall"] > 0.99 and per["high vegetation"]["recall"] > 0.98
     b = building_scores(d.building[pc.face], c.building_id)
-    assert b["completeness"] > 0.98 and b["min_completeness"] > 0.97
     if style == "campus":  # detached buildings: one id each
         assert b["found_buildings"] == b["true_buildings"] == 4 and b["purity"] > 0.999
-    else:  # two terraces of houses sharing walls: one id per terrace
-        assert b["found_buildings"] == 2
+        assert b["completeness"] > 0.98 and b["min_completeness"] > 0.98
+    else:
+        # Two terraces of 18 houses sharing walls, split where the roofs step (measured: 9
+        # buildings, purity 0.70, completeness 0.97, min 0.87); neighbours at one eave height
+        # share a continuous roof and stay one building.
+        assert 7 <= b["found_buildings"] <= 18 and b["purity"] > 0.6
+        assert b["completeness"] > 0.95 and b["min_completeness"] > 0.8
+        one_roof = Cloud(xyz=pc.xyz)
+        blocks = classify(one_roof, split_roof_steps=False)
+        assert blocks.n_buildings == 2  # one id per terrace without the split
 
 
 def test_scores_on_known_labels():
@@ -289,3 +296,37 @@ def test_cli_cloud_without_points_is_one_line(tmp_path):
     assert r.exit_code == 2 and r.output.count("\n") == 1, r.output
     assert r.output.startswith(f"error: {tmp_path / 'none.las'}: the cloud has no points")
     assert not (tmp_path / "o.laz").exists()
+
+
+def _terrace(second_height: float):
+    """Two 10 × 10 m houses sharing the wall x = 20 on a plane: heights 6 m and ``second``."""
+    from support.classes_scene import _box, _face
+
+    rng = np.random.default_rng(5)
+    ex, ey, ez = np.eye(3)
+    ground = _face(rng, (0, 0, 0), ex, ey, 40.0, 30.0)
+    ground = ground[~((ground[:, 0] > 10) & (ground[:, 0] < 30) & (ground[:, 1] > 10)
+                      & (ground[:, 1] < 20))]
+    a = _box(rng, (10.0, 10.0, 0.0), (20.0, 20.0, 6.0))
+    b = _box(rng, (20.0, 10.0, 0.0), (30.0, 20.0, second_height))
+    parts = [ground, a[0], a[1], a[2], a[4], b[0], b[1], b[3], b[4]]  # no wall inside
+    if second_height > 6.0:
+        parts.append(_face(rng, (20.0, 10.0, 6.0), ey, ez, 10.0, second_height - 6.0))
+    xyz = np.concatenate(parts)
+    return xyz + rng.normal(0, 0.01, xyz.shape)
+
+
+@pytest.mark.parametrize("second, buildings", [(9.0, 2), (6.0, 1)])
+def test_houses_sharing_a_wall_split_where_the_roof_steps(second, buildings):
+    xyz = _terrace(second)
+    c = classify(Cloud(xyz=xyz))
+    assert c.n_buildings == buildings
+    roof_a = (c.component == ROOF) & (xyz[:, 0] < 19) & (xyz[:, 2] > 5)
+    roof_b = (c.component == ROOF) & (xyz[:, 0] > 21) & (xyz[:, 2] > 5)
+    assert roof_a.sum() > 500 and roof_b.sum() > 500
+    ids_a, ids_b = np.unique(c.building_id[roof_a]), np.unique(c.building_id[roof_b])
+    assert len(ids_a) == len(ids_b) == 1 and ids_a[0] > 0
+    assert (ids_a[0] != ids_b[0]) == (buildings == 2)
+    # Walls a metre away from the shared one belong to their house.
+    wall_a = (c.component == FACADE) & (xyz[:, 0] < 19) & (xyz[:, 2] > 0.5)
+    assert np.all(c.building_id[wall_a] == ids_a[0])

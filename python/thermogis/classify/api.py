@@ -43,7 +43,7 @@ def _geometric(cloud: Cloud, xyz_m: np.ndarray, progress: ProgressCallback | Non
 def _check_options(o: GeometricOptions) -> None:
     for f in fields(o):
         v = getattr(o, f.name)
-        if v is None and f.name == "link_distance":
+        if (v is None and f.name == "link_distance") or isinstance(v, bool):
             continue
         if not (np.isfinite(v) and v > 0):
             raise InputError(f"the option {f.name} must be a positive number, got {v}",

@@ -16,7 +16,9 @@ Steps (the neighbourhood work in the Rust core, the rest vectorised NumPy):
    The rest is roof where the normal is within ``roof_max_slope`` of vertical, else facade;
 5. ground points on vertical surfaces next to an object (a wall's or a car's foot), points a
    little above the ground inside a vehicle's or a box's footprint, and points clear of the
-   ground's noise on a wall's plane next to it, join that object.
+   ground's noise on a wall's plane next to it, join that object;
+6. with ``split_roof_steps``, a block of buildings sharing walls is split where its roofs
+   stand at different heights (:mod:`.buildings`).
 
 ``class_confidence`` is a margin score in 0.5…1 (how far the deciding feature lies from its
 threshold), not a calibrated probability.
@@ -43,6 +45,7 @@ from ..classes import (
     VEHICLE,
 )
 from ..progress import ProgressCallback, report
+from .buildings import split_at_roof_steps
 from .features import Neighbourhoods, components, neighbourhoods
 from .ground import heights_above_ground
 from .stats import cell_area, footprint_extents, per_label_max, per_label_median, per_label_sum
@@ -81,6 +84,7 @@ class GeometricOptions:
     pitched_roof: float = 15.0
     max_pitched_equipment_area: float = 2.5
     vegetation_scattering: float = 0.006
+    split_roof_steps: bool = True
     surface_tolerance: float = 0.06
     smooth_scattering: float = 0.01
 
@@ -148,12 +152,15 @@ def classify_geometric(xyz: np.ndarray, options: GeometricOptions | None = None,
     in_building = building_id > 0
     stats.update(_building_parts(local, h, nb, in_building, cls, conf, o))
     _wall_feet(local, h, nb, building_id, cls, o)
+    if o.split_roof_steps:
+        building_id = split_at_roof_steps(local, nb, building_id, cls, link,
+                                          o.min_building_area)
     veg = obj & (kind == HIGH_VEGETATION)
     hmax = per_label_max(comp, h, len(kinds) - 1)[comp]
     cls[veg & (hmax < 0.5)] = LOW_VEGETATION
     cls[veg & (hmax >= 0.5) & (hmax < 2.0)] = MEDIUM_VEGETATION
     report(progress, 1.0, "classified")
-    stats["buildings"] = int(is_building.sum())
+    stats["buildings"] = int(building_id.max()) if n else 0
     stats["link_distance"] = link
     return GeometricLabels(classification=cls, building_id=building_id.astype(np.uint32),
                            confidence=conf, height=h, stats=stats)
