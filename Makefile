@@ -47,6 +47,7 @@ test-python:
 bench: install
 	$(PY) benchmarks/bench_fusion.py
 	$(PY) benchmarks/bench_thermal.py
+	$(PY) benchmarks/bench_classify.py
 	$(PY) benchmarks/bench_labels.py
 
 fuzz: install

@@ -36,10 +36,7 @@ impl KdTree {
     /// Build the tree over `points` (at most 2³² − 1).
     pub fn new(points: &[[f64; 3]]) -> Self {
         let mut ids: Vec<u32> = (0..points.len() as u32).collect();
-        let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 1);
-        if !points.is_empty() {
-            build(points, &mut ids, 0, &mut nodes);
-        }
+        let nodes = if points.is_empty() { Vec::new() } else { build_par(points, &mut ids, 0) };
         let pts = ids.iter().map(|&i| points[i as usize]).collect();
         Self { nodes, pts, ids }
     }
@@ -90,12 +87,47 @@ impl KdTree {
 
     /// The `k` nearest points to `q`, nearest first: `(id, squared distance)`.
     pub fn knn(&self, q: &[f64; 3], k: usize) -> Vec<(u32, f64)> {
+        let mut best = Vec::new();
+        self.knn_into(q, k, &mut best);
+        best
+    }
+
+    /// Item ids in the tree's storage order (leaf by leaf): neighbouring positions are close,
+    /// so queries made in this order reuse the cache.
+    pub fn order(&self) -> &[u32] {
+        &self.ids
+    }
+
+    /// [`KdTree::knn`] into a reused buffer (cleared first): no allocation per query.
+    pub fn knn_into(&self, q: &[f64; 3], k: usize, best: &mut Vec<(u32, f64)>) {
+        self.knn_slots_into(q, k, best);
+        for b in best.iter_mut() {
+            b.0 = self.ids[b.0 as usize];
+        }
+    }
+
+    /// The point stored at `slot` (storage order, see [`KdTree::order`]).
+    #[inline]
+    pub fn point_at(&self, slot: u32) -> &[f64; 3] {
+        &self.pts[slot as usize]
+    }
+
+    /// The item id stored at `slot`.
+    #[inline]
+    pub fn id_at(&self, slot: u32) -> u32 {
+        self.ids[slot as usize]
+    }
+
+    /// [`KdTree::knn_into`] giving storage slots instead of ids: their points
+    /// ([`KdTree::point_at`]) lie close in memory, which a caller reading them gains from.
+    pub fn knn_slots_into(&self, q: &[f64; 3], k: usize, best: &mut Vec<(u32, f64)>) {
+        best.clear();
         let k = k.min(self.pts.len());
         if k == 0 {
-            return Vec::new();
+            return;
         }
         // Sorted best list; insertion from the end (k is small).
-        let mut best: Vec<(u32, f64)> = vec![(u32::MAX, f64::INFINITY); k];
+        best.resize(k, (u32::MAX, f64::INFINITY));
         let mut worst = f64::INFINITY;
         let mut stack: [(u32, f64); 64] = [(0, 0.0); 64];
         let mut top = 1;
@@ -127,17 +159,40 @@ impl KdTree {
             stack[top + 1] = (near, bound);
             top += 2;
         }
-        best.into_iter().map(|(s, d)| (self.ids[s as usize], d)).collect()
     }
 }
 
-fn build(points: &[[f64; 3]], ids: &mut [u32], offset: u32, nodes: &mut Vec<Node>) -> u32 {
-    let me = nodes.len() as u32;
+/// Above this many points the two halves are built in parallel (each as its own node list,
+/// joined after); below, [`build`] fills one list. Same splits, so the same tree either way.
+const PARALLEL: usize = 1 << 15;
+
+fn build_par(points: &[[f64; 3]], ids: &mut [u32], offset: u32) -> Vec<Node> {
     let n = ids.len();
-    if n <= LEAF {
-        nodes.push(Node { split: 0.0, axis: LEAF_AXIS, a: offset, b: offset + n as u32 });
-        return me;
+    let Some((axis, split, mid)) = (n > PARALLEL).then(|| split_at(points, ids)).flatten() else {
+        let mut nodes = Vec::with_capacity(2 * n / LEAF + 1);
+        build(points, ids, offset, &mut nodes);
+        return nodes;
+    };
+    let (left, right) = ids.split_at_mut(mid);
+    let (l, r) = rayon::join(|| build_par(points, left, offset),
+                             || build_par(points, right, offset + mid as u32));
+    let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
+    nodes.push(Node { split, axis, a: 1, b: 1 + l.len() as u32 });
+    for (part, shift) in [(l, 1u32), (r, nodes[0].b)] {
+        nodes.extend(part.into_iter().map(|mut node| {
+            if node.axis != LEAF_AXIS {
+                node.a += shift;
+                node.b += shift;
+            }
+            node
+        }));
     }
+    nodes
+}
+
+/// The split of `ids` on its widest axis at the median (the ids reordered around it):
+/// `(axis, split value, median index)`; `None` when all points coincide.
+fn split_at(points: &[[f64; 3]], ids: &mut [u32]) -> Option<(u32, f64, usize)> {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for &i in ids.iter() {
@@ -149,16 +204,28 @@ fn build(points: &[[f64; 3]], ids: &mut [u32], offset: u32, nodes: &mut Vec<Node
     }
     let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
     if hi[axis] - lo[axis] <= 0.0 {
-        // All points coincide: one (large) leaf.
-        nodes.push(Node { split: 0.0, axis: LEAF_AXIS, a: offset, b: offset + n as u32 });
-        return me;
+        return None;
     }
-    let mid = n / 2;
+    let mid = ids.len() / 2;
     ids.select_nth_unstable_by(mid, |&a, &b| {
         points[a as usize][axis].total_cmp(&points[b as usize][axis])
     });
-    let split = points[ids[mid] as usize][axis];
-    nodes.push(Node { split, axis: axis as u32, a: 0, b: 0 });
+    Some((axis as u32, points[ids[mid] as usize][axis], mid))
+}
+
+fn build(points: &[[f64; 3]], ids: &mut [u32], offset: u32, nodes: &mut Vec<Node>) -> u32 {
+    let me = nodes.len() as u32;
+    let n = ids.len();
+    if n <= LEAF {
+        nodes.push(Node { split: 0.0, axis: LEAF_AXIS, a: offset, b: offset + n as u32 });
+        return me;
+    }
+    let Some((axis, split, mid)) = split_at(points, ids) else {
+        // All points coincide: one (large) leaf.
+        nodes.push(Node { split: 0.0, axis: LEAF_AXIS, a: offset, b: offset + n as u32 });
+        return me;
+    };
+    nodes.push(Node { split, axis, a: 0, b: 0 });
     let (left, right) = ids.split_at_mut(mid);
     let l = build(points, left, offset, nodes);
     let r = build(points, right, offset + mid as u32, nodes);
@@ -178,6 +245,23 @@ mod tests {
         d.sort_by(f64::total_cmp);
         d.truncate(k);
         d
+    }
+
+    #[test]
+    fn the_parallel_build_makes_the_sequential_tree() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let pts: Vec<[f64; 3]> = (0..100_000)
+            .map(|_| [rng.gen_range(0.0..50.0), rng.gen_range(0.0..50.0), rng.gen_range(0.0..1.0)])
+            .collect();
+        let par = KdTree::new(&pts);
+        let mut ids: Vec<u32> = (0..pts.len() as u32).collect();
+        let mut seq = Vec::new();
+        build(&pts, &mut ids, 0, &mut seq);
+        assert_eq!(par.ids, ids);
+        assert_eq!(par.nodes.len(), seq.len());
+        for (a, b) in par.nodes.iter().zip(&seq) {
+            assert_eq!((a.split, a.axis, a.a, a.b), (b.split, b.axis, b.a, b.b));
+        }
     }
 
     #[test]
