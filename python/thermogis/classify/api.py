@@ -18,6 +18,7 @@ from ..errors import InputError
 from ..progress import ProgressCallback
 from ..units import crs_units
 from .geometric import GeometricLabels, GeometricOptions, classify_geometric
+from .model import classify_with_model
 from .result import Classification
 
 if TYPE_CHECKING:
@@ -27,9 +28,10 @@ MIN_POINTS = 50
 """Fewer points than this are no scene to classify (k-neighbourhoods need a few dozen)."""
 
 
-def _geometric(cloud: Cloud, xyz_m: np.ndarray, progress: ProgressCallback | None,
-               options: GeometricOptions | None = None, **tuning: float) -> tuple[
-                   GeometricLabels, dict[str, Any]]:
+def run_geometric(cloud: Cloud, xyz_m: np.ndarray, progress: ProgressCallback | None,
+                  options: GeometricOptions | None = None, **tuning: float) -> tuple[
+                      GeometricLabels, dict[str, Any]]:
+    """The geometric method on ``xyz_m`` (metres) with ``options`` and/or tuning by name."""
     base = options or GeometricOptions()
     known = {f.name for f in fields(GeometricOptions)}
     unknown = sorted(set(tuning) - known)
@@ -54,7 +56,8 @@ def _check_options(o: GeometricOptions) -> None:
 
 
 METHODS: dict[str, Callable[..., tuple[GeometricLabels, dict[str, Any]]]] = {
-    "geometric": _geometric,
+    "geometric": run_geometric,
+    "model": classify_with_model,
 }
 """Classification methods by name."""
 
@@ -67,13 +70,19 @@ def classify(cloud: Cloud, method: str = "geometric", *, asprs: bool = False,
     Parameters
     ----------
     cloud : the point cloud (:func:`thermogis.read_cloud`)
-    method : ``"geometric"`` (no training: ground filter, shape features, components)
+    method : ``"geometric"`` (no training: ground filter, shape features, components) or
+        ``"model"`` (a segmentation model's labels of the RGB views voted onto the points they
+        see, with the fusion's visibility; the geometric method where no view sees a point:
+        :func:`thermogis.classify.model.classify_with_model`)
     asprs : write ASPRS-compatible codes in ``classification`` (building parts → 6,
         vehicles and ground equipment → 1); ``component`` keeps the fine code
     progress : callback (fraction, message); returning False cancels
     kwargs : the method's options: for ``geometric`` a
         :class:`~thermogis.classify.geometric.GeometricOptions` as ``options=`` and/or
-        its fields by name (metres, m², degrees, whatever the CRS's unit)
+        its fields by name (metres, m², degrees, whatever the CRS's unit); ``model`` takes
+        these too (for its fallback) and ``cameras=`` (cameras.json or a CameraSet, required),
+        ``model=`` (a model folder or object; default the shipped model), ``fusion_method=``,
+        ``max_distance=`` (metres), ``weight=`` (``"cos"`` or ``"uniform"``)
 
     Returns
     -------

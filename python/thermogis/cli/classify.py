@@ -46,16 +46,32 @@ def _tuning_options(f: click.decorators.FC) -> click.decorators.FC:
 @click.option("--out", "out_path", required=True, type=click.Path(path_type=Path),
               help="Output LAS/LAZ to create: every input dimension, classification and the "
                    "extra bytes component, building_id, class_confidence.")
-@click.option("--method", type=click.Choice(["geometric"]), default="geometric",
+@click.option("--method", type=click.Choice(["geometric", "model"]), default="geometric",
               show_default=True,
-              help="geometric: ground filter, shape features and components (no training).")
+              help="geometric: ground filter, shape features and components (no training); "
+                   "model: a segmentation model's labels of the RGB views voted onto the points "
+                   "they see (needs --cameras), geometric where no view sees a point.")
+@click.option("--model", "model_path", type=click.Path(path_type=Path),
+              help="Segmentation model folder (model.onnx + model.json) for --method model "
+                   "[default: the model shipped with thermogis].")
+@click.option("--cameras", "cameras_path", type=click.Path(path_type=Path),
+              help="cameras.json of the survey (its RGB images, poses and rig) for --method model.")
+@click.option("--visibility", type=click.Choice(["zbuffer", "ray"]), default="zbuffer",
+              show_default=True,
+              help="The fusion method whose visibility decides which points a view sees "
+                   "(--method model).")
+@click.option("--max-distance", type=click.FloatRange(min=0, min_open=True), default=0.3,
+              show_default=True,
+              help="As in fuse: a view labels a point only within this distance (m) of the "
+                   "surface its pixel sees (--method model).")
 @click.option("--asprs", is_flag=True,
               help="ASPRS-compatible classification (building parts 6, vehicles and ground "
                    "equipment 1); the fine class stays in component.")
 @_tuning_options
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def classify_command(cloud_path: Path, out_path: Path, method: str, asprs: bool, quiet: bool,
-                     **tuning: float) -> None:
+def classify_command(cloud_path: Path, out_path: Path, method: str, model_path: Path | None,
+                     cameras_path: Path | None, visibility: str, max_distance: float,
+                     asprs: bool, quiet: bool, **tuning: float) -> None:
     """Classify a point cloud: ground, vegetation, roof, facade, roof equipment, vehicles,
     ground equipment; numbers the buildings. Lengths are metres whatever the CRS's unit."""
     from ..atomic import check_file
@@ -63,14 +79,26 @@ def classify_command(cloud_path: Path, out_path: Path, method: str, asprs: bool,
     from ..cloud import check_output_path, las_notes, read_cloud, write_cloud
     from ..runsummary import classify_summary
 
+    if method != "model" and (model_path is not None or cameras_path is not None):
+        raise click.UsageError("--model and --cameras go with --method model")
+    if method == "model" and cameras_path is None:
+        raise click.UsageError("--method model needs --cameras (the survey's cameras.json)")
+    inputs = [cloud_path, *(p for p in (model_path, cameras_path) if p is not None)]
     check_output_path(out_path)
-    check_file(out_path, [cloud_path], suffixes=(".las", ".laz"))  # before the work
+    check_file(out_path, inputs, suffixes=(".las", ".laz"))  # before the work
+    extra: dict[str, object] = {}
+    if method == "model":
+        from ..cameras import read_cameras
+        from ..classify.model import load_model
+
+        extra = {"cameras": read_cameras(cameras_path), "model": load_model(model_path),
+                 "fusion_method": visibility, "max_distance": max_distance}
     cloud = read_cloud(cloud_path)
     for note in las_notes(cloud):
         click.echo(f"warning: {cloud_path}: {note}", err=True)
     with progress_bar("classifying", quiet=quiet) as cb:
         given = {k: v for k, v in tuning.items() if v is not None}
-        result = classify(cloud, method=method, asprs=asprs, progress=cb, **given)
+        result = classify(cloud, method=method, asprs=asprs, progress=cb, **given, **extra)
     summary = classify_summary(result, cloud=cloud_path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # las_notes, printed above

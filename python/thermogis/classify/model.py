@@ -1,0 +1,84 @@
+"""The ``model`` method: a 2-D segmentation model's labels projected onto the points.
+
+Every RGB view of ``cameras`` is segmented by the model (:mod:`thermogis.segment`, ONNX Runtime);
+its per-pixel class probabilities go to the points the view sees with the fusion's visibility
+and are combined by probability voting (:func:`thermogis.classify.labels.project_labels`).
+Points no view sees keep the geometric classification, which also gives ``building_id``
+(a building point the model calls something else than a building part leaves its building).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..classes import BUILDING_CODES, class_name
+from ..progress import ProgressCallback, scaled
+from .geometric import GeometricLabels, GeometricOptions
+
+if TYPE_CHECKING:
+    from ..cameras import CameraSet
+    from ..cloud import Cloud
+    from .labels import SegmentationModel
+
+
+def load_model(model: SegmentationModel | str | os.PathLike[str] | None) -> SegmentationModel:
+    """``model`` itself, or the segmentation model in that folder (``None``: the shipped one)."""
+    if model is None or isinstance(model, (str, os.PathLike)):
+        from ..segment import SegmentationModel as Loaded
+
+        return Loaded.load(model)
+    return model
+
+
+def load_cameras(cameras: CameraSet | str | os.PathLike[str]) -> CameraSet:
+    """``cameras`` itself, or the cameras.json at that path."""
+    if isinstance(cameras, (str, os.PathLike)):
+        from ..cameras import read_cameras
+
+        return read_cameras(cameras)
+    return cameras
+
+
+def classify_with_model(cloud: Cloud, xyz_m: np.ndarray, progress: ProgressCallback | None,
+                        *, cameras: CameraSet | str | os.PathLike[str],
+                        model: SegmentationModel | str | os.PathLike[str] | None = None,
+                        fusion_method: str = "zbuffer", max_distance: float | None = 0.3,
+                        weight: str = "cos", registration_distance: float | None = None,
+                        options: GeometricOptions | None = None, **tuning: float
+                        ) -> tuple[GeometricLabels, dict[str, Any]]:
+    """Labels of ``model`` voted onto the points; the geometric method where no view sees one.
+
+    ``fusion_method``, ``max_distance`` (metres) and the fusion's other defaults give the
+    visibility; ``weight`` is ``"cos"`` (views square to the surface count more) or
+    ``"uniform"``; ``registration_distance`` is the scene distance used to warp thermal onto
+    RGB for an ``rgbt`` model (``None``: far field).
+    """
+    from .api import run_geometric
+    from .labels import model_probabilities, project_labels, with_fallback
+
+    seg = load_model(model)
+    cams = load_cameras(cameras)
+    geo, opts = run_geometric(cloud, xyz_m, scaled(progress, 0.0, 0.3), options, **tuning)
+    votes = project_labels(cloud, cams, model_probabilities(seg, cams,
+                                                            distance=registration_distance),
+                           seg.classes, method=fusion_method,  # type: ignore[arg-type]
+                           max_distance=max_distance, weight=weight,  # type: ignore[arg-type]
+                           progress=scaled(progress, 0.3, 1.0))
+    codes, confidence = with_fallback(votes, geo.classification, geo.confidence)
+    building = np.where(np.isin(codes, BUILDING_CODES), geo.building_id, 0).astype(np.uint32)
+    changed = codes != geo.classification
+    stats = {**geo.stats, "model": {
+        "classes": [class_name(c) for c in seg.classes], "channels": seg.channels,
+        "fusion_method": fusion_method, "max_distance": max_distance, "weight": weight,
+        **votes.summary(),
+        "changed_from_geometric": int(changed.sum()),
+    }}
+    labels = replace(geo, classification=codes, building_id=building, confidence=confidence,
+                     stats=stats)
+    return labels, {**opts, "model": getattr(seg, "name", str(model)),
+                    "fusion_method": fusion_method, "max_distance": max_distance,
+                    "weight": weight}
