@@ -38,6 +38,7 @@ OUTPUT = {
     "sfm": ("--out", "sfm_new"), "georef": ("--out", "cams_new.json"),
     "thermal convert": ("--out", "conv_new"), "export-ept": ("--out", "ept_new"),
     "view": ("--screenshot", "view_new.png"),
+    "convert": (None, "converted.laz"),  # OUT: its second argument
 }
 # The read-only commands' valid arguments.
 READ_ONLY_ARGS = {"info": ["{w}/fused.laz"], "thermal info": ["{w}/rjpeg/e40bx.jpg"]}
@@ -59,7 +60,7 @@ NOT_APPLICABLE: dict[tuple[str, str], str] = {
     **{(c, "unknown-crs"): _LAS_CRS for c in ("info", "export-ept", "evaluate")},
     **{(c, "nan"): _NO_NAN
        for c in ("calibrate", "calibrate-rig", "thermal convert", "thermal info", "info",
-                 "export-ept", "evaluate", "sfm", "poses import")},
+                 "export-ept", "evaluate", "sfm", "poses import", "convert")},
 }
 
 
@@ -91,7 +92,7 @@ def valid_argv(command: str) -> list[str]:
         return list(READ_ONLY_ARGS[command])
     argv = list(CASES[command][0])
     opt = OUTPUT[command][0]
-    argv[argv.index(opt) + 1] = "{out}"
+    argv[1 if opt is None else argv.index(opt) + 1] = "{out}"
     return argv
 
 

@@ -28,6 +28,8 @@ _EXPORTS = {
     "Cloud": "cloud",
     "read_cloud": "cloud",
     "write_cloud": "cloud",
+    "convert_cloud": "conversion",
+    "ConversionSummary": "conversion",
     "FusionResult": "fusion",
     "fuse": "fusion",
     "read_temperature": "images",

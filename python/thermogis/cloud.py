@@ -242,6 +242,15 @@ WAVEFORM_FORMATS = (4, 5, 9, 10)
 """Point formats with wave packets (ASPRS LAS 1.4 R15, point data record formats 4, 5, 9, 10)."""
 SCAN_ANGLE_STEP = 0.006
 """Degrees per unit of the LAS 1.4 ``scan_angle`` (PDRF 6–10); PDRF 0–5 store whole degrees."""
+LAS14_FORMAT = {0: 6, 1: 6, 2: 7, 3: 7, 4: 9, 5: 10}
+"""The LAS 1.4 point format holding every dimension of a legacy one (ASPRS LAS 1.4 R15: 6 = 1 +
+the 1.4 fields, 7 = 6 + RGB, 9 = 6 + wave packets, 10 = 7 + wave packets); 0 and 2 gain GPS time."""
+
+
+def scan_angle_steps(rank: np.ndarray) -> np.ndarray:
+    """The legacy ``scan_angle_rank`` (PDRF 0–5, whole degrees, i8) as the LAS 1.4 ``scan_angle``
+    (PDRF 6–10, 0.006° steps, i16) (ASPRS LAS 1.4 R15, formats 0 and 6)."""
+    return np.round(np.asarray(rank, dtype=np.float64) / SCAN_ANGLE_STEP).astype(np.int16)
 
 
 def check_output_path(path: str | os.PathLike[str]) -> Path:
@@ -328,11 +337,8 @@ def _base_las(cloud: Cloud) -> laspy.LasData:
         else:
             # A copy: the writer changes VLRs and extra bytes, the source cloud stays as read.
             las = laspy.LasData(header=copy.deepcopy(src.header), points=src.points.copy())
-        if fmt < 6:
-            # PDRF 0-5: scan_angle_rank, whole degrees (i8); PDRF 6-10: scan_angle, 0.006°
-            # steps (i16) (ASPRS LAS 1.4 R15, formats 0 and 6). laspy.convert leaves it at 0.
-            rank = np.asarray(src.scan_angle_rank, dtype=np.float64)
-            las.scan_angle = np.round(rank / SCAN_ANGLE_STEP).astype(np.int16)
+        if fmt < 6:  # laspy.convert leaves the 1.4 scan_angle at 0
+            las.scan_angle = scan_angle_steps(src.scan_angle_rank)
         stale = _crs_replaced(cloud)
         drop = lambda v: _dropped_record(v) or (stale and _is_liblas_crs(v))  # noqa: E731
         las.vlrs = [v for v in las.vlrs if not drop(v)]

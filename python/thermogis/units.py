@@ -84,3 +84,21 @@ def crs_units(crs: pyproj.CRS | None, path: Path | None = None) -> CrsUnits:
 
 def _same(a: float, b: float) -> bool:
     return math.isclose(a, b, rel_tol=SAME_UNIT_TOLERANCE)
+
+
+def axis_metres(crs: pyproj.CRS | None, path: Path | None = None) -> tuple[float, float]:
+    """Metres per horizontal unit and per vertical unit of ``crs`` (the horizontal unit when it
+    has no vertical axis; 1, 1 without a CRS). Unlike :func:`crs_units`, the two may differ
+    (Oregon LCC in metres + NAVD88 height in US feet); a geographic CRS is refused."""
+    if crs is None:
+        return 1.0, 1.0
+    horizontal = crs.sub_crs_list[0] if crs.is_compound else crs
+    if horizontal.is_geographic:
+        raise InputError(f"the CRS {crs.name!r} is geographic (degrees): a spacing in metres "
+                         "has no size in it", path=path,
+                         fix="reproject to a projected CRS (e.g. --reproject with a UTM zone)")
+    axes = crs.axis_info
+    flat = [a for a in axes if a.direction not in ("up", "down")]
+    up = [a for a in axes if a.direction in ("up", "down")]
+    h = float(flat[0].unit_conversion_factor) if flat else 1.0
+    return h, float(up[0].unit_conversion_factor) if up else h

@@ -117,6 +117,9 @@ CASES: dict[str, tuple[list[str], list[str]]] = {
                 "--out", "{w}/scene"]),
     "thermal convert": (["{w}/rjpeg/e40bx.jpg", "--out", "{w}/rjpeg/e40bx.jpg", "--quiet"],
                         ["{w}/rjpeg/e40bx.jpg", "--out", "{w}/rjpeg", "--quiet"]),
+    # OUT is positional; a name without extension is an EPT folder ({w}: holds the input)
+    "convert": (["{w}/fused.laz", "{w}/fused.laz", "--quiet"],
+                ["{w}/fused.laz", "{w}", "--quiet"]),
     "export-ept": (["{w}/fused.laz", "--out", "{w}/fused.laz", "-q"],
                    ["{w}/fused.laz", "--out", "{w}", "-q"]),
     # without --screenshot, view opens a window and writes nothing

@@ -1,0 +1,185 @@
+"""Cropping: an axis-aligned box, or polygons read from a GeoPackage/Shapefile (pyogrio).
+
+Membership: a point is in the box when ``xmin ≤ x ≤ xmax`` and ``ymin ≤ y ≤ ymax``; in the
+polygons by the even-odd rule over every ring of every polygon (so holes are holes; a point
+exactly on an edge may fall either side). Polygon vertices are reprojected into the cloud's CRS
+(edges stay straight there); a polygon layer without a CRS, or a cloud without one, is refused
+unless both lack one.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import DependencyError, FormatError, InputError, require_file
+
+if TYPE_CHECKING:
+    import pyproj
+
+
+@dataclass
+class Polygons:
+    """Rings (each K × 2, x/y in ``crs``) of one or more polygons, holes included."""
+
+    rings: list[np.ndarray]
+    crs: pyproj.CRS | None = None
+    path: Path | None = None
+    names: list[str] = field(default_factory=list)
+
+    def contains(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Even-odd membership of the points (x, y) (boolean mask)."""
+        inside = np.zeros(len(x), dtype=bool)
+        for ring in self.rings:
+            lo, hi = ring.min(axis=0), ring.max(axis=0)
+            near = np.flatnonzero((x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]))
+            if not near.size:
+                continue
+            px, py = x[near], y[near]
+            flip = np.zeros(near.size, dtype=bool)
+            a = ring
+            b = np.roll(ring, -1, axis=0)
+            for (xa, ya), (xb, yb) in zip(a, b, strict=True):
+                if ya == yb:
+                    continue
+                crosses = (ya > py) != (yb > py)
+                xs = xa + (py - ya) * (xb - xa) / (yb - ya)
+                flip ^= crosses & (px < xs)
+            inside[near] ^= flip
+        return inside
+
+
+def box_mask(box: tuple[float, float, float, float], x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Points inside the closed box (xmin, ymin, xmax, ymax)."""
+    xmin, ymin, xmax, ymax = box
+    return (x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax)
+
+
+def check_box(box: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+    """Refuse a box that is not four finite numbers with xmin < xmax and ymin < ymax."""
+    if len(box) != 4 or not all(np.isfinite(v) for v in box):
+        raise InputError(f"the crop box {box} is not four finite numbers",
+                         fix="give --crop xmin,ymin,xmax,ymax")
+    xmin, ymin, xmax, ymax = (float(v) for v in box)
+    if xmin >= xmax or ymin >= ymax:
+        raise InputError(f"the crop box {xmin:g},{ymin:g},{xmax:g},{ymax:g} is inverted or "
+                         "empty (it needs xmin < xmax and ymin < ymax)",
+                         fix="give --crop xmin,ymin,xmax,ymax with the smaller values first")
+    return xmin, ymin, xmax, ymax
+
+
+# ----------------------------------------------------------------------- reading (pyogrio)
+
+def read_polygons(path: str | os.PathLike[str]) -> Polygons:
+    """The polygons of the first layer of a GeoPackage or Shapefile, with the layer's CRS."""
+    path = Path(path)
+    require_file(path, what="a polygon layer", fix="give a .gpkg or .shp file")
+    if path.suffix.lower() not in (".gpkg", ".shp"):
+        raise FormatError(f"unknown polygon format {path.suffix!r}", path=path,
+                          fix="give a GeoPackage (.gpkg) or Shapefile (.shp)")
+    try:
+        import pyogrio
+        import pyogrio.errors
+    except ImportError:
+        raise DependencyError("reading polygon layers needs pyogrio", path=path,
+                              fix="pip install pyogrio") from None
+    try:
+        meta, _, geometry, _ = pyogrio.raw.read(path, columns=[])
+    except (pyogrio.errors.DataSourceError, pyogrio.errors.DataLayerError, OSError,
+            RuntimeError) as e:
+        raise FormatError(f"not a readable polygon layer ({str(e).splitlines()[0]})",
+                          path=path, fix="check the file in QGIS or re-export it") from None
+    rings: list[np.ndarray] = []
+    for wkb in geometry if geometry is not None else []:
+        if wkb is not None:
+            rings += _wkb_rings(bytes(wkb), path)
+    if not rings:
+        raise FormatError("the layer holds no polygons", path=path,
+                          fix="give a layer of Polygon or MultiPolygon features")
+    crs = None
+    if meta.get("crs"):
+        import pyproj
+
+        crs = pyproj.CRS.from_user_input(meta["crs"])
+    return Polygons(rings, crs, path)
+
+
+def _wkb_rings(data: bytes, path: Path) -> list[np.ndarray]:
+    """The rings of a (Multi)Polygon in ISO WKB or EWKB (Z/M coordinates dropped)."""
+    rings: list[np.ndarray] = []
+    pos = 0
+
+    def geometry() -> None:
+        nonlocal pos
+        order = "<" if data[pos] == 1 else ">"
+        (kind,) = struct.unpack_from(order + "I", data, pos + 1)
+        pos += 5
+        dims = 2
+        if kind & 0x80000000:
+            dims += 1
+        if kind & 0x40000000:
+            dims += 1
+        if kind & 0x20000000:  # EWKB SRID
+            pos += 4
+        kind &= 0x0FFFFFFF
+        dims += {0: 0, 1: 1, 2: 1, 3: 2}[kind // 1000]
+        kind %= 1000
+        if kind == 3:
+            (n_rings,) = struct.unpack_from(order + "I", data, pos)
+            pos += 4
+            for _ in range(n_rings):
+                (n,) = struct.unpack_from(order + "I", data, pos)
+                pos += 4
+                xy = np.frombuffer(data, dtype=order + "f8", count=n * dims, offset=pos)
+                pos += 8 * n * dims
+                rings.append(xy.reshape(n, dims)[:, :2].astype(np.float64))
+        elif kind == 6:
+            (n_polys,) = struct.unpack_from(order + "I", data, pos)
+            pos += 4
+            for _ in range(n_polys):
+                geometry()
+        else:
+            raise FormatError(f"a feature is not a polygon (WKB type {kind})", path=path,
+                              fix="give a layer of Polygon or MultiPolygon features")
+
+    try:
+        geometry()
+    except (struct.error, ValueError, KeyError, IndexError):
+        raise FormatError("a polygon's geometry is damaged", path=path,
+                          fix="re-export the layer") from None
+    return rings
+
+
+def polygons_in(polygons: Polygons, crs: pyproj.CRS | None) -> Polygons:
+    """``polygons`` in ``crs`` (the cloud's): vertices reprojected, or refused in one line."""
+    if polygons.crs is None and crs is None:
+        return polygons
+    if polygons.crs is None:
+        raise InputError(f"the polygon layer has no CRS, the cloud is in {crs.name!r}",
+                         path=polygons.path, fix="assign the layer its CRS (e.g. in QGIS) "
+                         "and retry")
+    if crs is None:
+        raise InputError(f"the polygons are in {polygons.crs.name!r} but the cloud has no CRS "
+                         "to reproject them into", path=polygons.path,
+                         fix="give --crs with the cloud's CRS")
+    if polygons.crs.equals(crs, ignore_axis_order=True):
+        return polygons
+    from .reproject import horizontal_part, plan
+
+    reprojection = plan(horizontal_part(polygons.crs), horizontal_part(crs), polygons.path)
+    rings = []
+    for ring in polygons.rings:
+        x, y, _ = reprojection.apply(ring[:, 0], ring[:, 1], np.zeros(len(ring)),
+                                     polygons.path)
+        rings.append(np.column_stack([x, y]))
+    return Polygons(rings, crs, polygons.path)
+
+
+def as_polygons(value: Any) -> Polygons:
+    """A :class:`Polygons` or a path to read them from."""
+    return value if isinstance(value, Polygons) else read_polygons(value)
