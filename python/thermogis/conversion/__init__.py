@@ -155,6 +155,7 @@ def _target_header(source: Source, las_version: str | None, crs: pyproj.CRS | No
     fmt = header.point_format.id
     if las_version == "1.4" and (str(header.version) != "1.4" or fmt < 6):
         target = LAS14_FORMAT.get(fmt, fmt)
+        header.point_count = 0  # LasData(header) would allocate that many points
         header = laspy.convert(laspy.LasData(header), point_format_id=target,
                                file_version="1.4").header
         if fmt in (0, 2):

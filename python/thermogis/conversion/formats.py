@@ -122,8 +122,8 @@ def _las_source(path: Path) -> Source:
 def _laspy_names() -> dict[str, str]:
     from ..ept import _PDAL_NAMES
 
-    out = {v: k for k, v in _PDAL_NAMES.items() if k != "scan_angle_rank"}
-    out["ScanAngleRank"] = "scan_angle"
+    out = {v: k for k, v in _PDAL_NAMES.items() if k != "scan_angle"}
+    out["ScanAngleRank"] = "scan_angle_rank"  # degrees in EPT, whatever the LAS format was
     return out
 
 
@@ -168,7 +168,7 @@ def fill_records(header: laspy.LasHeader, mapping: dict[str, str],
         rec[axis] = raw_xyz[:, k]
     for col, dim in mapping.items():
         values = np.asarray(columns[col])
-        if dim == "scan_angle" and (values.dtype.kind == "f" or col == "scan_angle_rank"):
+        if dim == "scan_angle" and col == "scan_angle_rank":  # degrees
             values = np.round(values.astype(np.float64) / SCAN_ANGLE_STEP).astype(np.int16)
         rec[dim] = values
     return rec

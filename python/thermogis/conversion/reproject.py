@@ -92,7 +92,11 @@ def _best(source: pyproj.CRS, target: pyproj.CRS, path: Path | None) -> pyproj.T
             f"{target.name!r} (only a 'ballpark' one that leaves them unchanged)", path=path,
             fix="give --crs with the CRS the coordinates are really in, or a target on the "
                 "same datum / height system")
-    return best
+    from pyproj import Transformer
+
+    # PROJ's own choice among the operations checked above, per point by area of use
+    # (proj_create_crs_to_crs), as pyproj.Transformer.from_crs gives it
+    return Transformer.from_crs(source, target, always_xy=True)
 
 
 def plan(source: pyproj.CRS | None, target: pyproj.CRS, path: Path | None = None) -> Reprojection:
