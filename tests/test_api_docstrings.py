@@ -20,7 +20,7 @@ FUNCTIONS = [n for n in thermogis.__all__ if inspect.isfunction(getattr(thermogi
 
 
 def test_the_public_functions_are_the_ones_documented_here():
-    assert sorted(FUNCTIONS) == ["fuse", "read_cameras", "read_cloud", "read_temperature",
+    assert sorted(FUNCTIONS) == ["convert_cloud", "fuse", "read_cameras", "read_cloud", "read_temperature",
                                  "read_thermal", "write_cameras", "write_cloud"]
 
 

@@ -309,9 +309,8 @@ def convert_cloud(
     Examples
     --------
     >>> import thermogis
-    >>> s = thermogis.convert_cloud("autzen.laz", "autzen_utm.laz", reproject="EPSG:32610",
-    ...                             thin=0.5, las_version="1.4")
-    >>> s.points_out <= s.points_in
+    >>> s = thermogis.convert_cloud("cloud.laz", "thinned.laz", thin=0.5, las_version="1.4")
+    >>> 0 < s.points_out <= s.points_in
     True
     """
     src, dst = Path(src), Path(dst)
