@@ -84,6 +84,10 @@ PARITY: dict[str, tuple[str, dict[str, str]]] = {
     "export-ept": ("exportept", {"CLOUD": "INPUT", "--out": "OUTPUT",
                                  "--max-points": "MAX_POINTS", **WRITES}),
     "info": ("cloudinfo", {"PATH": "INPUT", "--quick": "QUICK"}),
+    "convert": ("convertcloud", {
+        "IN_PATH": "INPUT", "OUT_PATH": "OUTPUT", "--crs": "CRS", "--reproject": "REPROJECT",
+        "--crop": "CROP", "--crop-polygon": "CROP_POLYGON", "--thin": "THIN",
+        "--las-version": "LAS_VERSION", "--chunk-size": "CHUNK_SIZE", **WRITES}),
 }
 
 CLI_ONLY_COMMANDS = {
@@ -108,7 +112,7 @@ PLUGIN_ONLY = {
     "OVERWRITE": "thermal info: its JSON file replaces the terminal's --json output",
     "SOURCE": "georef: GPS or control points, which the CLI reads off --gcp being given",
 }
-PLUGIN_ONLY_IN = {"LOAD": {"demosurvey", "fuse", "exportept"},
+PLUGIN_ONLY_IN = {"LOAD": {"demosurvey", "fuse", "exportept", "convertcloud"},
                   "POSITIONS": {"importposes", "sfm", "georef", "checkposes"},
                   "CRS": {"fuse"}, "EPT": {"fuse"}, "OVERWRITE": {"thermalinfo"},
                   "SOURCE": {"georef"}}

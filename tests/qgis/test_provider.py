@@ -33,7 +33,7 @@ ALGORITHMS = {"thermogis:demosurvey", "thermogis:convertthermal", "thermogis:cal
               "thermogis:importposes", "thermogis:georef", "thermogis:checkposes",
               "thermogis:fuse", "thermogis:evaluate", "thermogis:study",
               "thermogis:exportept", "thermogis:cloudinfo", "thermogis:thermalinfo",
-              "thermogis:exportposes", "thermogis:thermalposes"}
+              "thermogis:exportposes", "thermogis:thermalposes", "thermogis:convertcloud"}
 
 
 def write_thermal_laz(path: Path, nx: int = 120, ny: int = 80) -> laspy.LasData:

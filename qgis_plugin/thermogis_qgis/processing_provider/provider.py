@@ -32,6 +32,7 @@ ALGORITHMS = (
     "alg_fuse",
     "alg_evaluate",
     "alg_study",
+    "alg_convert_cloud",
     "alg_export_ept",
     "alg_cloud_info",
 )
