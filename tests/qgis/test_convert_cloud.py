@@ -16,9 +16,9 @@ from qgis.core import (  # noqa: E402
     QgsProcessingException,
     QgsVectorLayer,
 )
+from test_provider import write_thermal_laz  # noqa: E402
 
 from conftest import run_alg  # noqa: E402
-from test_provider import write_thermal_laz  # noqa: E402
 
 
 def test_convert_to_ept_reprojected_and_cropped_by_a_qgis_polygon(tmp_path, project):
