@@ -47,6 +47,7 @@ test-python:
 bench: install
 	$(PY) benchmarks/bench_fusion.py
 	$(PY) benchmarks/bench_thermal.py
+	$(PY) benchmarks/bench_convert.py
 
 fuzz: install
 	$(PY) benchmarks/bench_thermal.py --fuzz 10000

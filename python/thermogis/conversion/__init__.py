@@ -218,26 +218,31 @@ class _Converter:
                                                                     thinner)
         self.same_format = source.header.point_format.dtype() == header.point_format.dtype()
         self.legacy = source.header.point_format.id < 6 <= header.point_format.id
+        self.filters = any(v is not None for v in (reprojection, box, polygons, thinner))
 
     def __call__(self, rec: laspy.ScaleAwarePointRecord) -> laspy.ScaleAwarePointRecord:
         import laspy
 
         from ..cloud import scan_angle_steps
 
-        x, y, z = (np.asarray(rec[a], dtype=np.float64) for a in "xyz")
-        if self.reprojection is not None:
-            x, y, z = self.reprojection.apply(x, y, z, self.source.path)
-        mask = np.ones(len(x), dtype=bool)
-        if self.box is not None:
-            mask &= box_mask(self.box, x, y)  # type: ignore[arg-type]
-        if self.polygons is not None:
-            mask &= self.polygons.contains(x, y)
-        if self.thinner is not None:
-            idx = np.flatnonzero(mask)
-            mask[idx] = self.thinner.keep(np.column_stack([x[idx], y[idx], z[idx]]))
-        array = rec.array[mask]
+        if not self.filters:  # a pure format change: the records as they are, no copy
+            array = rec.array
+            mask = None
+        else:
+            x, y, z = (np.asarray(rec[a], dtype=np.float64) for a in "xyz")
+            if self.reprojection is not None:
+                x, y, z = self.reprojection.apply(x, y, z, self.source.path)
+            mask = np.ones(len(x), dtype=bool)
+            if self.box is not None:
+                mask &= box_mask(self.box, x, y)  # type: ignore[arg-type]
+            if self.polygons is not None:
+                mask &= self.polygons.contains(x, y)
+            if self.thinner is not None:
+                idx = np.flatnonzero(mask)
+                mask[idx] = self.thinner.keep(np.column_stack([x[idx], y[idx], z[idx]]))
+            array = rec.array[mask]  # a copy
         if self.same_format:
-            out = laspy.ScaleAwarePointRecord(array.copy(), self.header.point_format,
+            out = laspy.ScaleAwarePointRecord(array, self.header.point_format,
                                               self.header.scales, self.header.offsets)
         else:
             src = laspy.PackedPointRecord(array, self.source.header.point_format)
@@ -245,7 +250,7 @@ class _Converter:
             out.copy_fields_from(src)
             if self.legacy:
                 out["scan_angle"] = scan_angle_steps(src["scan_angle_rank"])
-        if self.reprojection is not None:
+        if self.reprojection is not None and mask is not None:
             scales, offsets = self.header.scales, self.header.offsets
             for k, (axis, v) in enumerate(zip("XYZ", (x, y, z), strict=True)):
                 raw = np.round((v[mask] - offsets[k]) / scales[k])

@@ -45,11 +45,18 @@ class VoxelThinner:
         mask = np.zeros(len(xyz), dtype=bool)
         if not len(xyz):
             return mask
-        cells, first = np.unique(self.keys(xyz), return_index=True)
+        keys = self.keys(xyz)
+        order = np.argsort(keys, kind="stable")  # stable: a cell's first point comes first
+        ordered = keys[order]
+        starts = np.ones(len(keys), dtype=bool)
+        starts[1:] = ordered[1:] != ordered[:-1]
+        cells, first = ordered[starts], order[starts]
         pos = np.searchsorted(self.taken, cells)
         taken = (pos < self.taken.size) & (self.taken[np.minimum(pos, self.taken.size - 1)]
                                            == cells) if self.taken.size else np.zeros(
                                                cells.size, dtype=bool)
         mask[first[~taken]] = True
-        self.taken = np.union1d(self.taken, cells[~taken])
+        merged = np.concatenate([self.taken, cells[~taken]])  # disjoint: no duplicate
+        merged.sort()
+        self.taken = merged
         return mask
