@@ -19,9 +19,12 @@ from thermogis.conversion.crop import Polygons
 from thermogis.errors import Cancelled, InputError, OutputError
 from thermogis.ply import read_ply
 
-SAMPLES = ["autzen_trim.laz", "simple.las", "simple1_4.las", "1_4_w_evlr.laz", "append-bug.laz",
-           "extrabytes.las", "file_with_both_wkt_and_geotiff_vlrs.las", "simple.copc.laz",
-           "vegetation_1_3.las", "test1_4.las"]
+SAMPLES = ["1_4_w_evlr.las", "1_4_w_evlr.laz", "append-bug.laz", "autzen.las",
+           "autzen_geo_proj.las", "autzen_trim.laz", "extra.laz", "extrabytes.las",
+           "file_with_both_wkt_and_geotiff_vlrs.las", "fullwave.laz", "plane.laz",
+           "simple.copc.laz", "simple.las", "simple.laz", "simple1_1.las", "simple1_3.las",
+           "simple1_4.las", "simple_with_page.copc.laz", "test1_4.las",
+           "unregistered_extra_bytes.las", "vegetation_1_3.las"]  # all 21 LAS samples
 
 
 def dims(las) -> dict[str, np.ndarray]:
@@ -73,6 +76,12 @@ def test_las_laz_las_ply_ept_round_trip_keeps_every_dimension(shared_data, tmp_p
         else:
             for k in range(values.shape[1]):
                 np.testing.assert_array_equal(v[f"{info.name}_{k}"], values[:, k])
+    # and back: the CRS travels in the PLY header's "comment crs" line
+    thermogis.convert_cloud(tmp_path / "c.ply", tmp_path / "e.laz")
+    e = laspy.read(tmp_path / "e.laz")
+    np.testing.assert_allclose(e.x, b.x, atol=0.0005 + 1e-9)
+    crs_e = thermogis.conversion.formats.las_crs(e.header)
+    assert (crs_b is None) == (crs_e is None) and (crs_b is None or crs_b.equals(crs_e))
     # EPT and back: the same points (tile order), every standard dimension and extra byte
     thermogis.convert_cloud(tmp_path / "b.las", tmp_path / "ept")
     thermogis.convert_cloud(tmp_path / "ept", tmp_path / "d.las", chunk_size=3000)
@@ -116,6 +125,32 @@ def test_las_12_upgrade_to_14_keeps_every_dimension_and_vlr(shared_data, tmp_pat
     text = next(v for v in b.header.vlrs if v.user_id == "LASF_Spec" and v.record_id == 3)
     summary = json.loads(bytes(text.record_data).rstrip(b"\0"))
     assert summary["step"] == "convert" and summary["las_version"] == "1.4"
+
+
+@pytest.mark.parametrize("upgrade", [None, "1.4"])
+@pytest.mark.parametrize("suffix", [".las", ".laz"])
+def test_internal_waveform_packets_are_kept_and_pointed_at(shared_data, tmp_path, upgrade,
+                                                           suffix):
+    src = shared_data / "las" / "simple1_3.las"  # LAS 1.3 format 4, packets after the points
+    raw = src.read_bytes()
+    a = laspy.read(src)
+    start = a.header.start_of_waveform_data_packet_record
+    packets = raw[start + 60:]  # after the 60-byte record header
+    assert len(packets) == 100
+    out = tmp_path / f"w{suffix}"
+    thermogis.convert_cloud(src, out, las_version=upgrade)
+    thermogis.convert_cloud(out, tmp_path / f"again{suffix}")  # and once more, as it is
+    for path in (out, tmp_path / f"again{suffix}"):
+        b = laspy.read(path)
+        assert b.point_format.id == (9 if upgrade else 4)
+        assert b.header.global_encoding.waveform_data_packets_internal
+        at = b.header.start_of_waveform_data_packet_record
+        data = path.read_bytes()
+        assert int.from_bytes(data[at + 18:at + 20], "little") == 65535
+        assert data[at + 60:at + 160] == packets
+        for k in ("wavepacket_index", "wavepacket_offset", "wavepacket_size",
+                  "return_point_wave_location", "x_t", "y_t", "z_t"):
+            np.testing.assert_array_equal(np.asarray(b[k]), np.asarray(a[k]), err_msg=k)
 
 
 def test_reprojection_matches_pyproj_point_by_point(shared_data, tmp_path):

@@ -12,7 +12,10 @@ VLR and EVLR byte for byte, except what it re-expresses or cannot keep, each sai
 * an earlier run summary (Text Area Description VLR) is replaced by this run's, which holds it
   as ``source_summary``;
 * waveforms (formats 4, 5, 9, 10): the wave packet fields are kept (4 → 9, 5 → 10 on an
-  upgrade); packets in an external ``.wdp`` file are not copied (a note says so).
+  upgrade) and so are packets stored in the file (LAS 1.3: the record after the points, which
+  laspy does not read, copied byte for byte; LAS 1.4 and upgrades: the first EVLR), the
+  header's pointer to them updated; packets in an external ``.wdp`` file are not copied (a note
+  says so); PLY and EPT outputs carry the fields, not the packets.
 
 Units: ``crop`` corners and the ``thin`` spacing are metres in the output CRS, converted to its
 unit like ``fuse``'s lengths (:mod:`thermogis.units`): in a CRS in feet, 100 m is 328.08 ft, and
@@ -177,6 +180,11 @@ def _target_header(source: Source, las_version: str | None, crs: pyproj.CRS | No
         notes.append(f"point format {fmt} refers to waveform packets in the external file "
                      f"{source.path.with_suffix('.wdp').name}; copy it beside the output "
                      "under the output's name (.wdp)")
+    if source.waveform is not None and str(header.version) == "1.4":
+        header.evlrs = VLRList([source.waveform, *(header.evlrs or [])])  # upgraded
+    if header.evlrs and header.global_encoding.waveform_data_packets_internal:
+        # the writer points the header at the first EVLR: the waveform packets go first
+        header.evlrs = VLRList(sorted(header.evlrs, key=lambda v: v.record_id != 65535))
     previous = _summary_text(records)
     if previous is not None:
         try:
@@ -400,7 +408,8 @@ def _convert(source: Source, dst: Path, kind: str, assigned: pyproj.CRS | None,
     report(progress, 0.0, "converting")
     target_path = ept_root(dst) if kind == "ept" else dst
     with (atomic_path(dst) if kind != "ept" else contextlib.nullcontext(target_path)) as tmp:
-        writer = open_writer(kind, tmp, header, crs, scaled(progress, 0.8, 1.0))
+        waveform = source.waveform if str(header.version) == "1.3" else None
+        writer = open_writer(kind, tmp, header, crs, scaled(progress, 0.8, 1.0), waveform)
         try:
             for rec in source.chunks(chunk_size):
                 out = convert(rec)

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import os
 import shutil
+import struct
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -34,8 +36,9 @@ LAS_SUFFIXES = (".las", ".laz")
 
 
 def kind_of(path: Path) -> str:
-    """``las``, ``ply`` or ``ept`` by name: a ``.las``/``.laz``/``.ply`` file, an ``ept.json``
-    or a folder name without a suffix (EPT); ``.copc.laz`` and other suffixes are refused."""
+    """``las``, ``ply`` or ``ept`` by name: a ``.las``/``.laz``/``.ply`` file, an ``ept.json``,
+    a folder, or a name without a suffix or ending in ``.ept`` (EPT); ``copc`` for
+    ``.copc.laz`` and ``unknown`` for other suffixes (both refused as outputs)."""
     name = path.name.lower()
     if name.endswith(".copc.laz"):
         return "copc"
@@ -43,7 +46,7 @@ def kind_of(path: Path) -> str:
         return "las"
     if path.suffix.lower() == ".ply":
         return "ply"
-    if name == "ept.json" or not path.suffix or path.is_dir():
+    if name == "ept.json" or path.suffix.lower() == ".ept" or not path.suffix or path.is_dir():
         return "ept"
     return "unknown"
 
@@ -65,6 +68,9 @@ class Source:
     crs: pyproj.CRS | None
     count: int
     _chunks: Any
+    waveform: Any = None
+    """LAS 1.3 only: the Waveform Data Packets record stored after the points (a laspy VLR),
+    which laspy does not read; LAS 1.4 keeps it among the EVLRs."""
 
     def chunks(self, size: int) -> Iterator[laspy.ScaleAwarePointRecord]:
         """The points, at most ``size`` at a time, in file order."""
@@ -115,7 +121,33 @@ def _las_source(path: Path) -> Source:
             raise FormatError(f"not a readable LAS/LAZ file ({e})", path=path,
                               fix="check the file (e.g. with lasinfo) or re-export it") from None
 
-    return Source(path, "las", header, las_crs(header), int(header.point_count), chunks)
+    return Source(path, "las", header, las_crs(header), int(header.point_count), chunks,
+                  _waveform_record(path, header))
+
+
+EVLR_HEADER = struct.Struct("<H16sHQ32s")
+"""An (E)VLR header with a 64-bit length (ASPRS LAS 1.3/1.4: reserved, user id, record id,
+record length after the header, description); 60 bytes."""
+
+
+def _waveform_record(path: Path, header: laspy.LasHeader) -> Any:
+    """The internal waveform packets of a LAS 1.3 file (None elsewhere)."""
+    import laspy
+
+    start = int(getattr(header, "start_of_waveform_data_packet_record", 0) or 0)
+    if str(header.version) != "1.3" or not header.global_encoding.waveform_data_packets_internal \
+            or start <= 0:
+        return None
+    with open(path, "rb") as f:
+        f.seek(start)
+        head = f.read(EVLR_HEADER.size)
+        if len(head) < EVLR_HEADER.size:
+            raise FormatError("the waveform data packet record is truncated", path=path,
+                              fix="check the file (e.g. with lasinfo) or re-export it")
+        _, user, record, length, text = EVLR_HEADER.unpack(head)
+        data = f.read(length)
+    return laspy.VLR(user.rstrip(b"\0").decode("ascii", "replace"), record,
+                     text.rstrip(b"\0").decode("ascii", "replace"), data)
 
 
 # PDAL/EPT names -> laspy names (the inverse of thermogis.ept's table).
@@ -219,6 +251,7 @@ def _ply_source(path: Path) -> Source:
     from ..ply import read_ply
 
     vertices, _ = read_ply(path)
+    crs = ply_crs(path)
     if not {"x", "y", "z"} <= set(vertices):
         raise FormatError("PLY vertices lack x, y, z", path=path, fix="re-export the cloud")
     xyz = np.column_stack([vertices.pop(a) for a in "xyz"]).astype(np.float64)
@@ -228,14 +261,16 @@ def _ply_source(path: Path) -> Source:
     if {"red", "green", "blue"} <= set(vertices) and vertices["red"].dtype == np.uint8:
         for c in ("red", "green", "blue"):  # LAS colour is 16-bit (as read_cloud scales it)
             vertices[c] = vertices[c].astype(np.uint16) * 257
-    scales = np.full(3, 0.001)
+    scales = np.full(3, 0.001)  # 1 mm (or ft); 1e-7 degrees (1 cm) in a geographic CRS
+    if crs is not None and (crs.sub_crs_list[0] if crs.is_compound else crs).is_geographic:
+        scales[:2] = 1e-7
     offsets = np.floor(xyz.min(axis=0)) if len(xyz) else np.zeros(3)
+    span = np.abs(xyz - offsets).max(axis=0) if len(xyz) else np.zeros(3)
+    while np.any(span / scales >= 2**31 - 1):  # coarser where the finest does not fit
+        scales = np.where(span / scales >= 2**31 - 1, scales * 10, scales)
     header, mapping = records_header({k: v.dtype for k, v in vertices.items()}, scales,
-                                     offsets, None)
+                                     offsets, crs)
     raw = np.round((xyz - offsets) / scales)
-    if raw.size and np.abs(raw).max() >= 2**31:
-        raise FormatError("the PLY spans more than ±2,147 km at 1 mm resolution", path=path,
-                          fix="split the cloud")
     raw = raw.astype(np.int32)
 
     def chunks(size: int) -> Iterator[laspy.ScaleAwarePointRecord]:
@@ -244,7 +279,29 @@ def _ply_source(path: Path) -> Source:
                                {k: v[start:start + size] for k, v in vertices.items()},
                                raw[start:start + size])
 
-    return Source(path, "ply", header, None, len(xyz), chunks)
+    return Source(path, "ply", header, crs, len(xyz), chunks)
+
+
+PLY_CRS_COMMENT = "comment crs "
+"""How the PLY writer stores the CRS (PLY has no CRS field): one header comment with its WKT
+(its authority code where the WKT is not ASCII, as PLY headers are)."""
+
+
+def ply_crs(path: Path) -> pyproj.CRS | None:
+    """The CRS of a PLY header's ``comment crs <WKT>`` line (None without one)."""
+    import pyproj
+
+    with open(path, "rb") as f:
+        for raw in f:
+            line = raw.decode("ascii", "replace").strip()
+            if line == "end_header":
+                return None
+            if line.startswith(PLY_CRS_COMMENT):
+                try:
+                    return pyproj.CRS.from_user_input(line[len(PLY_CRS_COMMENT):])
+                except pyproj.exceptions.CRSError:
+                    return None
+    return None
 
 
 # ----------------------------------------------------------------------------- writers
@@ -295,10 +352,14 @@ class Writer:
 class LasFileWriter(Writer):
     """LAS/LAZ through laspy's streaming writer."""
 
-    def __init__(self, tmp: Path, header: laspy.LasHeader, compress: bool) -> None:
+    def __init__(self, tmp: Path, header: laspy.LasHeader, compress: bool,
+                 waveform: Any = None) -> None:
         import laspy
 
+        self.tmp = tmp
         self.evlrs = header.evlrs
+        self.waveform = waveform  # a LAS 1.3 waveform record to append after the points
+        self.internal = bool(header.global_encoding.waveform_data_packets_internal)
         self.writer = laspy.open(tmp, mode="w", header=header, do_compress=compress)
 
     def write(self, rec: laspy.ScaleAwarePointRecord) -> None:  # noqa: D102
@@ -311,7 +372,31 @@ class LasFileWriter(Writer):
     def close(self) -> None:  # noqa: D102
         if self.evlrs:
             self.writer.write_evlrs(self.evlrs)
+            if self.internal and _is_waveform(self.evlrs[0]):
+                # the packets' offsets count from this record, which now starts here
+                self.writer.header.start_of_waveform_data_packet_record = \
+                    self.writer.header.start_of_first_evlr
         self.writer.close()
+        if self.waveform is not None:  # LAS 1.3: the record after the points, then its offset
+            data = bytes(self.waveform.record_data)
+            with open(self.tmp, "r+b") as f:
+                start = f.seek(0, os.SEEK_END)
+                f.write(EVLR_HEADER.pack(0, self.waveform.user_id.encode("ascii"),
+                                         self.waveform.record_id, len(data),
+                                         self.waveform.description.encode("ascii")))
+                f.write(data)
+                f.seek(LAS13_WAVEFORM_START)
+                f.write(struct.pack("<Q", start))
+
+
+LAS13_WAVEFORM_START = 227
+"""Byte offset of the LAS 1.3 header's "Start of Waveform Data Packet Record" (u64)."""
+
+
+def _is_waveform(vlr: Any) -> bool:
+    """The Waveform Data Packets record (record id 65535; some writers spell the user id
+    "LAS_Spec")."""
+    return vlr.record_id == 65535
 
 
 class PlyWriter(Writer):
@@ -344,7 +429,8 @@ class PlyWriter(Writer):
         assert self.dtype is not None
         lines = ["ply", "format binary_little_endian 1.0", "comment written by thermogis"]
         if self.crs is not None:
-            lines.append("comment crs " + self.crs.to_wkt(version="WKT1_GDAL").replace("\n", ""))
+            wkt = self.crs.to_wkt()
+            lines.append(PLY_CRS_COMMENT + (wkt if wkt.isascii() else self.crs.to_string()))
         lines.append(f"element vertex {self.count}")
         lines += [f"property {_PLY_TYPES[self.dtype[k].str[1:]]} {k}" for k in self.dtype.names]
         lines.append("end_header")
@@ -382,10 +468,12 @@ class EptWriter(Writer):
 
 
 def open_writer(kind: str, tmp: Path, header: laspy.LasHeader, crs: pyproj.CRS | None,
-                progress: Any = None) -> Writer:
-    """The writer for an output of ``kind`` (``las``/``laz`` by suffix, ``ply``, ``ept``)."""
+                progress: Any = None, waveform: Any = None) -> Writer:
+    """The writer for an output of ``kind`` (``las``/``laz`` by suffix, ``ply``, ``ept``);
+    ``waveform``: a LAS 1.3 waveform record the LAS writer appends after the points."""
     if kind == "las":
-        return LasFileWriter(tmp, header, compress=tmp.suffix.lower() == ".laz")
+        return LasFileWriter(tmp, header, compress=tmp.suffix.lower() == ".laz",
+                             waveform=waveform)
     if kind == "ply":
         return PlyWriter(tmp, header, crs)
     if kind == "ept":
