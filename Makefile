@@ -14,10 +14,10 @@ $(PY):
 	$(PIP) install --quiet --upgrade pip
 
 # Build the extension in release mode into the package folder (editable install) with the
-# package's dependencies, the dev tools and the 3-D views (pyvista).
+# package's dependencies, the dev tools, the 3-D views (pyvista) and polygon layers (pyogrio).
 install: $(PY)
 	$(PIP) install --quiet "maturin>=1.5,<2"
-	$(VENV)/bin/maturin develop --release --extras dev,view --quiet
+	$(VENV)/bin/maturin develop --release --extras dev,view,vector --quiet
 
 # Mesa's EGL, through which VTK renders the 3-D pictures off-screen (no display, no GPU).
 render-deps:

@@ -370,3 +370,81 @@ def test_existing_output_needs_overwrite(shared_data, tmp_path):
     assert len(laspy.read(out).points) == len(laspy.read(src).points)
     with pytest.raises(OutputError, match="already exists"):
         thermogis.convert_cloud(src, out)
+
+
+def _square_gpkg(path, crs, x0, y0, side, geometry_type="Polygon", driver="GPKG"):
+    """A one-feature polygon layer: the square (x0, y0)–(x0 + side, y0 + side)."""
+    import pyogrio
+
+    ring = np.array([[x0, y0], [x0 + side, y0], [x0 + side, y0 + side], [x0, y0 + side],
+                     [x0, y0]], dtype="<f8")
+    wkb = b"\x01" + (3).to_bytes(4, "little") + (1).to_bytes(4, "little")
+    wkb += len(ring).to_bytes(4, "little") + ring.tobytes()
+    pyogrio.raw.write(path, np.array([wkb], dtype=object), [], [], geometry_type=geometry_type,
+                      crs=crs, driver=driver)
+    return path
+
+
+def test_crop_polygon_from_a_shapefile_and_the_cli_refusals(shared_data, tmp_path):
+    src = shared_data / "las" / "autzen_trim.laz"
+    a = laspy.read(src)
+    crs = a.header.parse_crs(prefer_wkt=True)
+    # half a quantum (0.01 ft) off the data: no point lies on an edge
+    x0, y0 = np.percentile(a.x, 40) + 0.005, np.percentile(a.y, 40) + 0.005
+    shp = _square_gpkg(tmp_path / "sq.shp", crs.to_wkt(), x0, y0, 300.0,
+                       driver="ESRI Shapefile")
+    r = CliRunner().invoke(main, ["convert", str(src), str(tmp_path / "sq.laz"),
+                                  "--crop-polygon", str(shp), "--quiet"])
+    assert r.exit_code == 0, r.output
+    got = laspy.read(tmp_path / "sq.laz")
+    want = (a.x > x0) & (a.x < x0 + 300) & (a.y > y0) & (a.y < y0 + 300)
+    np.testing.assert_array_equal(got.X, a.X[want])
+    outs = sorted(p.name for p in tmp_path.iterdir())
+    # a cloud without a CRS and a layer with one: nothing to reproject with
+    gpkg = _square_gpkg(tmp_path / "sq.gpkg", "EPSG:25832", 0, 0, 10)
+    cases = [
+        ([str(shared_data / "las" / "plane.laz"), "x.laz", "--crop-polygon", str(gpkg)],
+         f"{gpkg}: the polygons are in 'ETRS89 / UTM zone 32N' but the cloud has no CRS"),
+        ([str(src), "x.laz", "--crop-polygon", str(tmp_path / "none.gpkg")],
+         "none.gpkg: no such file"),
+        ([str(src), "x.laz", "--crop-polygon", str(tmp_path / "sq.laz")],
+         "sq.laz: unknown polygon format '.laz'"),
+    ]
+    for argv, expected in cases:
+        argv[1] = str(tmp_path / argv[1])
+        r = CliRunner().invoke(main, ["convert", *argv, "--quiet"])
+        lines = [ln for ln in r.output.splitlines() if ln.strip()]
+        assert r.exit_code == 2 and len(lines) == 1, r.output
+        assert expected in lines[0] and " — " in lines[0], lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(outs + ["sq.gpkg"])
+
+
+def test_missing_pyogrio_is_one_line(shared_data, tmp_path, monkeypatch):
+    import sys
+
+    gpkg = _square_gpkg(tmp_path / "sq.gpkg", "EPSG:25832", 0, 0, 10)
+    monkeypatch.setitem(sys.modules, "pyogrio", None)
+    r = CliRunner().invoke(main, ["convert", str(shared_data / "las" / "simple.las"),
+                                  str(tmp_path / "x.laz"), "--crop-polygon", str(gpkg)])
+    assert r.exit_code == 2 and r.output.strip() == (
+        f"error: {gpkg}: reading polygon layers needs pyogrio — pip install "
+        "'thermogis[vector]' (or pip install pyogrio)"), r.output
+
+
+def test_compound_to_projected_keeps_heights_in_their_vertical_crs(shared_data, tmp_path):
+    src = shared_data / "las" / "simple.copc.laz"  # Oregon LCC (m) + NAVD88 height (ftUS)
+    a = laspy.read(src)
+    s = thermogis.convert_cloud(src, tmp_path / "utm.laz", reproject="EPSG:26910")
+    b = laspy.read(tmp_path / "utm.laz")
+    written = b.header.parse_crs()
+    assert written.is_compound and written.sub_crs_list[0].to_epsg() == 26910
+    assert written.sub_crs_list[1].name == "NAVD88 height (ftUS)"
+    np.testing.assert_allclose(b.z, a.z, atol=b.header.scales[2] / 2 + 1e-9)
+    x, _ = pyproj.Transformer.from_crs(a.header.parse_crs(prefer_wkt=True).sub_crs_list[0],
+                                       26910, always_xy=True).transform(a.x, a.y)
+    np.testing.assert_allclose(b.x, x, atol=b.header.scales[0] / 2 + 1e-9)
+    assert any("heights are kept in 'NAVD88 height (ftUS)'" in n for n in s.notes)
+    # EPT in, EPT out into its own folder: refused
+    thermogis.convert_cloud(src, tmp_path / "ept")
+    with pytest.raises(OutputError, match="the output is an input"):
+        thermogis.convert_cloud(tmp_path / "ept", tmp_path / "ept" / "ept.json")

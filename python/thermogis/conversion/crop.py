@@ -87,7 +87,8 @@ def read_polygons(path: str | os.PathLike[str]) -> Polygons:
         import pyogrio.errors
     except ImportError:
         raise DependencyError("reading polygon layers needs pyogrio", path=path,
-                              fix="pip install pyogrio") from None
+                              fix="pip install 'thermogis[vector]' (or pip install pyogrio)"
+                              ) from None
     try:
         meta, _, geometry, _ = pyogrio.raw.read(path, columns=[])
     except (pyogrio.errors.DataSourceError, pyogrio.errors.DataLayerError, OSError,
