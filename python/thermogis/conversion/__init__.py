@@ -50,7 +50,8 @@ if TYPE_CHECKING:
 __all__ = ["ConversionSummary", "Polygons", "convert_cloud"]
 
 DEFAULT_CHUNK_SIZE = 1_000_000
-"""Points read, transformed and written at a time (about 100 MB for the widest formats)."""
+"""Points read, transformed and written at a time: about 190 bytes a point when reprojecting
+(the benchmark: 19 MB for 100 000 points of format 3), so about 190 MB."""
 LAS_VERSIONS = ("1.4",)
 
 
