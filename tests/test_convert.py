@@ -168,6 +168,13 @@ def test_reprojection_matches_pyproj_point_by_point(shared_data, tmp_path):
     np.testing.assert_allclose(b.y, y, atol=scale[1] / 2 + 1e-9)
     np.testing.assert_array_equal(b.Z, a.Z)  # heights kept (the target has none)
     assert b.header.parse_crs().to_epsg() == 32610 and s.crs == "WGS 84 / UTM zone 10N"
+    # from EPT and from PLY (headers built from their bounds): the same reprojected points
+    for other in ("ept", "a.ply"):
+        thermogis.convert_cloud(src, tmp_path / other)
+        thermogis.convert_cloud(tmp_path / other, tmp_path / f"{other}.las",
+                                reproject="EPSG:32610")
+        o = laspy.read(tmp_path / f"{other}.las")
+        np.testing.assert_allclose(np.sort(o.x), np.sort(x), atol=0.0005 + 1e-9)
     # UTM → UTM (zone 10 → 11): again pyproj's numbers
     thermogis.convert_cloud(tmp_path / "utm.laz", tmp_path / "utm11.las", reproject="EPSG:32611")
     c = laspy.read(tmp_path / "utm11.las")

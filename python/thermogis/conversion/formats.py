@@ -223,6 +223,9 @@ def _ept_source(path: Path) -> Source:
     scales = np.array([schema[a]["scale"] for a in "XYZ"])
     offsets = np.array([schema[a].get("offset", 0.0) for a in "XYZ"])
     header, mapping = records_header(cols, scales, offsets, crs)
+    bounds = info.get("boundsConforming") or info.get("bounds")
+    if bounds and len(bounds) == 6:  # a reprojection's offsets come from these
+        header.mins, header.maxs = np.asarray(bounds[:3]), np.asarray(bounds[3:])
     hierarchy = _hierarchy(root)
     keys = sorted(hierarchy, key=lambda k: tuple(int(v) for v in k.split("-")))
 
@@ -270,8 +273,9 @@ def _ply_source(path: Path) -> Source:
         scales = np.where(span / scales >= 2**31 - 1, scales * 10, scales)
     header, mapping = records_header({k: v.dtype for k, v in vertices.items()}, scales,
                                      offsets, crs)
-    raw = np.round((xyz - offsets) / scales)
-    raw = raw.astype(np.int32)
+    if len(xyz):
+        header.mins, header.maxs = xyz.min(axis=0), xyz.max(axis=0)
+    raw = np.round((xyz - offsets) / scales).astype(np.int32)
 
     def chunks(size: int) -> Iterator[laspy.ScaleAwarePointRecord]:
         for start in range(0, len(xyz), size):
