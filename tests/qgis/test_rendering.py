@@ -3,7 +3,8 @@ in the colours its styling promises, with legends in the data's units.
 
 The layers come from running, through ``processing.run``, every algorithm that adds one (the
 test below checks that list against the provider): Demo survey (RGB cloud, EPT), Fuse (thermal
-EPT), Export EPT, Check poses, Import poses, Georeference and SfM (camera positions).
+EPT), Export EPT, Convert point cloud (to EPT), Check poses, Import poses, Georeference and SfM
+(camera positions).
 """
 
 from __future__ import annotations
@@ -49,12 +50,13 @@ LAYERS = {
     "demo survey cloud": "thermogis:demosurvey",
     "fused": "thermogis:fuse",
     "fused (export)": "thermogis:exportept",
+    "fused (converted)": "thermogis:convertcloud",
     "checked cameras": "thermogis:checkposes",
     "imported cameras": "thermogis:importposes",
     "georeferenced cameras": "thermogis:georef",
     "SfM cameras": "thermogis:sfm",
 }
-CLOUDS = ["demo survey cloud", "fused", "fused (export)"]
+CLOUDS = ["demo survey cloud", "fused", "fused (export)", "fused (converted)"]
 
 
 def render(layer, extent=None) -> np.ndarray:
@@ -111,6 +113,9 @@ def added(shared_data, tmp_path_factory):
     run_alg("thermogis:exportept", {"INPUT": str(tmp / "export.laz"),
                                     "OUTPUT": str(tmp / "export_ept")})
     project.mapLayersByName("export")[0].setName("fused (export)")
+    run_alg("thermogis:convertcloud", {"INPUT": str(tmp / "fused.laz"),
+                                       "OUTPUT": str(tmp / "converted" / "ept.json")})
+    project.mapLayersByName("converted")[0].setName("fused (converted)")
     run_alg("thermogis:checkposes", {"INPUT": demo["CAMERAS"], "CLOUD": demo["CLOUD"],
                                      "POSITIONS": str(tmp / "checked.gpkg")})
     berlin = shared_data / "sfm" / "opensfm-berlin"
@@ -213,12 +218,13 @@ def test_fuse_and_export_ept_style_the_same_cloud_alike(added):
     """One styling: the 2nd–98th percentile of the observed thermal_mean, whoever adds it."""
     fused = added["layers"]["fused"].renderer()
     export = added["layers"]["fused (export)"].renderer()
+    converted = added["layers"]["fused (converted)"].renderer()
     las = laspy.read(added["tmp"] / "fused.laz")
     observed = np.asarray(las.thermal_mean, np.float64)[np.asarray(las.thermal_count) > 0]
     lo, hi = np.percentile(observed, [2, 98])
     print(f"thermal range {lo:.2f} … {hi:.2f} °C (full {observed.min():.2f} … "
           f"{observed.max():.2f})")
-    for r in (fused, export):
+    for r in (fused, export, converted):
         assert isinstance(r, QgsPointCloudAttributeByRampRenderer)
         assert r.attribute() == "thermal_mean"
         assert (r.minimum(), r.maximum()) == pytest.approx((lo, hi), abs=1e-4)

@@ -165,7 +165,8 @@ class Algorithm(ThermogisAlgorithm):
                           f"chunks, CRS {s.crs or 'none'}")
         if self.parameterAsBool(parameters, self.LOAD, context):
             self._path = str(s.path)
-            self._name = self.layer_name(out, "converted")
+            named = os.path.dirname(out) if os.path.basename(out) == "ept.json" else out
+            self._name = self.layer_name(named, "converted")
         return {self.OUTPUT: out, self.POINTS: s.points_out}
 
     def postProcessAlgorithm(  # noqa: N802 - QGIS API
