@@ -347,10 +347,13 @@ def test_cancelled_conversion_leaves_nothing(shared_data, tmp_path):
     (["{plane}", "{tmp}/a.laz", "--reproject", "EPSG:32610"], "has no CRS to reproject from"),
     (["{src}", "{tmp}/a.laz", "--crop-polygon", "{tmp}/p.gpkg", "--crop", "0,0,1,1"],
      "not both"),
+    (["{geo}", "{tmp}/a.laz", "--thin", "1"], "is geographic (degrees)"),
+    (["{src}", "{tmp}/a.laz", "--las-version", "1.3"], "--las-version: '1.3' is not '1.4'"),
 ])
 def test_bad_conversions_are_one_line_and_leave_nothing(shared_data, tmp_path, argv, expected):
     src = shared_data / "las" / "autzen_trim.laz"
-    fill = {"src": str(src), "tmp": str(tmp_path), "plane": str(shared_data / "las" / "plane.laz")}
+    fill = {"src": str(src), "tmp": str(tmp_path), "plane": str(shared_data / "las" / "plane.laz"),
+            "geo": str(shared_data / "las" / "simple1_4.las")}  # EPSG:4326
     r = CliRunner().invoke(main, ["convert"] + [a.format(**fill) for a in argv])
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
     assert r.exit_code == 2 and len(lines) == 1 and lines[0].startswith("error: "), r.output
@@ -455,3 +458,17 @@ def test_compound_to_projected_keeps_heights_in_their_vertical_crs(shared_data, 
     thermogis.convert_cloud(src, tmp_path / "ept")
     with pytest.raises(OutputError, match="the output is an input"):
         thermogis.convert_cloud(tmp_path / "ept", tmp_path / "ept" / "ept.json")
+
+
+@pytest.mark.parametrize("out", ["exists.laz", "no/such/dir/a.laz", "a.copc.laz", "a.xyz"])
+def test_output_is_checked_before_the_input_is_opened(shared_data, tmp_path, monkeypatch, out):
+    import thermogis.conversion as conversion
+
+    def no_reading(path):
+        raise AssertionError("the input was opened before the output was checked")
+
+    monkeypatch.setattr(conversion, "open_source", no_reading)
+    (tmp_path / "exists.laz").write_bytes(b"old")
+    with pytest.raises(OutputError):
+        thermogis.convert_cloud(shared_data / "las" / "simple.las", tmp_path / out)
+    assert (tmp_path / "exists.laz").read_bytes() == b"old"
