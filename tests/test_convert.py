@@ -175,6 +175,17 @@ def test_reprojection_matches_pyproj_point_by_point(shared_data, tmp_path):
                                 reproject="EPSG:32610")
         o = laspy.read(tmp_path / f"{other}.las")
         np.testing.assert_allclose(np.sort(o.x), np.sort(x), atol=0.0005 + 1e-9)
+    # a header without bounds (some writers leave them zero): offsets from the first points
+    zeroed = tmp_path / "zeroed.las"
+    z = laspy.read(src)
+    z.write(zeroed)
+    data = bytearray(zeroed.read_bytes())
+    data[179:227] = bytes(48)  # LAS 1.2 header: max x, min x, max y, min y, max z, min z
+    zeroed.write_bytes(bytes(data))
+    s = thermogis.convert_cloud(zeroed, tmp_path / "zeroed_utm.las", reproject="EPSG:32610",
+                                chunk_size=30_000)
+    assert "has no bounds" in s.notes[-1]
+    np.testing.assert_allclose(laspy.read(tmp_path / "zeroed_utm.las").x, x, atol=0.0005 + 1e-9)
     # UTM → UTM (zone 10 → 11): again pyproj's numbers
     thermogis.convert_cloud(tmp_path / "utm.laz", tmp_path / "utm11.las", reproject="EPSG:32611")
     c = laspy.read(tmp_path / "utm11.las")

@@ -39,7 +39,7 @@ from ..atomic import atomic_path, check_file, check_folder, output_run
 from ..errors import InputError, OutputError
 from ..progress import ProgressCallback, report, scaled
 from .crop import Polygons, as_polygons, box_mask, check_box, polygons_in
-from .formats import Source, ept_root, kind_of, open_source, open_writer
+from .formats import Source, Writer, ept_root, kind_of, open_source, open_writer
 from .reproject import Reprojection, horizontal_part, plan
 from .thin import VoxelThinner
 
@@ -115,9 +115,10 @@ def _pow10(x: float) -> float:
     return float(10.0 ** np.floor(np.log10(x) + 1e-9))
 
 
-def _rescale(header: laspy.LasHeader, source: Source, reprojection: Reprojection) -> None:
+def _rescale(header: laspy.LasHeader, source: Source, reprojection: Reprojection) -> bool:
     """Scales (same resolution in metres, rounded down to a power of ten) and offsets (the
-    transformed centre of the input's bounds) for reprojected coordinates."""
+    transformed centre of the input's bounds) for reprojected coordinates; False when the
+    input's header has no usable bounds (the offsets are then still to be set)."""
     sh, sv, sgeo = _metres_per_unit(source.crs)
     th, tv, tgeo = _metres_per_unit(reprojection.crs)
     scales = np.asarray(source.header.scales, dtype=np.float64).copy()
@@ -125,13 +126,23 @@ def _rescale(header: laspy.LasHeader, source: Source, reprojection: Reprojection
     scales[:2] = 1e-7 if tgeo else _pow10(res_h / th)
     if reprojection.heights:
         scales[2] = _pow10(scales[2] * sv / tv)
+    header.scales = scales
+    if not _has_bounds(source.header):
+        return False  # the first chunk gives the offsets (_Converter)
     lo, hi = np.asarray(source.header.mins), np.asarray(source.header.maxs)
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
                         for z in (lo[2], hi[2])])
     cx, cy, cz = reprojection.apply(corners[:, 0], corners[:, 1], corners[:, 2], source.path)
     header.offsets = np.floor([cx.mean(), cy.mean(), cz.mean() if reprojection.heights
                                else header.offsets[2]])
-    header.scales = scales
+    return True
+
+
+def _has_bounds(header: laspy.LasHeader) -> bool:
+    """Whether the header's bounding box is usable (some writers leave it zero)."""
+    lo, hi = np.asarray(header.mins), np.asarray(header.maxs)
+    return bool(np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi >= lo)
+                and np.any(hi > lo))
 
 
 def _is_crs_record(vlr: Any) -> bool:
@@ -209,8 +220,9 @@ def _target_header(source: Source, las_version: str | None, crs: pyproj.CRS | No
                               f"{header.version} GeoTIFF keys ({e})", path=source.path,
                               fix="add --las-version 1.4 (the CRS is then an OGC WKT record)"
                               ) from None
-    if reprojection is not None:
-        _rescale(header, source, reprojection)
+    if reprojection is not None and not _rescale(header, source, reprojection):
+        notes.append("the input's header has no bounds: the offsets come from the first "
+                     "points")
     header.vlrs.append(summary_vlr(summary))
     header.generating_software = "thermogis"
     return header
@@ -228,6 +240,7 @@ class _Converter:
         self.same_format = source.header.point_format.dtype() == header.point_format.dtype()
         self.legacy = source.header.point_format.id < 6 <= header.point_format.id
         self.filters = any(v is not None for v in (reprojection, box, polygons, thinner))
+        self.offsets_pending = False  # set by _convert: the first chunk gives the offsets
 
     def __call__(self, rec: laspy.ScaleAwarePointRecord) -> laspy.ScaleAwarePointRecord:
         import laspy
@@ -260,6 +273,11 @@ class _Converter:
             if self.legacy:
                 out["scan_angle"] = scan_angle_steps(src["scan_angle_rank"])
         if self.reprojection is not None and mask is not None:
+            if self.offsets_pending and len(x):
+                self.header.offsets = np.floor([x.min(), y.min(), z.min()])
+                out = laspy.ScaleAwarePointRecord(out.array, self.header.point_format,
+                                                  self.header.scales, self.header.offsets)
+                self.offsets_pending = False
             scales, offsets = self.header.scales, self.header.offsets
             for k, (axis, v) in enumerate(zip("XYZ", (x, y, z), strict=True)):
                 raw = np.round((v[mask] - offsets[k]) / scales[k])
@@ -403,6 +421,7 @@ def _convert(source: Source, dst: Path, kind: str, assigned: pyproj.CRS | None,
         notes.append("the waveform packets are not carried into PLY/EPT (the wave packet "
                      "fields are)")
     convert = _Converter(source, header, reprojection, box, polygons, thinner)
+    convert.offsets_pending = reprojection is not None and not _has_bounds(source.header)
     n_in = n_out = chunks = 0
     total = max(source.count, 1)
     reading = scaled(progress, 0.0, 0.8 if kind == "ept" else 1.0)
@@ -410,17 +429,24 @@ def _convert(source: Source, dst: Path, kind: str, assigned: pyproj.CRS | None,
     target_path = ept_root(dst) if kind == "ept" else dst
     with (atomic_path(dst) if kind != "ept" else contextlib.nullcontext(target_path)) as tmp:
         waveform = source.waveform if str(header.version) == "1.3" else None
-        writer = open_writer(kind, tmp, header, crs, scaled(progress, 0.8, 1.0), waveform)
+        writer = None  # opened on the first chunk, whose points may set the offsets
+
+        def opened() -> Writer:
+            return open_writer(kind, tmp, header, crs, scaled(progress, 0.8, 1.0), waveform)
+
         try:
             for rec in source.chunks(chunk_size):
                 out = convert(rec)
+                writer = writer or opened()
                 writer.write(out)
                 n_in += len(rec)
                 n_out += len(out)
                 chunks += 1
                 report(reading, n_in / total, "converting")
+            writer = writer or opened()
         except BaseException:
-            writer.abort()
+            if writer is not None:
+                writer.abort()
             raise
         writer.close()
     report(progress, 1.0, "converted")
