@@ -55,7 +55,8 @@ def convert_command(in_path: Path, out_path: Path, crs: str | None, reproject: s
                     crop: str | None, crop_polygon: Path | None, thin: float | None,
                     las_version: str | None, chunk_size: int, quiet: bool) -> None:
     """Convert a point cloud between LAS, LAZ, PLY and EPT (OUT's name decides: .las, .laz,
-    .ply, or a folder name without extension for EPT), streamed in chunks.
+    .ply, or an EPT folder: a name without extension, NAME.ept or .../ept.json), streamed in
+    chunks.
 
     COPC (.copc.laz) is read but not written. PLY input and EPT output hold the cloud in
     memory; the others stream.
