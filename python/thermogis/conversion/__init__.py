@@ -262,7 +262,9 @@ class _Converter:
             if self.thinner is not None:
                 idx = np.flatnonzero(mask)
                 mask[idx] = self.thinner.keep(np.column_stack([x[idx], y[idx], z[idx]]))
-            array = rec.array[mask]  # a copy
+            # every chunk is a fresh array (the sources never hand one out twice): kept whole,
+            # it is re-used, not copied
+            array = rec.array if mask.all() else rec.array[mask]
         if self.same_format:
             out = laspy.ScaleAwarePointRecord(array, self.header.point_format,
                                               self.header.scales, self.header.offsets)
