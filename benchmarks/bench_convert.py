@@ -10,7 +10,7 @@ Builds a LAS 1.2 format-3 file in a temporary folder and times, in the same run:
 * ``convert_cloud`` LAS → LAZ reprojected (UTM 32N → 33N) and upgraded to LAS 1.4;
 * ``convert_cloud`` with ``--thin 0.5``;
 
-each as points/s and as a ratio against the baseline; then the peak of numpy allocations
+each the fastest of three runs, as points/s and as a ratio against the baseline; then the peak of numpy allocations
 (tracemalloc) of a chunked reprojection against the file's size.
 """
 
@@ -52,16 +52,25 @@ def make_las(path: Path, n: int) -> None:
             w.write_points(rec)
 
 
-def baseline(src: Path, dst: Path, chunk: int) -> None:
+def baseline(src: Path, dst: Path, *, chunk: int) -> None:
     with laspy.open(src) as r, laspy.open(dst, mode="w", header=r.header, do_compress=True) as w:
         for rec in r.chunk_iterator(chunk):
             w.write_points(rec)
 
 
-def timed(fn, *args, **kwargs) -> float:
-    t0 = time.perf_counter()
-    fn(*args, **kwargs)
-    return time.perf_counter() - t0
+REPEATS = 3
+
+
+def timed(fn, src: Path, dst: Path, **kwargs) -> float:
+    """The fastest of REPEATS runs (the machine is shared: the minimum is the least noisy)."""
+    best = float("inf")
+    for k in range(REPEATS):
+        out = dst.with_name(f"{dst.stem}{k}{dst.suffix}")
+        t0 = time.perf_counter()
+        fn(src, out, **kwargs)
+        best = min(best, time.perf_counter() - t0)
+        out.unlink()
+    return best
 
 
 def main() -> None:
@@ -76,7 +85,7 @@ def main() -> None:
         make_las(src, n)
         size = src.stat().st_size
         print(f"input: {n} points, LAS 1.2 format 3, {size / 1e6:.0f} MB; chunks of {chunk}")
-        base = timed(baseline, src, d / "base.laz", chunk)
+        base = timed(baseline, src, d / "base.laz", chunk=chunk)
         rows = [("laspy read + LAZ write (baseline)", base)]
         rows.append(("convert LAS → LAZ", timed(convert_cloud, src, d / "a.laz",
                                                 chunk_size=chunk)))
