@@ -30,7 +30,8 @@ CLASSES = ("missing", "empty", "truncated", "wrong-kind", "directory", "unknown-
 # The output option of each writing command and a fresh name for it there.
 OUTPUT = {
     "calibrate": ("--out", "sensor_new.json"), "calibrate-rig": ("--out", "rig_new.json"),
-    "register-images": ("--out", "registered"), "classify": ("--out", "classified_new.laz"), "rig-poses": ("--out", "cams_new.json"),
+    "register-images": ("--out", "registered"), "rig-poses": ("--out", "cams_new.json"),
+    "classify": ("--out", "classified_new.laz"),
     "demo": ("--out", "demo_new"), "evaluate": ("--out", "eval_new"),
     "study": ("--out", "study_new"), "fuse": ("--out", "fused_new.laz"),
     "poses import": ("--out", "cams_new.json"), "poses export": ("--out", "colmap_new"),
@@ -38,6 +39,7 @@ OUTPUT = {
     "sfm": ("--out", "sfm_new"), "georef": ("--out", "cams_new.json"),
     "thermal convert": ("--out", "conv_new"), "export-ept": ("--out", "ept_new"),
     "view": ("--screenshot", "view_new.png"),
+    "convert": (None, "converted.laz"),  # OUT: its second argument
 }
 # The read-only commands' valid arguments.
 READ_ONLY_ARGS = {"info": ["{w}/fused.laz"], "thermal info": ["{w}/rjpeg/e40bx.jpg"]}
@@ -59,7 +61,7 @@ NOT_APPLICABLE: dict[tuple[str, str], str] = {
     **{(c, "unknown-crs"): _LAS_CRS for c in ("info", "export-ept", "evaluate", "classify")},
     **{(c, "nan"): _NO_NAN
        for c in ("calibrate", "calibrate-rig", "thermal convert", "thermal info", "info",
-                 "export-ept", "evaluate", "sfm", "poses import", "classify")},
+                 "export-ept", "evaluate", "sfm", "poses import", "classify", "convert")},
 }
 
 
@@ -91,7 +93,7 @@ def valid_argv(command: str) -> list[str]:
         return list(READ_ONLY_ARGS[command])
     argv = list(CASES[command][0])
     opt = OUTPUT[command][0]
-    argv[argv.index(opt) + 1] = "{out}"
+    argv[1 if opt is None else argv.index(opt) + 1] = "{out}"
     return argv
 
 

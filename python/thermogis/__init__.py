@@ -32,6 +32,8 @@ _EXPORTS = {
     "write_cloud": "cloud",
     "Classification": "classify",
     "classify": "classify",
+    "convert_cloud": "conversion",
+    "ConversionSummary": "conversion",
     "FusionResult": "fusion",
     "fuse": "fusion",
     "read_temperature": "images",

@@ -36,6 +36,7 @@ _COMMAND_MODULES = (
     "poses",
     "thermal",
     "ept",
+    "convert",
     "view",
 )
 

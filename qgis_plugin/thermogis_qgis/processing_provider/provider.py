@@ -33,6 +33,7 @@ ALGORITHMS = (
     "alg_evaluate",
     "alg_study",
     "alg_classify",
+    "alg_convert_cloud",
     "alg_export_ept",
     "alg_cloud_info",
 )
