@@ -168,7 +168,9 @@ def test_bad_clouds_and_options_are_input_errors(scene):
     bad[3, 2] = np.nan
     with pytest.raises(InputError, match="1 points have NaN"):
         classify(Cloud(xyz=bad))
-    with pytest.raises(InputError, match="unknown classification method 'model'"):
+    with pytest.raises(InputError, match="unknown classification method 'pixels'"):
+        classify(cloud, method="pixels")
+    with pytest.raises(InputError, match="needs the survey's cameras"):
         classify(cloud, method="model")
     with pytest.raises(InputError, match="protrusion_height must be a positive"):
         classify(cloud, protrusion_height=-1.0)

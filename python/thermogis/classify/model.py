@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..classes import BUILDING_CODES, class_name
+from ..errors import InputError
 from ..progress import ProgressCallback, scaled
 from .geometric import GeometricLabels, GeometricOptions
 
@@ -44,7 +45,7 @@ def load_cameras(cameras: CameraSet | str | os.PathLike[str]) -> CameraSet:
 
 
 def classify_with_model(cloud: Cloud, xyz_m: np.ndarray, progress: ProgressCallback | None,
-                        *, cameras: CameraSet | str | os.PathLike[str],
+                        *, cameras: CameraSet | str | os.PathLike[str] | None = None,
                         model: SegmentationModel | str | os.PathLike[str] | None = None,
                         fusion_method: str = "zbuffer", max_distance: float | None = 0.3,
                         weight: str = "cos", registration_distance: float | None = None,
@@ -60,6 +61,9 @@ def classify_with_model(cloud: Cloud, xyz_m: np.ndarray, progress: ProgressCallb
     from .api import run_geometric
     from .labels import model_probabilities, project_labels, with_fallback
 
+    if cameras is None:
+        raise InputError("the model method needs the survey's cameras (its RGB views)",
+                         path=cloud.path, fix="give cameras= (cameras.json or a CameraSet)")
     seg = load_model(model)
     cams = load_cameras(cameras)
     geo, opts = run_geometric(cloud, xyz_m, scaled(progress, 0.0, 0.3), options, **tuning)
