@@ -116,10 +116,35 @@ def test_fused_accuracy_against_the_truth(demo):
     truth = load_truth(demo / "survey")
     count = np.asarray(las["thermal_count"])
     mean = np.asarray(las["thermal_mean"], np.float64)
-    roof = (truth["component"] == 64) & (count >= 1)
+    # The component groups are those of the demo's classification, written in fused.laz.
+    roof = (np.asarray(las.classification) == 64) & (count >= 1)
     err = mean[roof] - truth["temperature"][roof]
     assert float(np.sqrt((err ** 2).mean())) == pytest.approx(comp["roof"]["truth"]["rmse"],
                                                               rel=1e-9)
+
+
+def test_demo_classifies_the_cloud_and_scores_the_classes_against_the_truth(demo):
+    """Issue 14 item 6: the demo classifies the campus (geometric method), writes the classes in
+    fused.laz, scores them per class against the simulator's truth and pictures them."""
+    rep = json.loads((demo / "report.json").read_text())
+    c = rep["classification"]
+    las = laspy.read(demo / "fused.laz")
+    truth = load_truth(demo / "survey")
+    predicted = np.asarray(las["component"])
+    assert c["method"] == "geometric" and c["points"] == len(predicted)
+    assert c["accuracy"] == pytest.approx(float((predicted == truth["component"]).mean()))
+    # measured on the quick survey: overall 0.94, roof and facade recall 0.99 and 0.98
+    # (glazing, 5 % of the points, is called facade: geometry cannot see it)
+    assert c["accuracy"] >= 0.9
+    assert c["per_class"]["roof"]["recall"] >= 0.95
+    assert c["per_class"]["facade"]["recall"] >= 0.95
+    assert c["per_class"]["glazing"]["recall"] == 0.0
+    assert c["buildings"]["found"] == c["buildings"]["true_buildings"] == 4
+    ids = np.asarray(las["building_id"])
+    assert set(np.unique(ids)) == {0, 1, 2, 3, 4}
+    md = (demo / "report.md").read_text()
+    assert "## Classification against the truth" in md and "oblique_classes.png" in md
+    assert (demo / "oblique_classes.png").stat().st_size > 10_000
 
 
 def _table(md: str, heading: str) -> dict[str, dict[str, str]]:
@@ -147,8 +172,8 @@ def test_demo_and_evaluate_gave_different_rmse_for_the_same_group(demo, tmp_path
     a = _table((demo / "report.md").read_text(), "subgroup")
     b = _table((tmp_path / "ev" / "report.md").read_text(), "subgroup")
     assert set(a) == set(b) >= {"all buildings with surroundings", "all buildings",
-                                "building envelope", "roof", "facade", "glazing", "vehicle",
-                                "building 0"}
+                                "building envelope", "roof", "facade", "vehicle",
+                                "building 0"}  # no glazing: the demo's geometric classes
     for name in a:  # every printed figure of every group, RMSE among them
         assert a[name] == b[name], name
     ja = json.loads((demo / "report.json").read_text())["groups"]
@@ -159,7 +184,7 @@ def test_demo_and_evaluate_gave_different_rmse_for_the_same_group(demo, tmp_path
     las = laspy.read(demo / "fused.laz")
     truth = load_truth(demo / "survey")
     count = np.asarray(las["thermal_count"])
-    vehicle = (truth["component"] == 69) & (count >= 1)
+    vehicle = (np.asarray(las.classification) == 69) & (count >= 1)
     err = np.asarray(las["thermal_mean"], np.float64)[vehicle] - truth["temperature"][vehicle]
     assert a["vehicle"]["RMSE (K)"] == f"{np.sqrt((err ** 2).mean()):.3f}"
 
@@ -171,12 +196,12 @@ def test_demo_table_seen_twice_column_counts_points_seen_twice_not_all_points(de
     count = np.asarray(las["thermal_count"])
     rows = _table((demo / "report.md").read_text(), "subgroup")
     for name, code in (("roof", 64), ("facade", 65), ("vehicle", 69)):
-        g = truth["component"] == code
+        g = np.asarray(las.classification) == code
         assert rows[name]["points"] == str(int(g.sum()))
         assert rows[name]["seen ≥ 1"] == str(int((g & (count >= 1)).sum()))
         assert rows[name]["seen ≥ 2"] == str(int((g & (count >= 2)).sum()))
         assert int(rows[name]["seen ≥ 2"]) < int(rows[name]["points"])
-    env = np.isin(truth["component"], (64, 65, 67))
+    env = np.isin(np.asarray(las.classification), (64, 65, 67))
     assert rows["building envelope"]["points"] == str(int(env.sum()))
     assert rows["all buildings"]["points"] == str(int((truth["building"] >= 0).sum()))
     # both building groups are defined where they appear

@@ -1,12 +1,14 @@
 """The demo: simulate the default survey, fuse it, measure it against the truth, report.
 
 Outputs in the demo folder: ``survey/`` (the simulated survey), ``fused.laz`` (the cloud with the
-thermal extra bytes), ``report.json`` + ``report.md`` (points, images, coverage, SAV, EMD, bias /
-MAE / RMSE against the truth per subgroup: the numbers and the table of ``thermogis evaluate
-fused.laz --truth survey/``), ``sd_histogram.png`` (as ``evaluate`` draws it) and the oblique
-3-D pictures of the fused cloud (``oblique_thermal_mean.png``, ``oblique_thermal_sd.png``,
-``oblique_classes.png``: see :mod:`thermogis.view.pictures`; a note in the report instead when
-pyvista is missing).
+thermal extra bytes and the classes of :func:`thermogis.classify`, geometric method),
+``report.json`` + ``report.md`` (points, images, coverage, SAV, EMD, bias / MAE / RMSE against
+the truth per subgroup, the subgroups of components taken from that classification: the numbers
+and the table of ``thermogis evaluate fused.laz --truth survey/``; the classification's accuracy
+per class against the simulator's true classes), ``sd_histogram.png`` (as ``evaluate`` draws
+it) and the oblique 3-D pictures of the fused cloud (``oblique_thermal_mean.png``,
+``oblique_thermal_sd.png``, ``oblique_classes.png``: see :mod:`thermogis.view.pictures`; a note
+in the report instead when pyvista is missing).
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from ..classify.accuracy import building_scores
+from ..evaluate.classification import classification_accuracy
 from ..evaluate.quality import ALL, ENVELOPE
 from ..progress import ProgressCallback, report, scaled
 from .evaluation import VARIANT_GROUPS, demo_groups, images_at_true_poses, variant_row
@@ -58,10 +62,15 @@ def _run_demo(out: Path, style: str, seed: int, config: SurveyConfig | None, met
     t0 = time.perf_counter()
     survey = simulate_survey(out / "survey", cfg, scaled(progress, 0.0, 0.8))
     timings["simulate_s"] = time.perf_counter() - t0
-    report(progress, 0.8, "fusing")
+    report(progress, 0.8, "classifying")
     t1 = time.perf_counter()
     cloud = thermogis.read_cloud(survey.cloud_path)
     cameras = thermogis.read_cameras(survey.cameras_path)
+    classified = thermogis.classify(cloud, progress=scaled(progress, 0.8, 0.84))
+    classes = classified.component  # the fine codes; the cloud's own are the simulator's truth
+    timings["classify_s"] = time.perf_counter() - t1
+    report(progress, 0.84, "fusing")
+    t1 = time.perf_counter()
     mesh = None
     if method == "ray":
         from ..cloud import read_mesh
@@ -70,10 +79,10 @@ def _run_demo(out: Path, style: str, seed: int, config: SurveyConfig | None, met
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         result = thermogis.fuse(cloud, cameras, method=method, max_distance=max_distance,
-                                progress=scaled(progress, 0.8, 0.92), mesh=mesh)
+                                progress=scaled(progress, 0.84, 0.92), mesh=mesh)
     timings["fuse_s"] = time.perf_counter() - t1
     truth = load_truth(survey.root)
-    groups = demo_groups(result.mean, result.count, result.sd, cloud.classification, truth)
+    groups = demo_groups(result.mean, result.count, result.sd, classes, truth)
     n_thermal = sum(1 for im in cameras.images if im.sensor == "thermal")
     a = groups[ALL]
     env = groups[ENVELOPE]["truth"]
@@ -85,6 +94,11 @@ def _run_demo(out: Path, style: str, seed: int, config: SurveyConfig | None, met
                    "faces": int(len(survey.district.triangles)),
                    "duration_s": float(survey.flight.times[-1])},
         "fusion": {"method": method, "max_distance_m": max_distance},
+        "classification": {"method": classified.method,
+                           **classification_accuracy(classes, truth["component"]),
+                           "buildings": {"found": classified.n_buildings,
+                                         **building_scores(truth["building"],
+                                                           classified.building_id)}},
         "crs": cameras.crs,
         "points": a["points"],
         "images": n_thermal,
@@ -99,24 +113,27 @@ def _run_demo(out: Path, style: str, seed: int, config: SurveyConfig | None, met
         "target": {"group": ENVELOPE, "rmse_max": 0.5, "roof_coverage_min": 0.95,
                    "rmse": env["rmse"], "roof_coverage": groups.get("roof", {}).get("coverage")},
     }
-    doc["variants"] = _variants(cloud, cameras, method, max_distance, mesh, truth,
-                                scaled(progress, 0.92, 0.95))
-    masks = _masks(cloud.classification)
+    # The fusion variants and the cross-check are compared on the simulator's true classes, so
+    # that their rows measure the fusion alone.
+    doc["variants"] = _variants(cloud, truth["component"], cameras, method, max_distance, mesh,
+                                truth, scaled(progress, 0.92, 0.95))
+    masks = _masks(truth["component"])
     doc["images_at_true_poses"] = _true_poses(survey.root, truth, masks)
     report(progress, 0.95, "writing fused.laz")
-    thermogis.write_cloud(out / "fused.laz", cloud, result,
-                          summary={"software": "thermogis demo", **result.summary()})
+    thermogis.write_cloud(out / "fused.laz", cloud, result, classified=classified,
+                          summary={"software": "thermogis demo", **result.summary(),
+                                   "classification": classified.summary()})
     report(progress, 0.96, "plotting")
     from ..evaluate import figures
     from ..evaluate.report import component_groups
     from ..view.pictures import fused_view_cloud, oblique_pictures
 
     figures.stacked_histogram(out / "sd_histogram.png", result.sd, result.count,
-                              component_groups(cloud.classification, len(cloud)),
+                              component_groups(classes, len(cloud)),
                               "SD per point, stacked by component")
     t2 = time.perf_counter()
-    seen = fused_view_cloud(cloud.xyz, result.mean, result.sd, result.count,
-                            cloud.classification, cameras.crs)
+    seen = fused_view_cloud(cloud.xyz, result.mean, result.sd, result.count, classes,
+                            cameras.crs)
     doc["pictures"], note = oblique_pictures(out, seen, progress=scaled(progress, 0.97, 0.99))
     if note:
         doc["warnings"].append(note)
@@ -131,7 +148,8 @@ def _run_demo(out: Path, style: str, seed: int, config: SurveyConfig | None, met
     return doc
 
 
-def _variants(cloud: Any, cameras: Any, method: str, max_distance: float | None,
+def _variants(cloud: Any, classes: np.ndarray, cameras: Any, method: str,
+              max_distance: float | None,
               mesh: Any, truth: dict[str, np.ndarray],
               progress: ProgressCallback | None) -> list[dict[str, Any]]:
     """Accuracy of the same survey fused with the parameters in :data:`VARIANTS`."""
@@ -144,7 +162,7 @@ def _variants(cloud: Any, cameras: Any, method: str, max_distance: float | None,
             warnings.simplefilter("ignore")
             r = thermogis.fuse(cloud, cameras, method=method, max_distance=max_distance,
                                mesh=mesh, **kw)
-        g = demo_groups(r.mean, r.count, r.sd, cloud.classification, truth, readings=False)
+        g = demo_groups(r.mean, r.count, r.sd, classes, truth, readings=False)
         out.append({"parameters": kw, "sav": g[ALL]["sav"], **variant_row(g)})
     return out
 
@@ -217,7 +235,8 @@ def _markdown(doc: dict[str, Any]) -> str:
     if doc.get("variants"):
         cols = " | ".join(f"{g} RMSE (K) | {g} coverage" for g in VARIANT_GROUPS)
         lines += ["## The same survey with other fusion parameters", "",
-                  "RMSE over the points seen ≥ 1 time, as above.", "",
+                  "RMSE over the points seen ≥ 1 time, as above; subgroups by the simulator's "
+                  "true classes, so that the rows compare the fusion alone.", "",
                   f"| parameters | SAV (K) | {cols} |",
                   "|" + "---|" * (2 + 2 * len(VARIANT_GROUPS))]
 
@@ -250,7 +269,16 @@ def _markdown(doc: dict[str, Any]) -> str:
     if doc.get("classification"):  # a classification scored against the truth
         from ..evaluate.classification import classification_section
 
-        lines += [*classification_section(doc["classification"]), ""]
+        c = doc["classification"]
+        b = c.get("buildings") or {}
+        lines += [*classification_section(c), "",
+                  f"The component subgroups above come from this classification "
+                  f"(`thermogis classify`, {c['method']} method), not from the simulator's "
+                  f"truth. Buildings found: {b.get('found')} (true {b.get('true_buildings')}); "
+                  f"completeness {_fmt(b.get('completeness'))}, purity {_fmt(b.get('purity'))}. "
+                  "Geometry cannot tell glazing from its wall: glazing is classified as facade "
+                  "(`thermogis classify --method model` projects a segmentation model's labels).",
+                  ""]
     tm = doc.get("timings", {})
     if tm:
         lines += ["Timings on this machine: "
