@@ -86,6 +86,8 @@ PARITY: dict[str, tuple[str, dict[str, str]]] = {
     "info": ("cloudinfo", {"PATH": "INPUT", "--quick": "QUICK"}),
     "classify": ("classify", {
         "CLOUD_PATH": "INPUT", "--out": "OUTPUT", "--method": "METHOD", "--asprs": "ASPRS",
+        "--model": "MODEL", "--cameras": "CAMERAS", "--visibility": "VISIBILITY",
+        "--max-distance": "MAX_DISTANCE",
         "--ground-threshold": "GROUND_THRESHOLD", "--max-window": "MAX_WINDOW",
         "--link-distance": "LINK_DISTANCE", "--min-building-height": "MIN_BUILDING_HEIGHT",
         "--min-building-area": "MIN_BUILDING_AREA", "--protrusion-height": "PROTRUSION_HEIGHT",

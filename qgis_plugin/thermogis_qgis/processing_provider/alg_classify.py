@@ -20,7 +20,8 @@ from qgis.core import (
 from . import compat, guard, layers
 from .base import ThermogisAlgorithm, las_output_problem
 
-METHODS = ("geometric",)  # thermogis.classify.METHODS
+METHODS = ("geometric", "model")  # thermogis.classify.METHODS
+VISIBILITY = ("zbuffer", "ray")
 # Parameter → (GeometricOptions field, label, default, decimals); the CLI's tuning options.
 TUNING = (
     ("GROUND_THRESHOLD", "ground_threshold", "Ground threshold (m)", 0.2, 2),
@@ -46,7 +47,15 @@ class Algorithm(ThermogisAlgorithm):
         "features and connected components), and numbers the buildings (building_id 1…N, 0 = "
         "none). Lengths are metres whatever the CRS's unit.<br><br>"
         "<b>Point cloud</b>: LAS/LAZ (a fused cloud keeps its thermal attributes).<br>"
-        "<b>Method</b>: geometric (no training).<br>"
+        "<b>Method</b>: geometric (no training), or model: a segmentation model's labels of "
+        "the survey's RGB views voted onto the points they see, with the fusion's "
+        "visibility (the geometric classes where no view sees a point; finds glazing).<br>"
+        "<b>Segmentation model folder</b> (model): model.onnx + model.json; empty: the model "
+        "shipped with thermogis.<br>"
+        "<b>Cameras</b> (model): the survey's cameras.json (RGB images, poses, rig).<br>"
+        "<b>Visibility</b> (model): the fusion method that decides which points a view sees.<br>"
+        "<b>Max. distance</b> (model): as in Fuse, a view labels a point only within this "
+        "distance of the surface its pixel sees.<br>"
         "<b>ASPRS-compatible classes</b>: classification 6 for building parts and 1 for "
         "vehicles and ground equipment; the fine class stays in the component attribute.<br>"
         "<b>Ground threshold</b>: points less than this above the terrain are ground.<br>"
@@ -67,6 +76,10 @@ class Algorithm(ThermogisAlgorithm):
 
     INPUT = "INPUT"
     METHOD = "METHOD"
+    MODEL = "MODEL"
+    CAMERAS = "CAMERAS"
+    VISIBILITY = "VISIBILITY"
+    MAX_DISTANCE = "MAX_DISTANCE"
     ASPRS = "ASPRS"
     LOAD = "LOAD"
     OUTPUT = "OUTPUT"
@@ -82,6 +95,18 @@ class Algorithm(ThermogisAlgorithm):
             fileFilter="Point clouds (*.las *.laz *.LAS *.LAZ)"))
         self.addParameter(QgsProcessingParameterEnum(
             self.METHOD, "Method", options=list(METHODS), defaultValue=0))
+        self.addParameter(QgsProcessingParameterFile(
+            self.MODEL, "Segmentation model folder", behavior=compat.FILE_FOLDER, optional=True))
+        self.addParameter(QgsProcessingParameterFile(
+            self.CAMERAS, "Cameras (cameras.json)", behavior=compat.FILE_FILE,
+            fileFilter="cameras.json (*.json)", optional=True))
+        self.addParameter(QgsProcessingParameterEnum(
+            self.VISIBILITY, "Visibility", options=list(VISIBILITY), defaultValue=0))
+        p = QgsProcessingParameterNumber(self.MAX_DISTANCE, "Max. distance (m)",
+                                         type=compat.NUMBER_DOUBLE, defaultValue=0.3,
+                                         minValue=0.0001)
+        p.setMetadata({"widget_wrapper": {"decimals": 2}})
+        self.addParameter(p)
         self.addParameter(QgsProcessingParameterBoolean(
             self.ASPRS, "ASPRS-compatible classes", defaultValue=False))
         for name, _field, label, default, decimals in TUNING:
@@ -104,6 +129,11 @@ class Algorithm(ThermogisAlgorithm):
         cloud = self.parameterAsFile(parameters, self.INPUT, context)
         if not cloud or not os.path.isfile(cloud):
             return f"Classify: the point cloud '{cloud}' does not exist — choose a .las/.laz file"
+        method = METHODS[self.parameterAsEnum(parameters, self.METHOD, context)]
+        cameras = self.parameterAsFile(parameters, self.CAMERAS, context)
+        if method == "model" and not (cameras and os.path.isfile(cameras)):
+            return (f"Classify: the model method needs the survey's cameras.json "
+                    f"('{cameras or ''}' is no file) — choose it under Cameras")
         out = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
         return las_output_problem("Classify", "classified cloud", out, cloud)
 
@@ -125,7 +155,19 @@ class Algorithm(ThermogisAlgorithm):
                 value = default
             if value is not None:
                 tuning[field] = value
-        atomic.check_file(out, [cloud_path], suffixes=(".las", ".laz"))  # before the work
+        extra: dict[str, Any] = {}
+        inputs = [cloud_path]
+        if method == "model":
+            model_dir = self.parameterAsFile(parameters, self.MODEL, context) or None
+            cameras = self.parameterAsFile(parameters, self.CAMERAS, context)
+            inputs += [p for p in (model_dir, cameras) if p]
+            extra = {"cameras": tg.read_cameras(cameras),
+                     "model": guard.thermogis("classify.model").load_model(model_dir),
+                     "fusion_method": VISIBILITY[self.parameterAsEnum(
+                         parameters, self.VISIBILITY, context)],
+                     "max_distance": self.parameterAsDouble(parameters, self.MAX_DISTANCE,
+                                                            context)}
+        atomic.check_file(out, inputs, suffixes=(".las", ".laz"))  # before the work
         if not ept_dir and load and not layers.has_pdal():
             ept_dir = os.path.splitext(out)[0] + "_ept"
         if ept_dir:
@@ -133,7 +175,7 @@ class Algorithm(ThermogisAlgorithm):
         feedback.pushInfo(f"classifying {cloud_path} ({method}{', ASPRS' if asprs else ''})")
         cloud = tg.read_cloud(cloud_path)
         result = tg.classify(cloud, method=method, asprs=asprs,
-                             progress=progress.scaled(callback, 0.0, 0.8), **tuning)
+                             progress=progress.scaled(callback, 0.0, 0.8), **tuning, **extra)
         callback(0.8, "writing the classified cloud")
         if feedback.isCanceled():
             raise guard.thermogis("errors").Cancelled()
