@@ -308,3 +308,33 @@ def test_missing_rgb_images_and_thermal_partners_are_input_errors(rig_scene, tmp
                      rig=cams.rig, root=cams.root)
     with pytest.raises(InputError, match="no such image"):
         project_labels(local, gone, model_probabilities(ColourModel("rgb"), gone), CLASSES)
+
+
+def test_the_model_method_votes_where_views_see_and_is_geometric_elsewhere(rig_scene):
+    """``thermogis.classify(method="model")``: the projected votes where a view saw the point,
+    the geometric classes (and confidence) elsewhere; building_id only on building classes."""
+    import thermogis
+    from thermogis.classes import BUILDING_CODES
+    from thermogis.classify.labels import model_probabilities
+    from thermogis.cloud import Cloud
+
+    local, part, cams = rig_scene
+    cloud = Cloud(xyz=local)
+    model = ColourModel("rgb")
+    c = thermogis.classify(cloud, method="model", cameras=cams, model=model)
+    geo = thermogis.classify(cloud)
+    v = project_labels(local, cams, model_probabilities(model, cams), model.classes,
+                       weight="cos")
+    seen = ~v.unseen
+    assert 0.85 < seen.mean() < 1.0  # both routes are exercised
+    assert np.array_equal(c.component[seen], v.classification[seen])
+    assert np.array_equal(c.class_confidence[seen], v.confidence[seen])
+    assert np.array_equal(c.component[~seen], geo.component[~seen])
+    assert np.array_equal(c.class_confidence[~seen], geo.class_confidence[~seen])
+    assert (c.component[seen] == part[seen]).mean() > 0.99
+    building = np.isin(c.component, BUILDING_CODES)
+    assert not c.building_id[~building].any()
+    assert np.array_equal(c.building_id[building], geo.building_id[building])
+    s = c.summary()
+    assert c.method == "model" and s["model"]["seen"] == int(seen.sum())
+    assert s["model"]["changed_from_geometric"] == int((c.component != geo.component).sum())
