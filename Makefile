@@ -23,9 +23,12 @@ demo: install
 	$(VENV)/bin/thermogis demo --out demo_out
 
 # The optional DJI decoder (AGPL, never required by the package) is installed for the tests of
-# the DJI reader; it declares Python ≥ 3.12 but runs on 3.11.
+# the DJI reader; it declares Python ≥ 3.12 but runs on 3.11. The `train` extra (torch,
+# segmentation-models-pytorch, onnx) is installed for the segmentation training tests.
 test-deps: install
 	$(PIP) install --quiet --ignore-requires-python dji-thermal-cli
+	$(PY) scripts/extra_requirements.py train > $(VENV)/train-requirements.txt
+	$(PIP) install --quiet -r $(VENV)/train-requirements.txt
 
 test: install test-deps test-rust lint test-python test-qgis
 
@@ -43,6 +46,7 @@ test-python:
 bench: install
 	$(PY) benchmarks/bench_fusion.py
 	$(PY) benchmarks/bench_thermal.py
+	$(PY) benchmarks/train_segmentation.py --quick --out bench_out/segmentation
 
 fuzz: install
 	$(PY) benchmarks/bench_thermal.py --fuzz 10000

@@ -22,3 +22,20 @@ def shared_data() -> Path:
         pytest.skip(f"sample data not found at {SHARED_DATA} (a user's checkout; set "
                     "THERMOGIS_TEST_DATA to its folder)")
     return SHARED_DATA
+
+
+def make_tiny_survey(out: Path) -> Path:
+    """A small simulated campus survey with RGB frames and per-pixel class truth (18 frames of
+    128 × 96 RGB, no overlap, 80 m)."""
+    from thermogis.simulate import SurveyConfig, simulate_survey
+
+    simulate_survey(out, SurveyConfig(style="campus", seed=3, altitude=80.0, front_overlap=0.0,
+                                      side_overlap=0.0, spacing=2.0, rgb_scale=0.032,
+                                      pixel_truth_every=6))
+    return out
+
+
+@pytest.fixture(scope="session")
+def tiny_survey(tmp_path_factory) -> Path:
+    """One :func:`make_tiny_survey` for the whole session (read-only for the tests)."""
+    return make_tiny_survey(tmp_path_factory.mktemp("tiny") / "survey")

@@ -12,6 +12,9 @@ LOW_VEGETATION, MEDIUM_VEGETATION, HIGH_VEGETATION = 3, 4, 5
 BUILDING, LOW_NOISE, WATER, HIGH_NOISE = 6, 7, 9, 18
 ROOF, FACADE, ROOF_EQUIPMENT, GLAZING = 64, 65, 66, 67
 GROUND_EQUIPMENT, VEHICLE, OTHER_STRUCTURE = 68, 69, 70
+NO_SURFACE = 0
+"""Label of an image pixel that sees no surface (the sky) in per-pixel class images and
+segmentation models; never a point class (not in ``CLASS_NAMES``)."""
 
 CLASS_NAMES: dict[int, str] = {
     UNCLASSIFIED: "unclassified", GROUND: "ground", LOW_VEGETATION: "low vegetation",

@@ -35,6 +35,7 @@ _COMMAND_MODULES = (
     "poses",
     "thermal",
     "ept",
+    "segment",
 )
 
 

@@ -22,6 +22,10 @@ Layout::
                                 visibility): the best a fusion of these images can do
       truth/pixels/0001.npz …   optional per-pixel truth of thermal images: face (−1 = sky),
                                 true temperature (°C, NaN = sky), incidence cosine, depth
+      truth/labels/rgb/0001.png …     per-pixel class of every RGB frame: 8-bit grey PNG of
+      truth/labels/thermal/0001.png … thermogis.classes codes (the hit face's component),
+                                0 = sky / nothing; same size as the frame (semantic-segmentation
+                                truth, ``thermogis segment``)
 """
 
 from __future__ import annotations
@@ -40,6 +44,7 @@ import numpy as np
 
 from ..camera import apply_rig, sensor_array
 from ..cameras import CameraSet, ImageEntry, RigEntry, Sensor, write_cameras
+from ..classes import NO_SURFACE
 from ..progress import ProgressCallback, report, scaled
 from .cloud import SampledCloud, sample_cloud
 from .district import MATERIALS, District, district
@@ -52,7 +57,7 @@ from .texture import brightness
 CRS = "EPSG:25832"
 OFFSET = (456000.0, 5428000.0, 115.0)  # near Karlsruhe (49.0 N, 8.4 E), ground ~115 m
 START = "2026-01-20T07:30:00+00:00"
-SUN = np.array([0.55, -0.75, 0.36])  # low winter-morning sun from the south-east
+SUN = (0.55, -0.75, 0.36)  # low winter-morning sun from the south-east
 
 
 @dataclass
@@ -74,6 +79,8 @@ class SurveyConfig:
     noise: SensorModel = field(default_factory=SensorModel)
     write_rgb: bool = True
     pixel_truth_every: int = 0  # write truth/pixels for every k-th frame (0 = none)
+    sun: tuple[float, float, float] = SUN  # to the sun (x east, y north, z up): RGB shading
+    outdoor_c: float = -5.0  # outdoor air, °C: shifts the temperature field (season, time of day)
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as JSON-able values."""
@@ -121,7 +128,8 @@ def _iso(t0: datetime, s: float) -> str:
 
 
 def _rgb_image(d: District, face: np.ndarray, cos: np.ndarray, rng: np.random.Generator,
-               points: np.ndarray | None = None) -> np.ndarray:
+               points: np.ndarray | None = None,
+               sun_dir: tuple[float, float, float] = SUN) -> np.ndarray:
     """A shaded RGB rendering (uint8, RGB order) from per-pixel faces (and hit points, which
     give the surfaces their procedural texture)."""
     hit = face >= 0
@@ -132,7 +140,7 @@ def _rgb_image(d: District, face: np.ndarray, cos: np.ndarray, rng: np.random.Ge
         tex[hit] = brightness(points[hit], d.material[face[hit]])
         base = base * tex[..., None]
     n = d.normals[f]
-    sun = SUN / np.linalg.norm(SUN)
+    sun = np.asarray(sun_dir, float) / np.linalg.norm(sun_dir)
     lambert = np.clip(n @ sun, 0.0, 1.0)
     shade = 0.45 + 0.45 * lambert + 0.1 * np.nan_to_num(cos)
     img = base * shade[..., None] + rng.normal(0.0, 3.0, base.shape)
@@ -157,7 +165,7 @@ def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = N
     out = check_folder(out)
     report(progress, 0.0, "building the district")
     dist = district(cfg.style, cfg.seed)
-    fld = TemperatureField(dist, drift=cfg.drift, seed=cfg.seed)
+    fld = TemperatureField(dist, drift=cfg.drift, seed=cfg.seed, outdoor_c=cfg.outdoor_c)
     th, rgb = thermal_sensor(), rgb_sensor(cfg.rgb_scale)
     plan = flight(dist.extent, cfg.pattern, cfg.altitude, cfg.camera_angle, cfg.front_overlap,
                   cfg.side_overlap, sensor=th, speed=cfg.speed)
@@ -171,10 +179,12 @@ def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = N
     offset = np.array(OFFSET)
     scene = _fusion.RenderScene(dist.vertices, dist.triangles)
     emis = np.array([m.emissivity for m in MATERIALS])[dist.material]
+    face_class = dist.component.astype(np.uint8)
 
     with atomic_dir(out) as tmp:
-        for sub in ("rgb", "thermal", "truth") + (("truth/pixels",) if cfg.pixel_truth_every
-                                                  else ()):
+        for sub in ("rgb", "thermal", "truth", "truth/labels", "truth/labels/thermal") + (
+                ("truth/labels/rgb",) if cfg.write_rgb else ()) + (
+                ("truth/pixels",) if cfg.pixel_truth_every else ()):
             (tmp / sub).mkdir()
         report(progress, 0.02, "sampling the point cloud")
         pc = sample_cloud(dist, cfg.spacing, cfg.cloud_noise, cfg.seed)
@@ -213,11 +223,14 @@ def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = N
                 np.savez(tmp / "truth" / "pixels" / f"{i + 1:04d}.npz", face=f.astype(np.int32),
                          temperature=tr.astype(np.float32), cos_incidence=c, depth=z)
             _write_tiff(tmp / "thermal" / f"{i + 1:04d}.tiff", img)
+            _write_labels(tmp / "truth" / "labels" / "thermal" / f"{i + 1:04d}.png", f, face_class)
             oracle.add(img, z, Rt, tt)
             if cfg.write_rgb:
                 pr, fr, cr, _ = scene.render(sensor_array(rgb), plan.R[i], plan.t[i])
-                im = _rgb_image(dist, fr, cr, r, pr)
+                im = _rgb_image(dist, fr, cr, r, pr, cfg.sun)
                 write_jpeg(tmp / "rgb" / f"{i + 1:04d}.jpg", im, tuple(gps[i]))
+                _write_labels(tmp / "truth" / "labels" / "rgb" / f"{i + 1:04d}.png", fr,
+                              face_class)
 
         # the photos' EXIF GPS: the reported camera centres, as the drone logged them
         gps = crs_to_gps(np.array([-R.T @ t for R, t in rep_poses]) + offset, CRS)
@@ -301,6 +314,27 @@ class _Oracle:
     def result(self) -> dict[str, np.ndarray]:
         mean = np.where(self.count > 0, self.sum / np.maximum(self.count, 1), np.nan)
         return {"mean": mean.astype(np.float32), "count": self.count.astype(np.uint16)}
+
+
+def _write_labels(path: Path, face: np.ndarray, face_class: np.ndarray) -> None:
+    """The per-pixel class PNG of a frame (``face_class`` of the hit face, 0 = sky)."""
+    import cv2
+
+    lab = np.where(face >= 0, face_class[np.where(face >= 0, face, 0)], NO_SURFACE)
+    cv2.imwrite(str(path), lab.astype(np.uint8), [cv2.IMWRITE_PNG_COMPRESSION, 1])
+
+
+def read_labels(path: str | os.PathLike[str]) -> np.ndarray:
+    """A ``truth/labels`` PNG as an (H, W) uint8 array of class codes (0 = sky)."""
+    import cv2
+
+    from ..errors import FormatError
+
+    lab = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if lab is None or lab.ndim != 2 or lab.dtype != np.uint8:
+        raise FormatError("not an 8-bit class label PNG", path=path,
+                          fix="give a survey's truth/labels image")
+    return lab
 
 
 def _write_tiff(path: Path, img: np.ndarray) -> None:

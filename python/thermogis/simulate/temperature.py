@@ -40,9 +40,9 @@ R_SE = 0.04
 U_VALUE: dict[str, float] = {"plaster": 0.35, "brick": 1.5, "glass": 2.0}
 
 
-def envelope_surface_c(u_value: float) -> float:
+def envelope_surface_c(u_value: float, outdoor_c: float = OUTDOOR_C) -> float:
     """Outer surface temperature of a wall in steady state: ``Te + U·(Ti − Te)·R_se``."""
-    return OUTDOOR_C + u_value * (INDOOR_C - OUTDOOR_C) * R_SE
+    return outdoor_c + u_value * (INDOOR_C - outdoor_c) * R_SE
 
 
 # Base surface temperature per material, °C (an overcast winter morning, before sunrise): the
@@ -57,6 +57,18 @@ BASE_C: dict[str, float] = {
     "car_paint": -1.0, "car_hood": 9.0, "car_glass": -3.0,
     "bark": -4.5, "foliage": -5.5,
 }
+_HEATED = ("hvac_casing", "hvac_fan", "chimney", "equipment_casing", "car_hood")
+
+
+def _base_c(material: str, outdoor_c: float) -> float:
+    """Base temperature of ``material`` at outdoor air ``outdoor_c`` (BASE_C at −5 °C)."""
+    if material in U_VALUE:
+        return envelope_surface_c(U_VALUE[material], outdoor_c)
+    if material in _HEATED:
+        return BASE_C[material]
+    return BASE_C[material] + (outdoor_c - OUTDOOR_C)
+
+
 # Drift with time, K per hour (the sky brightens: roofs and ground warm first).
 DRIFT_K_PER_H: dict[str, float] = {"membrane": 1.0, "tile": 1.0, "grass": 0.6, "asphalt": 0.5,
                                    "paving": 0.5, "foliage": 0.6, "car_hood": -4.0}
@@ -71,18 +83,22 @@ class TemperatureField:
     district : the mesh and its per-face attributes
     drift : scale of the drift with time (0 = a static field, 1 = the default rates)
     seed : seed of the smooth variation and the per-building offsets
+    outdoor_c : outdoor air, °C (another season or time of day): the envelope follows
+        ``envelope_surface_c``, the passive surfaces shift with the air, running equipment,
+        chimneys and warm car hoods keep their temperature
     """
 
     district: District
     drift: float = 0.0
     seed: int = 0
+    outdoor_c: float = OUTDOOR_C
     base: np.ndarray = field(init=False)
     rate: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
         rng = np.random.default_rng(self.seed + 7919)
         d = self.district
-        self.base = np.array([BASE_C[m.name] for m in MATERIALS])
+        self.base = np.array([_base_c(m.name, self.outdoor_c) for m in MATERIALS])
         self.rate = np.array([DRIFT_K_PER_H.get(m.name, 0.0) for m in MATERIALS]) / 3600.0
         # Per-building offsets (insulation differs from building to building), per component.
         nb = max(d.n_buildings, 1)
