@@ -3,6 +3,7 @@
     python benchmarks/train_segmentation.py --out seg_out            # the full run (~35 min)
     python benchmarks/train_segmentation.py --out seg_out --quick    # `make bench`: a minute
     python benchmarks/train_segmentation.py --out seg_out --ship     # also replace the shipped model
+    python benchmarks/train_segmentation.py --out seg_out --reuse    # resume: keep trained models
 
 Simulates the training surveys (10, series 0) and the held-out surveys (2, series 1: a campus
 and a city) with thermogis.segment.surveys, trains DeepLabV3+ and PSPNet on RGB and on RGB +
@@ -50,6 +51,8 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=None)
     ap.add_argument("--archs", default="deeplabv3plus,pspnet")
     ap.add_argument("--ship", action="store_true")
+    ap.add_argument("--reuse", action="store_true",
+                    help="keep models already trained in OUT (resume an interrupted run)")
     a = ap.parse_args()
     if a.quick and a.out.exists():  # `make bench` reruns from scratch
         shutil.rmtree(a.out)
@@ -63,6 +66,11 @@ def main() -> None:
             cfg = TrainConfig(arch=arch, channels=channels, steps=steps,
                               crop=64 if a.quick else 96)
             t = time.perf_counter()
+            if a.reuse and (a.out / name / "model.json").is_file():
+                doc = json.loads((a.out / name / "model.json").read_text())
+                print(f"{name}: reused ({doc['training']['steps']} steps)")
+                models.append(a.out / name)
+                continue
             doc = train(train_s, a.out / name, cfg, held_out=held_s, name=name)
             m = doc["metrics"]
             print(f"{name}: {time.perf_counter() - t:.0f} s, loss {doc['training']['loss_start']:.3f}"

@@ -37,6 +37,8 @@ OUTPUT = {
     "poses check": ("--csv", "check_new.csv"), "poses thermal": ("--out", "cams_new.json"),
     "sfm": ("--out", "sfm_new"), "georef": ("--out", "cams_new.json"),
     "thermal convert": ("--out", "conv_new"), "export-ept": ("--out", "ept_new"),
+    "segment train": ("--out", "model_new"), "segment predict": ("--out", "pred_new"),
+    "segment evaluate": ("--out", "seg_eval_new"),
 }
 # The read-only commands' valid arguments.
 READ_ONLY_ARGS = {"info": ["{w}/fused.laz"], "thermal info": ["{w}/rjpeg/e40bx.jpg"]}
@@ -47,6 +49,9 @@ _NO_CRS = "reads no CRS: no input or option names one"
 _LAS_CRS = ("its input is LAS/LAZ, whose CRS is an OGC WKT record, not a code that can be "
             "unknown; a record pyproj cannot parse is reported as no CRS")
 _NO_NAN = "reads no floating-point values from JSON: its inputs are images or integer LAS"
+_SURVEY_JSON = ("its inputs are folders (the matrix damages a folder's files as a whole); the "
+                "survey's cameras.json is read by read_cameras, whose CRS and NaN checks the "
+                "other commands' cases cover")
 NOT_APPLICABLE: dict[tuple[str, str], str] = {
     **{(c, k): _NO_INPUT for c in ("demo", "study")
        for k in ("missing", "empty", "truncated", "wrong-kind", "directory", "unknown-crs",
@@ -56,6 +61,8 @@ NOT_APPLICABLE: dict[tuple[str, str], str] = {
     **{(c, "unknown-crs"): _NO_CRS
        for c in ("calibrate", "calibrate-rig", "thermal convert", "thermal info")},
     **{(c, "unknown-crs"): _LAS_CRS for c in ("info", "export-ept", "evaluate")},
+    **{(c, k): _SURVEY_JSON for c in ("segment train", "segment evaluate")
+       for k in ("unknown-crs", "nan")},
     **{(c, "nan"): _NO_NAN
        for c in ("calibrate", "calibrate-rig", "thermal convert", "thermal info", "info",
                  "export-ept", "evaluate", "sfm", "poses import")},
@@ -166,8 +173,8 @@ def test_every_sub_command_and_class_is_covered():
 
 
 @pytest.fixture(scope="module")
-def world(tmp_path_factory, shared_data) -> Path:
-    return make_world(tmp_path_factory.mktemp("world"), shared_data)
+def world(tmp_path_factory, shared_data, tiny_survey) -> Path:
+    return make_world(tmp_path_factory.mktemp("world"), shared_data, tiny_survey)
 
 
 def _bad_copy(cls: str, src: Path, bad: Path, world: Path) -> Path:

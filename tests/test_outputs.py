@@ -24,9 +24,9 @@ from thermogis.errors import Cancelled, OutputError
 
 
 @pytest.fixture(scope="module")
-def world(tmp_path_factory, shared_data) -> Path:
+def world(tmp_path_factory, shared_data, tiny_survey) -> Path:
     """Valid inputs for every command (see support.cli_cases.make_world)."""
-    return make_world(tmp_path_factory.mktemp("world"), shared_data)
+    return make_world(tmp_path_factory.mktemp("world"), shared_data, tiny_survey)
 
 
 def test_every_sub_command_is_covered():

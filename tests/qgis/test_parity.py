@@ -85,6 +85,21 @@ PARITY: dict[str, tuple[str, dict[str, str]]] = {
     "info": ("cloudinfo", {"PATH": "INPUT", "--quick": "QUICK"}),
 }
 
+# Sub-commands without an algorithm yet: the reason, and their options (kept in step with the
+# CLI by test_cli_only_commands_list_their_options, so the algorithm to come knows them all).
+CLI_ONLY_COMMANDS: dict[str, tuple[str, set[str]]] = {
+    "segment train": ("trains with torch (the train extra), which QGIS' Python does not have",
+                      {"--surveys", "--held-out", "--arch", "--channels", "--out", "--steps",
+                       "--batch", "--size", "--seed", "--quiet", "--overwrite"}),
+    "segment evaluate": ("scores models on simulated surveys with class truth: a developer's "
+                         "benchmark, no map layer to show",
+                         {"--model", "--surveys", "--out", "--quiet", "--overwrite"}),
+    "segment predict": ("per-image class maps; the plugin reaches the segmentation models "
+                        "through classify --method model (points, issue 14 item 4)",
+                        {"--model", "--images", "--thermal", "--rig", "--distance", "--out",
+                         "--quiet", "--overwrite"}),
+}
+
 CLI_ONLY = {
     "--quiet": "the progress bar on the terminal; the dialog shows its own progress",
     "-q": "export-ept's --quiet",
@@ -135,7 +150,8 @@ def algorithms() -> dict[str, object]:
 
 
 def test_every_sub_command_is_mapped_to_an_existing_algorithm():
-    assert set(cli_commands()) == set(PARITY)
+    assert set(cli_commands()) == set(PARITY) | set(CLI_ONLY_COMMANDS)
+    assert not set(PARITY) & set(CLI_ONLY_COMMANDS)
     assert {alg for alg, _ in PARITY.values()} == set(algorithms())
 
 
@@ -143,6 +159,8 @@ def test_every_cli_option_has_its_parameter():
     algs = algorithms()
     missing = []
     for path, cmd in cli_commands().items():
+        if path in CLI_ONLY_COMMANDS:
+            continue
         alg_name, mapping = PARITY[path]
         params = {p.name() for p in algs[alg_name].parameterDefinitions()}
         for option in cli_options(cmd):
@@ -153,6 +171,12 @@ def test_every_cli_option_has_its_parameter():
         stale = set(mapping) - set(cli_options(cmd))
         missing += [f"{path}: mapped {o}, which the CLI no longer has" for o in sorted(stale)]
     assert missing == []
+
+
+def test_cli_only_commands_list_their_options():
+    commands = cli_commands()
+    for path, (_, options) in CLI_ONLY_COMMANDS.items():
+        assert set(cli_options(commands[path])) == options, path
 
 
 def test_every_parameter_has_its_cli_option():

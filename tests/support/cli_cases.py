@@ -33,12 +33,15 @@ def leaf_commands(group: click.Group, prefix: str = "") -> list[str]:
     return out
 
 
-def make_world(w: Path, shared_data: Path) -> Path:
+def make_world(w: Path, shared_data: Path, survey: Path) -> Path:
     """Valid inputs for every command: a box scene, a fused cloud, a COLMAP model, a rig.json,
-    board images and a radiometric JPEG (copied, so that nothing can touch shared data)."""
+    board images, a radiometric JPEG (copied, so that nothing can touch shared data), a copy of
+    the simulated ``survey`` with class truth (``seg``) and of the shipped segmentation model
+    (``model``)."""
     from thermogis import fuse, read_cameras, read_cloud, write_cloud
     from thermogis.poses import colmap
     from thermogis.poses.model import PoseModel
+    from thermogis.segment import shipped_model_dir
 
     scene = w / "scene"
     make_box_scene(scene, spacing=1.0, n_cameras=3)
@@ -60,6 +63,8 @@ def make_world(w: Path, shared_data: Path) -> Path:
     (w / "rjpeg").mkdir()
     shutil.copy(shared_data / "thermal" / "flir-e40bx" / "test_image.jpg",
                 w / "rjpeg" / "e40bx.jpg")
+    shutil.copytree(survey, w / "seg")
+    shutil.copytree(shipped_model_dir(), w / "model")
     return w
 
 
@@ -119,6 +124,20 @@ CASES: dict[str, tuple[list[str], list[str]]] = {
                         ["{w}/rjpeg/e40bx.jpg", "--out", "{w}/rjpeg", "--quiet"]),
     "export-ept": (["{w}/fused.laz", "--out", "{w}/fused.laz", "-q"],
                    ["{w}/fused.laz", "--out", "{w}", "-q"]),
+    "segment train": (["--surveys", "{w}/seg", "--steps", "1", "--batch", "1", "--size", "32",
+                       "--out", "{w}/seg/cameras.json", "--quiet"],
+                      ["--surveys", "{w}/seg", "--steps", "1", "--batch", "1", "--size", "32",
+                       "--out", "{w}/seg", "--quiet"]),
+    "segment predict": (["--model", "{w}/model", "--images", "{w}/seg/rgb/0001.jpg",
+                         "--thermal", "{w}/seg/thermal/0001.tiff", "--rig",
+                         "{w}/seg/cameras.json", "--out", "{w}/seg/rgb/0001.jpg", "--quiet"],
+                        ["--model", "{w}/model", "--images", "{w}/seg/rgb/0001.jpg",
+                         "--thermal", "{w}/seg/thermal/0001.tiff", "--rig",
+                         "{w}/seg/cameras.json", "--out", "{w}/seg/rgb", "--quiet"]),
+    "segment evaluate": (["--model", "{w}/model", "--surveys", "{w}/seg",
+                          "--out", "{w}/seg/cameras.json", "--quiet"],
+                         ["--model", "{w}/model", "--surveys", "{w}/seg", "--out", "{w}/seg",
+                          "--quiet"]),
 }
 
 

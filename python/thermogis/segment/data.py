@@ -45,6 +45,8 @@ def survey_frames(root: str | os.PathLike[str], every: int = 1) -> Frames:
     from ..simulate.survey import read_labels
 
     root = Path(root)
+    if root.is_file():
+        raise InputError("is a file, not a survey folder", path=root, fix=_FIX)
     if not root.is_dir():
         raise InputError("no such survey folder", path=root, fix=_FIX)
     cams_path = root / "cameras.json"

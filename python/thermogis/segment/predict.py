@@ -22,11 +22,14 @@ _RGB_FIX = "give 8-bit RGB photos (JPEG, PNG or TIFF)"
 
 
 def _expand(paths: Sequence[str | os.PathLike[str]], what: str) -> list[Path]:
-    from ..calibration.boards import list_images
+    from ..calibration.boards import IMAGE_SUFFIXES, list_images
 
     out: list[Path] = []
     for p in (Path(x) for x in paths):
         if p.is_dir():
+            if not any(q.suffix.lower() in IMAGE_SUFFIXES for q in p.iterdir()):
+                raise InputError("no images in the folder", path=p,
+                                 fix=f"give a folder of images ({', '.join(IMAGE_SUFFIXES)})")
             out += list_images(p)
         elif p.is_file():
             out.append(p)
@@ -124,8 +127,11 @@ def _predict(model_path: str | os.PathLike[str] | None, images: Sequence[str | o
     return written
 
 
-def _maps(rig_path: Path, distance: float | None) -> tuple[tuple[int, int], tuple[np.ndarray,
-                                                                                   np.ndarray]]:
+_Maps = tuple[tuple[int, int], tuple[int, int], tuple[np.ndarray, np.ndarray]]
+
+
+def _maps(rig_path: Path, distance: float | None) -> _Maps:
+    """RGB size, thermal size and the registration maps of the rig in ``rig_path``."""
     from ..calibration.posing import the_rig
     from ..calibration.register import registration_maps
     from ..cameras import read_cameras
@@ -136,18 +142,21 @@ def _maps(rig_path: Path, distance: float | None) -> tuple[tuple[int, int], tupl
     cams = read_cameras(rig_path)
     rig = the_rig(cams, rig_path)
     rgb_s, th_s = cams.sensors[rig.from_sensor], cams.sensors[rig.sensor]
-    return ((rgb_s.width, rgb_s.height),
+    return ((rgb_s.width, rgb_s.height), (th_s.width, th_s.height),
             registration_maps(rgb_s, th_s, rig=rig, distance=distance))
 
 
-def _registered(path: Path, rgb: np.ndarray, maps: tuple[tuple[int, int], tuple[np.ndarray,
-                                                                               np.ndarray]]
-                ) -> np.ndarray:
+def _registered(path: Path, rgb: np.ndarray, maps: _Maps) -> np.ndarray:
     from ..calibration.register import read_thermal, warp_thermal
 
-    size, m = maps
+    size, th_size, m = maps
     if (rgb.shape[1], rgb.shape[0]) != size:
         raise InputError(f"the RGB image is {rgb.shape[1]}×{rgb.shape[0]}, the rig's RGB sensor "
                          f"{size[0]}×{size[1]}", path=path,
                          fix="give images of the rig's cameras, or the matching rig")
-    return warp_thermal(read_thermal(path), m)
+    temp = read_thermal(path)
+    if (temp.shape[1], temp.shape[0]) != th_size:
+        raise InputError(f"the thermal image is {temp.shape[1]}×{temp.shape[0]}, the rig's "
+                         f"thermal sensor {th_size[0]}×{th_size[1]}", path=path,
+                         fix="give images of the rig's cameras, or the matching rig")
+    return warp_thermal(temp, m)

@@ -179,7 +179,7 @@ def simulate_survey(out: str | os.PathLike[str], config: SurveyConfig | None = N
     offset = np.array(OFFSET)
     scene = _fusion.RenderScene(dist.vertices, dist.triangles)
     emis = np.array([m.emissivity for m in MATERIALS])[dist.material]
-    face_class = dist.component.astype(np.uint8)
+    face_class = np.concatenate([[NO_SURFACE], dist.component]).astype(np.uint8)  # face + 1
 
     with atomic_dir(out) as tmp:
         for sub in ("rgb", "thermal", "truth", "truth/labels", "truth/labels/thermal") + (
@@ -317,11 +317,11 @@ class _Oracle:
 
 
 def _write_labels(path: Path, face: np.ndarray, face_class: np.ndarray) -> None:
-    """The per-pixel class PNG of a frame (``face_class`` of the hit face, 0 = sky)."""
+    """The per-pixel class PNG of a frame: ``face_class[face + 1]`` (its entry 0, for face −1
+    = no hit, is NO_SURFACE)."""
     import cv2
 
-    lab = np.where(face >= 0, face_class[np.where(face >= 0, face, 0)], NO_SURFACE)
-    cv2.imwrite(str(path), lab.astype(np.uint8), [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    cv2.imwrite(str(path), np.take(face_class, face + 1), [cv2.IMWRITE_PNG_COMPRESSION, 1])
 
 
 def read_labels(path: str | os.PathLike[str]) -> np.ndarray:
