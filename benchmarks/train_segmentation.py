@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT / "python"))
 from thermogis.segment.evaluate import evaluate  # noqa: E402
 from thermogis.segment.model import SHIPPED, shipped_model_dir  # noqa: E402
 from thermogis.segment.surveys import write_training_surveys  # noqa: E402
-from thermogis.segment.train import TrainConfig, train  # noqa: E402
+from thermogis.segment.train import TrainConfig, _onnx_parameters, train  # noqa: E402
 
 
 def surveys(data: Path, quick: bool) -> tuple[list[Path], list[Path]]:
@@ -79,17 +79,23 @@ def main() -> None:
             models.append(a.out / name)
     doc = evaluate(models, held_s, a.out / "evaluation")
     by = {(r["arch"], r["channels"]): r["metrics"]["miou"] for r in doc["models"]}
+    ratios = []
     for arch in a.archs.split(","):
-        print(f"{arch}: mIoU RGB {by[(arch, 'rgb')]:.3f}, RGB+T {by[(arch, 'rgbt')]:.3f}, "
-              f"ratio RGB+T / RGB {by[(arch, 'rgbt')] / by[(arch, 'rgb')]:.3f}")
+        ratios.append(f"{arch}: mIoU RGB {by[(arch, 'rgb')]:.3f}, RGB+T {by[(arch, 'rgbt')]:.3f}, "
+                      f"ratio RGB+T / RGB {by[(arch, 'rgbt')] / by[(arch, 'rgb')]:.3f}")
+        print(ratios[-1])
     print((a.out / "evaluation" / "table5.md").read_text())
     if a.ship:
         src, dst = a.out / SHIPPED, shipped_model_dir()
         dst.mkdir(parents=True, exist_ok=True)
         card = json.loads((src / "model.json").read_text())
-        card["comparison"] = (a.out / "evaluation" / "table5.md").read_text().split("\n", 2)[2]
+        card["comparison"] = ((a.out / "evaluation" / "table5.md").read_text().split("\n", 2)[2]
+                              + f"\nAll trained alike ({steps} steps, seed 0) on the same surveys; "
+                              + "; ".join(ratios) + ".\n")
+        card["training"]["script"] = "benchmarks/train_segmentation.py --out OUT --ship"
         card["training"]["surveys"] = [p.name for p in train_s]
         card["training"]["held_out"] = [p.name for p in held_s]
+        card["parameters"] = _onnx_parameters(src / "model.onnx")
         for f in ("model.onnx", "model.json", "MODEL.md"):
             (dst / f).unlink(missing_ok=True)
         shutil.copy(src / "model.onnx", dst / "model.onnx")

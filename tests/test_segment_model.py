@@ -15,8 +15,10 @@ from thermogis.segment import SegmentationModel, register_thermal, shipped_model
 from thermogis.segment.data import load_frames
 from thermogis.segment.metrics import confusion, scores
 
-SHIPPED_ACCURACY = 0.0  # measured below; the test asserts it with a margin
-SHIPPED_MIOU = 0.0
+# Measured on the tiny survey (campus seed 3, 80 m, 18 frames of 128 × 96; not a training
+# survey): pixel accuracy 0.924, mIoU 0.456. Asserted with a margin of 3 points.
+SHIPPED_ACCURACY = 0.924
+SHIPPED_MIOU = 0.456
 
 
 @pytest.fixture(scope="module")

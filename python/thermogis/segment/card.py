@@ -77,8 +77,8 @@ def card_markdown(doc: dict[str, Any]) -> str:
              f"- normalisation: {json.dumps(doc['normalisation'])}",
              "- output: softmax probabilities of the classes "
              + ", ".join(f"{c} {label_name(c)}" for c in doc["classes"]),
-             f"- parameters: {doc.get('parameters', '?')}, ONNX file {doc.get('onnx_bytes', '?')}"
-             " bytes", "", "## Training data", "",
+             f"- weights in the ONNX graph: {doc.get('parameters', '?')}, ONNX file "
+             f"{doc.get('onnx_bytes', '?')} bytes", "", "## Training data", "",
              f"{tr.get('data', '')}", "",
              f"- surveys: {len(tr.get('surveys', []))} ({tr.get('frames', '?')} frames), "
              f"steps {tr.get('steps')}, batch {tr.get('batch')}, crops {tr.get('crop')} px, "

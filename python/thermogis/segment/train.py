@@ -261,7 +261,7 @@ def _train(surveys: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str
         torch.save({"state_dict": res.network.state_dict(), "arch": cfg.arch,
                     "channels": cfg.channels, "classes": list(CLASSES),
                     "input_size": list(size)}, tmp)
-    n_params = sum(int(p.numel()) for p in res.network.parameters())
+    n_params = _onnx_parameters(out / ONNX)
     doc = _card(name or out.name, cfg, size, surveys, len(frames), res, n_params,
                 (out / ONNX).stat().st_size)
     write_card(out, doc)  # a first card: the model loads from it for the held-out metrics
@@ -271,12 +271,22 @@ def _train(surveys: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str
 
         report(progress, 0.92, "held-out metrics")
         m = evaluate_frames(SegmentationModel.load(out), held_frames)
-        m["data"] = "held-out simulated surveys " + ", ".join(p.name for p in held)
+        m["data"] = "held-out simulated surveys " + ", ".join(f"{p.parent.name}/{p.name}"
+                                                              for p in held)
         doc["metrics"] = m
         doc["training"]["held_out"] = [str(p) for p in held]
         write_card(out, doc)
     report(progress, 1.0, "model written")
     return doc
+
+
+def _onnx_parameters(path: Path) -> int:
+    """Number of weights in the exported graph (the encoder stages the model uses, batch
+    normalisation folded into the convolutions)."""
+    import onnx
+
+    graph = onnx.load(str(path)).graph
+    return int(sum(int(np.prod(t.dims)) for t in graph.initializer))
 
 
 def _part(progress: ProgressCallback | None, a: float, b: float) -> ProgressCallback | None:
