@@ -50,6 +50,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--steps", type=int, default=None)
     ap.add_argument("--archs", default="deeplabv3plus,pspnet")
+    ap.add_argument("--seed", type=int, default=0, help="training seed (the data stay)")
     ap.add_argument("--ship", action="store_true")
     ap.add_argument("--reuse", action="store_true",
                     help="keep models already trained in OUT (resume an interrupted run)")
@@ -64,7 +65,7 @@ def main() -> None:
         for channels in ("rgb", "rgbt"):
             name = f"sim-{arch}-{channels}"
             cfg = TrainConfig(arch=arch, channels=channels, steps=steps,
-                              crop=64 if a.quick else 96)
+                              crop=64 if a.quick else 96, seed=a.seed)
             t = time.perf_counter()
             if a.reuse and (a.out / name / "model.json").is_file():
                 doc = json.loads((a.out / name / "model.json").read_text())
@@ -90,7 +91,8 @@ def main() -> None:
         dst.mkdir(parents=True, exist_ok=True)
         card = json.loads((src / "model.json").read_text())
         card["comparison"] = ((a.out / "evaluation" / "table5.md").read_text().split("\n", 2)[2]
-                              + f"\nAll trained alike ({steps} steps, seed 0) on the same surveys; "
+                              + f"\nAll trained alike ({steps} steps, seed {a.seed}) on the same "
+                              "surveys; "
                               + "; ".join(ratios) + ".\n")
         card["training"]["script"] = "benchmarks/train_segmentation.py --out OUT --ship"
         card["training"]["surveys"] = [p.name for p in train_s]
