@@ -104,6 +104,21 @@ CLI_ONLY_COMMANDS = {
             "own 3-D map view for the point-cloud layers the algorithms add",
 }
 
+# Sub-commands without an algorithm yet: the reason, and their options (kept in step with the
+# CLI by test_cli_only_commands_list_their_options, so the algorithm to come knows them all).
+CLI_ONLY_COMMANDS: dict[str, tuple[str, set[str]]] = {
+    "segment train": ("trains with torch (the train extra), which QGIS' Python does not have",
+                      {"--surveys", "--held-out", "--arch", "--channels", "--out", "--steps",
+                       "--batch", "--size", "--seed", "--quiet", "--overwrite"}),
+    "segment evaluate": ("scores models on simulated surveys with class truth: a developer's "
+                         "benchmark, no map layer to show",
+                         {"--model", "--surveys", "--out", "--quiet", "--overwrite"}),
+    "segment predict": ("per-image class maps; the plugin reaches the segmentation models "
+                        "through classify --method model (points, issue 14 item 4)",
+                        {"--model", "--images", "--thermal", "--rig", "--distance", "--out",
+                         "--quiet", "--overwrite"}),
+}
+
 CLI_ONLY = {
     "--quiet": "the progress bar on the terminal; the dialog shows its own progress",
     "-q": "export-ept's --quiet",
@@ -175,6 +190,12 @@ def test_every_cli_option_has_its_parameter():
         stale = set(mapping) - set(cli_options(cmd))
         missing += [f"{path}: mapped {o}, which the CLI no longer has" for o in sorted(stale)]
     assert missing == []
+
+
+def test_cli_only_commands_list_their_options():
+    commands = cli_commands()
+    for path, (_, options) in CLI_ONLY_COMMANDS.items():
+        assert set(cli_options(commands[path])) == options, path
 
 
 def test_every_parameter_has_its_cli_option():

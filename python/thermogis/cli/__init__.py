@@ -38,6 +38,7 @@ _COMMAND_MODULES = (
     "ept",
     "convert",
     "view",
+    "segment",
 )
 
 
