@@ -53,8 +53,9 @@ def speed(spacing: float, repeat: int) -> None:
 def accuracy() -> None:
     from thermogis.classes import FACADE, GLAZING, HIGH_VEGETATION
     from thermogis.classify import classify
-    from thermogis.classify.accuracy import building_scores, class_scores
+    from thermogis.classify.accuracy import building_scores
     from thermogis.cloud import Cloud
+    from thermogis.evaluate.classification import classification_accuracy
     from thermogis.simulate.cloud import sample_cloud
     from thermogis.simulate.district import district
 
@@ -63,19 +64,20 @@ def accuracy() -> None:
         pc = sample_cloud(d)
         c = classify(Cloud(xyz=pc.xyz))
         pred = np.where(np.isin(c.component, (3, 4, 5)), HIGH_VEGETATION, c.component)
-        strict = class_scores(pc.component, pred)
-        env = class_scores(np.where(pc.component == GLAZING, FACADE, pc.component), pred)
+        strict = classification_accuracy(pred, pc.component)
+        env = classification_accuracy(pred, np.where(pc.component == GLAZING, FACADE,
+                                                     pc.component))
         b = building_scores(d.building[pc.face], c.building_id)
         print(f"\n{style}: {len(pc)} points; overall accuracy {strict['accuracy']:.3f} "
               f"(glazing as facade {env['accuracy']:.3f})")
         print(f"  {'class':18s} {'true':>8s} {'found':>8s} {'recall':>7s} {'precision':>9s}")
-        for name, s in env["classes"].items():
+        for name, s in env["per_class"].items():
             rec = "-" if s["recall"] is None else f"{s['recall']:.3f}"
             pre = "-" if s["precision"] is None else f"{s['precision']:.3f}"
-            print(f"  {name:18s} {s['true']:8d} {s['predicted']:8d} {rec:>7s} {pre:>9s}")
-        g = strict["classes"].get("glazing")
+            print(f"  {name:18s} {s['support']:8d} {s['predicted']:8d} {rec:>7s} {pre:>9s}")
+        g = strict["per_class"].get("glazing")
         if g is not None:
-            print(f"  (glazing: {g['true']} true points, found as facade: not told apart)")
+            print(f"  (glazing: {g['support']} true points, found as facade: not told apart)")
         print(f"  buildings: {b['true_buildings']} true, {b['found_buildings']} found; "
               f"completeness {b['completeness']:.3f} (min {b['min_completeness']:.3f}), "
               f"purity {b['purity']:.3f}")

@@ -26,10 +26,11 @@ from thermogis.classes import (
     to_asprs,
 )
 from thermogis.classify import Classification, GeometricOptions, classify
-from thermogis.classify.accuracy import building_scores, class_scores
+from thermogis.classify.accuracy import building_scores
 from thermogis.cli import main
 from thermogis.cloud import Cloud, read_cloud, write_cloud
 from thermogis.errors import Cancelled, InputError
+from thermogis.evaluate.classification import classification_accuracy
 
 
 def _summary(las: laspy.LasData) -> dict:
@@ -215,11 +216,11 @@ def test_simulated_district_accuracy(style):
     pc = sample_cloud(d)
     c = classify(Cloud(xyz=pc.xyz))
     pred = np.where(np.isin(c.component, (3, 4, 5)), HIGH_VEGETATION, c.component)
-    strict = class_scores(pc.component, pred)
-    envelope = class_scores(np.where(pc.component == GLAZING, FACADE, pc.component), pred)
+    strict = classification_accuracy(pred, pc.component)
+    envelope = classification_accuracy(pred, np.where(pc.component == GLAZING, FACADE, pc.component))
     acc, roof, facade, equipment, vehicle = THRESHOLDS[style]
     assert strict["accuracy"] > acc and envelope["accuracy"] > 0.97
-    per = envelope["classes"]
+    per = envelope["per_class"]
     assert per["roof"]["recall"] > roof and per["facade"]["recall"] > facade
     assert per["roof equipment"]["recall"] > equipment
     assert per["vehicle"]["recall"] > vehicle and per["vehicle"]["precision"] > 0.95
@@ -240,11 +241,12 @@ def test_simulated_district_accuracy(style):
 
 
 def test_scores_on_known_labels():
-    s = class_scores(np.array([2, 2, 64, 64, 65]), np.array([2, 64, 64, 64, 2]))
+    s = classification_accuracy(np.array([2, 64, 64, 64, 2]), np.array([2, 2, 64, 64, 65]))
     assert s["accuracy"] == pytest.approx(0.6)
-    assert s["classes"]["roof"]["recall"] == 1.0
-    assert s["classes"]["roof"]["precision"] == pytest.approx(2 / 3)
-    assert s["classes"]["facade"]["recall"] == 0.0 and s["classes"]["facade"]["precision"] is None
+    assert s["per_class"]["roof"]["recall"] == 1.0
+    assert s["per_class"]["roof"]["precision"] == pytest.approx(2 / 3)
+    assert s["per_class"]["facade"]["recall"] == 0.0
+    assert s["per_class"]["facade"]["precision"] is None
     b = building_scores(np.array([0, 0, 1, 1, -1]), np.array([1, 1, 1, 2, 0]))
     assert b["completeness"] == pytest.approx(0.75) and b["purity"] == pytest.approx(5 / 6)
 

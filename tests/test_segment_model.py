@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from thermogis.classes import NO_SURFACE
+from thermogis.classmetrics import confusion, scores
 from thermogis.errors import FormatError, InputError
 from thermogis.segment import SegmentationModel, register_thermal, shipped_model_dir
 from thermogis.segment.data import load_frames
-from thermogis.segment.metrics import confusion, scores
 
 # Measured on the tiny survey (campus seed 3, 80 m, 18 frames of 128 × 96; not a training
 # survey): pixel accuracy 0.924, mIoU 0.456. Asserted with a margin of 3 points.

@@ -1,8 +1,7 @@
-"""Accuracy of a classification against the truth: per class and per building.
+"""Accuracy of the building numbering against the truth (the per-class scores are
+:func:`thermogis.evaluate.classification.classification_accuracy`).
 
-Per class: recall (share of the class's true points given that class), precision (share of
-the points given the class that truly have it), and overall accuracy (share of points with the
-right class). Per building, with a true building index per point (−1 = none) and the found
+Per building, with a true building index per point (−1 = none) and the found
 ``building_id`` (0 = none): completeness (share of a true building's points in the found
 building holding most of them) and purity (share of a found building's points that belong to
 its main true building), each averaged over the buildings.
@@ -13,25 +12,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
-from ..classes import class_name
-
-
-def class_scores(truth: np.ndarray, predicted: np.ndarray) -> dict[str, Any]:
-    """Overall accuracy and, per class present in either, recall, precision and counts."""
-    truth = np.asarray(truth).astype(np.int64)
-    predicted = np.asarray(predicted).astype(np.int64)
-    per: dict[str, dict[str, float | int | None]] = {}
-    for code in np.union1d(np.unique(truth), np.unique(predicted)):
-        t, p = truth == code, predicted == code
-        hit = int((t & p).sum())
-        per[class_name(int(code))] = {
-            "code": int(code), "true": int(t.sum()), "predicted": int(p.sum()),
-            "recall": hit / int(t.sum()) if t.any() else None,
-            "precision": hit / int(p.sum()) if p.any() else None,
-        }
-    return {"accuracy": float((truth == predicted).mean()) if len(truth) else None,
-            "points": int(len(truth)), "classes": per}
 
 
 def building_scores(true_building: np.ndarray, building_id: np.ndarray) -> dict[str, Any]:

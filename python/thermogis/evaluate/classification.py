@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..classes import class_name
+from ..classmetrics import confusion, scores
 from ..errors import InputError
 
 
@@ -54,34 +55,17 @@ def classification_accuracy(predicted: np.ndarray, truth: np.ndarray,
         p, t = p[m], t[m]
     codes = (sorted(set(np.unique(p).tolist()) | set(np.unique(t).tolist()))
              if classes is None else [int(c) for c in classes])
-    index = np.full(256, -1, np.int64)
-    index[codes] = np.arange(len(codes))
-    pi, ti = index[np.clip(p, 0, 255)], index[np.clip(t, 0, 255)]
-    use = (pi >= 0) & (ti >= 0) & (p >= 0) & (p <= 255) & (t >= 0) & (t <= 255)
-    k = len(codes)
-    cm = np.bincount(ti[use] * k + pi[use], minlength=k * k).reshape(k, k)
-    tp = np.diag(cm)
-    support, pred = cm.sum(axis=1), cm.sum(axis=0)
-    n = int(cm.sum())
-    per_class: dict[str, Any] = {}
-    for j, code in enumerate(codes):
-        fp, fn = int(pred[j] - tp[j]), int(support[j] - tp[j])
-        per_class[class_name(code)] = {
-            "code": code, "support": int(support[j]), "predicted": int(pred[j]),
-            "precision": _ratio(tp[j], tp[j] + fp) if pred[j] else None,
-            "recall": _ratio(tp[j], tp[j] + fn) if support[j] else None,
-            "iou": _ratio(tp[j], tp[j] + fp + fn) if support[j] else None,
-            "f1": _ratio(2 * tp[j], 2 * tp[j] + fp + fn) if support[j] else None,
-        }
-    ious = [c["iou"] for c in per_class.values() if c["iou"] is not None]
+    cm = confusion(t, p, codes)
+    s = scores(cm, codes)
+    per_class = {r["name"]: {"code": r["code"], "support": r["support"],
+                             "predicted": r["predicted"], "precision": r["precision"],
+                             "recall": r["recall"],
+                             "iou": r["iou"] if r["support"] else None,
+                             "f1": r["f1"] if r["support"] else None}
+                 for r in s["classes"]}
     return {"classes": codes, "names": [class_name(c) for c in codes],
-            "confusion": cm.tolist(), "points": n,
-            "accuracy": _ratio(int(tp.sum()), n) if n else None,
-            "mean_iou": float(np.mean(ious)) if ious else None, "per_class": per_class}
-
-
-def _ratio(a: int | np.integer, b: int | np.integer) -> float | None:
-    return float(a) / float(b) if b else None
+            "confusion": cm.tolist(), "points": s["pixels"], "accuracy": s["accuracy"],
+            "mean_iou": s["miou"], "per_class": per_class}
 
 
 def accuracy_table(acc: dict[str, Any]) -> list[str]:

@@ -9,8 +9,8 @@ optional ``train`` extra), run everywhere with ONNX Runtime.
 
 from __future__ import annotations
 
+from ..classmetrics import confusion, scores
 from .inputs import THERMAL_MEAN_C, THERMAL_STD_K, register_thermal
-from .metrics import confusion, scores
 from .model import SegmentationModel, shipped_model_dir
 
 __all__ = ["THERMAL_MEAN_C", "THERMAL_STD_K", "SegmentationModel", "confusion",

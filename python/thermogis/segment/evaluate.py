@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from ..classmetrics import confusion, scores
 from ..progress import ProgressCallback, report
 from .card import label_name
-from .metrics import confusion, scores
 
 OUTPUTS = ("metrics.json", "metrics.md", "table5.csv", "table5.md")
 """The files ``evaluate`` writes into its output folder."""
@@ -32,7 +32,7 @@ def evaluate_frames(model: Any, frames: Any, progress: ProgressCallback | None =
         th = frames.thermal[i] if model.channels == "rgbt" else None
         pred = model.classify(frames.rgb[i], th)
         cm += confusion(frames.labels[i], pred, model.classes)
-    out = scores(cm, model.classes)
+    out = scores(cm, model.classes, name=label_name)
     out["frames"] = len(frames)
     out["confusion"] = cm.tolist()
     return out

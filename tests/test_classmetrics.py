@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from thermogis.classes import FACADE, GROUND, NO_SURFACE, ROOF
-from thermogis.segment.metrics import confusion, scores
+from thermogis.classmetrics import confusion, scores
 
 
 def test_confusion_and_scores_of_known_masks():
