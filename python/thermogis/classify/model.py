@@ -10,20 +10,21 @@ Points no view sees keep the geometric classification, which also gives ``buildi
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..classes import BUILDING_CODES, class_name
+from ..classes import BUILDING_CODES, NO_SURFACE, class_name
 from ..errors import InputError
 from ..progress import ProgressCallback, scaled
 from .geometric import GeometricLabels, GeometricOptions
 
 if TYPE_CHECKING:
-    from ..cameras import CameraSet
+    from ..cameras import CameraSet, ImageEntry
     from ..cloud import Cloud
-    from .labels import SegmentationModel
+    from .labels import ProbabilityMaps, SegmentationModel
 
 
 def load_model(model: SegmentationModel | str | os.PathLike[str] | None) -> SegmentationModel:
@@ -42,6 +43,23 @@ def load_cameras(cameras: CameraSet | str | os.PathLike[str]) -> CameraSet:
 
         return read_cameras(cameras)
     return cameras
+
+
+def surface_probabilities(maps: ProbabilityMaps, classes: Sequence[int]
+                          ) -> tuple[ProbabilityMaps, tuple[int, ...]]:
+    """The maps without a model's "no surface" channel (sky: no point can be it), the other
+    channels renormalised to sum 1 (NaN where the model gave everything to no surface)."""
+    keep = [i for i, c in enumerate(classes) if c != NO_SURFACE]
+    if len(keep) == len(classes):
+        return maps, tuple(classes)
+
+    def surfaces(image: ImageEntry) -> np.ndarray:
+        p = np.asarray(maps(image), np.float32)[..., keep]
+        total = p.sum(axis=-1, keepdims=True)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(total > 0, p / total, np.nan).astype(np.float32)
+
+    return surfaces, tuple(int(classes[i]) for i in keep)
 
 
 def classify_with_model(cloud: Cloud, xyz_m: np.ndarray, progress: ProgressCallback | None,
@@ -67,16 +85,17 @@ def classify_with_model(cloud: Cloud, xyz_m: np.ndarray, progress: ProgressCallb
     seg = load_model(model)
     cams = load_cameras(cameras)
     geo, opts = run_geometric(cloud, xyz_m, scaled(progress, 0.0, 0.3), options, **tuning)
-    votes = project_labels(cloud, cams, model_probabilities(seg, cams,
-                                                            distance=registration_distance),
-                           seg.classes, method=fusion_method,  # type: ignore[arg-type]
+    maps, classes = surface_probabilities(
+        model_probabilities(seg, cams, distance=registration_distance), seg.classes)
+    votes = project_labels(cloud, cams, maps, classes,
+                           method=fusion_method,  # type: ignore[arg-type]
                            max_distance=max_distance, weight=weight,  # type: ignore[arg-type]
                            progress=scaled(progress, 0.3, 1.0))
     codes, confidence = with_fallback(votes, geo.classification, geo.confidence)
     building = np.where(np.isin(codes, BUILDING_CODES), geo.building_id, 0).astype(np.uint32)
     changed = codes != geo.classification
     stats = {**geo.stats, "model": {
-        "classes": [class_name(c) for c in seg.classes], "channels": seg.channels,
+        "classes": [class_name(c) for c in classes], "channels": seg.channels,
         "fusion_method": fusion_method, "max_distance": max_distance, "weight": weight,
         **votes.summary(),
         "changed_from_geometric": int(changed.sum()),
