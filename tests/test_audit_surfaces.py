@@ -1,0 +1,195 @@
+"""Planar roof and facade surfaces (thermogis.audit.segment_surfaces) on analytic houses with
+known areas and orientations and on the simulated campus."""
+
+import numpy as np
+import pytest
+
+from thermogis.audit import SurfaceOptions, segment_surfaces
+from thermogis.classes import FACADE, GLAZING, ROOF
+from thermogis.errors import InputError
+
+EX, EY, EZ = np.eye(3)
+
+
+def grid(a, u, v, lu, lv, s=0.25):
+    """Cell centres of an lu × lv rectangle at a + i·u + j·v with spacing s."""
+    iu = (np.arange(int(round(lu / s))) + 0.5) * s
+    iv = (np.arange(int(round(lv / s))) + 0.5) * s
+    uu, vv = np.meshgrid(iu, iv)
+    return np.asarray(a, float) + uu.reshape(-1, 1) * u + vv.reshape(-1, 1) * v
+
+
+def house(parts, noise=0.01, seed=0):
+    xyz = np.vstack([p for p, _ in parts])
+    cls = np.concatenate([np.full(len(p), c, np.uint8) for p, c in parts])
+    xyz = xyz + np.random.default_rng(seed).normal(0.0, noise, xyz.shape)
+    return xyz, cls, np.ones(len(xyz), np.uint32)
+
+
+def box_house(lx=10.0, ly=20.0, h=5.0):
+    return house([(grid([0, 0, h], EX, EY, lx, ly), ROOF),
+                  (grid([0, 0, 0], EX, EZ, lx, h), FACADE),
+                  (grid([0, ly, 0], EX, EZ, lx, h), FACADE),
+                  (grid([0, 0, 0], EY, EZ, ly, h), FACADE),
+                  (grid([lx, 0, 0], EY, EZ, ly, h), FACADE)])
+
+
+def az_diff(a, b):
+    return abs((a - b + 180.0) % 360.0 - 180.0)
+
+
+def by_azimuth(s):
+    return {round(f.azimuth_deg) % 360 if f.azimuth_deg is not None else None: f
+            for f in s.surfaces}
+
+
+def test_box_house_gives_its_five_surfaces_with_their_areas_and_orientations():
+    xyz, cls, bid = box_house()
+    s = segment_surfaces(xyz, cls, bid)
+    assert len(s) == 5 and np.all(s.surface_id > 0)
+    assert sorted(np.unique(s.surface_id).tolist()) == [1, 2, 3, 4, 5]
+    # Outward azimuth → true area: east/west walls 20 × 5, north/south 10 × 5.
+    truth = {None: ("roof", 200.0, 0.0), 0: ("facade", 50.0, 90.0), 90: ("facade", 100.0, 90.0),
+             180: ("facade", 50.0, 90.0), 270: ("facade", 100.0, 90.0)}
+    found = by_azimuth(s)
+    assert set(found) == set(truth)
+    for az, (kind, area, tilt) in truth.items():
+        f = found[az]
+        assert f.kind == kind and f.building_id == 1
+        assert f.area_m2 == pytest.approx(area, rel=0.03)
+        assert abs(f.tilt_deg - tilt) < 1.0
+        if az is not None:
+            assert az_diff(f.azimuth_deg, az) < 1.0
+        assert f.glazing_share == 0.0 and f.n_points == int((s.surface_id == f.surface_id).sum())
+        ring = f.outline
+        assert len(ring) > 4 and np.array_equal(ring[0], ring[-1])
+        # The outline lies on the surface's plane.
+        assert np.abs((ring - f.centroid) @ f.normal).max() < 0.05
+    assert found[None].normal[2] > 0.999 and found[90].normal[0] > 0.999
+
+
+def test_gable_roof_planes_face_east_and_west_at_30_degrees():
+    t = np.radians(30.0)
+    run = 5.0  # half the 10 m span
+    slope = run / np.cos(t)
+    up_east = np.array([np.cos(t), 0.0, -np.sin(t)])  # from the ridge down to the east eave
+    up_west = np.array([-np.cos(t), 0.0, -np.sin(t)])
+    ridge = np.array([5.0, 0.0, 5.0 + run * np.tan(t)])
+    xyz, cls, bid = house([(grid(ridge, up_east, EY, slope, 12.0), ROOF),
+                           (grid(ridge, up_west, EY, slope, 12.0), ROOF),
+                           (grid([0, 0, 0], EY, EZ, 12.0, 5.0), FACADE),
+                           (grid([10, 0, 0], EY, EZ, 12.0, 5.0), FACADE)])
+    s = segment_surfaces(xyz, cls, bid)
+    roofs = [f for f in s.surfaces if f.kind == "roof"]
+    assert len(roofs) == 2
+    east, west = sorted(roofs, key=lambda f: f.azimuth_deg)
+    assert az_diff(east.azimuth_deg, 90.0) < 2.0 and az_diff(west.azimuth_deg, 270.0) < 2.0
+    for f in roofs:
+        assert abs(f.tilt_deg - 30.0) < 1.0
+        assert f.area_m2 == pytest.approx(slope * 12.0, rel=0.03)
+
+
+def test_glazing_share_is_the_labelled_share_of_the_wall():
+    wall = grid([0, 0, 0], EX, EZ, 10.0, 5.0)
+    window = (wall[:, 0] > 3) & (wall[:, 0] < 7) & (wall[:, 2] > 1.5) & (wall[:, 2] < 3.5)
+    cls = np.where(window, GLAZING, FACADE).astype(np.uint8)
+    xyz, _, bid = house([(wall, FACADE)])
+    s = segment_surfaces(xyz, cls, bid)
+    assert len(s) == 1 and np.all(s.surface_id == 1)
+    f = s.surfaces[0]
+    assert window.sum() == 128  # 4 × 2 m at 0.25 m
+    assert f.glazing_share == pytest.approx(window.mean(), abs=1e-12)
+    assert f.glazing_share == pytest.approx(8.0 / 50.0, abs=1e-12)
+    assert f.area_m2 == pytest.approx(50.0, rel=0.03)
+
+
+def test_concave_l_roof_area_is_the_l_not_its_convex_hull():
+    from scipy.spatial import ConvexHull
+
+    roof = np.vstack([grid([0, 0, 6], EX, EY, 20.0, 5.0), grid([0, 5, 6], EX, EY, 5.0, 15.0)])
+    xyz, cls, bid = house([(roof, ROOF)])
+    s = segment_surfaces(xyz, cls, bid)
+    assert len(s) == 1
+    true_area = 20 * 5 + 5 * 15
+    assert s.surfaces[0].area_m2 == pytest.approx(true_area, rel=0.03)
+    hull = ConvexHull(roof[:, :2]).volume
+    assert hull / true_area - 1 > 0.25
+
+
+def test_utm_coordinates_and_feet_give_the_local_result():
+    xyz, cls, bid = box_house()
+    local = segment_surfaces(xyz, cls, bid)
+    shift = np.array([512345.678, 5712345.678, 87.5])
+    utm = segment_surfaces(xyz + shift, cls, bid)
+    assert np.array_equal(local.surface_id, utm.surface_id)
+    for a, b in zip(local.surfaces, utm.surfaces, strict=True):
+        assert b.area_m2 == pytest.approx(a.area_m2, rel=1e-6)
+        assert np.allclose(b.normal, a.normal, atol=1e-6)
+        assert np.allclose(b.outline, a.outline + shift, atol=1e-5)
+    feet = segment_surfaces(xyz / 0.3048, cls, bid, options=SurfaceOptions(metres_per_unit=0.3048))
+    for a, b in zip(local.surfaces, feet.surfaces, strict=True):
+        assert b.area_m2 == pytest.approx(a.area_m2, rel=1e-6)
+        assert np.allclose(b.outline * 0.3048, a.outline, atol=1e-6)
+
+
+def test_bad_input_is_refused():
+    xyz, cls, bid = box_house()
+    with pytest.raises(InputError):
+        segment_surfaces(xyz[:, :2], cls, bid)
+    with pytest.raises(InputError):
+        segment_surfaces(xyz, cls[:-1], bid)
+    with pytest.raises(InputError):
+        segment_surfaces(xyz, cls, bid, options=SurfaceOptions(metres_per_unit=0.0))
+    assert len(segment_surfaces(xyz, np.full(len(xyz), 2, np.uint8), bid)) == 0
+
+
+def true_planes(d):
+    """The district's envelope faces grouped into planes per building and kind: the plane of
+    each face (−1 off the envelope), each plane's area and area-weighted outward normal."""
+    v = d.vertices[d.triangles]
+    cross = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    area = 0.5 * np.linalg.norm(cross, axis=1)
+    normal = cross / np.maximum(2 * area, 1e-12)[:, None]
+    env = np.isin(d.component, (ROOF, FACADE, GLAZING)) & (d.building >= 0) & (area > 0)
+    kind = np.where(d.component == ROOF, 0, 1)
+    offset = np.einsum("ij,ij->i", normal, v[:, 0])
+    key = np.column_stack([d.building, kind, np.round(normal * 100), np.round(offset * 10)])
+    _, inv = np.unique(key[env].astype(np.int64), axis=0, return_inverse=True)
+    plane = np.full(len(area), -1)
+    plane[env] = inv.reshape(-1)
+    p_area = np.bincount(plane[env], weights=area[env])
+    p_normal = np.column_stack([np.bincount(plane[env], weights=normal[env, a] * area[env])
+                                for a in range(3)])
+    return plane, p_area, p_normal / np.linalg.norm(p_normal, axis=1, keepdims=True)
+
+
+def test_simulated_campus_surfaces_are_all_found_with_their_areas_and_orientations():
+    from thermogis.simulate.cloud import sample_cloud
+    from thermogis.simulate.district import district
+
+    d = district("campus", 0)
+    pc = sample_cloud(d)  # 0.3 m spacing, 2 cm noise
+    building = np.maximum(d.building[pc.face].astype(np.int64) + 1, 0)
+    s = segment_surfaces(pc.xyz, pc.component, building)
+    plane, area, normal = true_planes(d)
+    of_point = plane[pc.face]
+    big = np.flatnonzero(area >= 10.0)
+    assert len(big) == 20  # four boxes: a flat roof and four walls each
+    errors, tilts, azimuths = [], [], []
+    for p in big:
+        ids = s.surface_id[of_point == p]
+        ids = ids[ids > 0]
+        assert len(ids) > 0.9 * (of_point == p).sum()  # found, nearly every point on it
+        f = s.surfaces[np.bincount(ids).argmax() - 1]
+        errors.append(abs(f.area_m2 / area[p] - 1))
+        true_tilt = np.degrees(np.arccos(abs(normal[p, 2])))
+        tilts.append(abs(f.tilt_deg - true_tilt))
+        if true_tilt >= 5:
+            true_az = np.degrees(np.arctan2(normal[p, 0], normal[p, 1])) % 360
+            azimuths.append(az_diff(f.azimuth_deg, true_az))
+        else:
+            assert f.azimuth_deg is None
+    assert len(s) == 20 and len(set(np.unique(s.surface_id)) - {0}) == 20
+    # Measured (seed 0): median area error 0.49 %, max 1.3 %; tilt and azimuth within 0.02°.
+    assert np.median(errors) < 0.015 and max(errors) < 0.04
+    assert max(tilts) < 0.5 and len(azimuths) == 16 and max(azimuths) < 0.5
