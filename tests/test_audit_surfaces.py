@@ -193,3 +193,16 @@ def test_simulated_campus_surfaces_are_all_found_with_their_areas_and_orientatio
     # Measured (seed 0): median area error 0.49 %, max 1.3 %; tilt and azimuth within 0.02°.
     assert np.median(errors) < 0.015 and max(errors) < 0.04
     assert max(tilts) < 0.5 and len(azimuths) == 16 and max(azimuths) < 0.5
+
+
+def test_given_normals_replace_the_estimated_ones():
+    xyz, cls, bid = box_house()
+    # The box's analytic normals (sign-free), in house()'s order: roof, y=0, y=20, x=0, x=10.
+    sizes = [3200, 800, 800, 1600, 1600]
+    normals = np.repeat(np.array([EZ, EY, EY, EX, EX]), sizes, axis=0)
+    s = segment_surfaces(xyz, cls, bid, normals=normals)
+    assert len(s) == 5 and np.all(s.surface_id > 0)
+    assert sorted(np.bincount(s.surface_id)[1:].tolist()) == sorted(sizes)
+    found = by_azimuth(s)
+    assert found[None].area_m2 == pytest.approx(200.0, rel=0.03)
+    assert found[90].area_m2 == pytest.approx(100.0, rel=0.03)
