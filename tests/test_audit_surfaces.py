@@ -206,3 +206,29 @@ def test_given_normals_replace_the_estimated_ones():
     found = by_azimuth(s)
     assert found[None].area_m2 == pytest.approx(200.0, rel=0.03)
     assert found[90].area_m2 == pytest.approx(100.0, rel=0.03)
+
+
+def test_courtyard_walls_face_out_of_the_building_not_away_from_its_centroid():
+    # U-shaped block 30 × 20 m, courtyard [10, 20] × [10, 20] open to the north; the centroid
+    # (15, 9) lies south of the courtyard, so the courtyard's side walls face towards it.
+    h = 6.0
+    walls = [  # (start, direction, length, outward azimuth)
+        ((0, 0), EX, 30, 180), ((30, 0), EY, 20, 90), ((20, 20), EX, 10, 0),
+        ((20, 10), EY, 10, 270), ((10, 10), EX, 10, 0), ((10, 10), EY, 10, 90),
+        ((0, 20), EX, 10, 0), ((0, 0), EY, 20, 270),
+    ]
+    parts = [(grid([*a, 0], u, EZ, length, h), FACADE) for a, u, length, _ in walls]
+    parts += [(grid([0, 0, h], EX, EY, 30, 10), ROOF), (grid([0, 10, h], EX, EY, 10, 10), ROOF),
+              (grid([20, 10, h], EX, EY, 10, 10), ROOF)]
+    xyz, cls, bid = house(parts)
+    s = segment_surfaces(xyz, cls, bid)
+    facades = [f for f in s.surfaces if f.kind == "facade"]
+    assert len(facades) == 8 and len(s) == 9
+    for a, u, length, az in walls:
+        mid = np.array([*a, h / 2]) + u * length / 2
+        f = min(facades, key=lambda f: np.linalg.norm(f.centroid - mid))
+        assert np.linalg.norm(f.centroid - mid) < 0.2
+        assert az_diff(f.azimuth_deg, az) < 1.0, (a, az, f.azimuth_deg)
+        assert f.area_m2 == pytest.approx(length * h, rel=0.03)
+    roof = next(f for f in s.surfaces if f.kind == "roof")
+    assert roof.area_m2 == pytest.approx(500.0, rel=0.03)

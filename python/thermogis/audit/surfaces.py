@@ -18,7 +18,9 @@ Steps (neighbourhoods and region growing in the Rust core, the rest vectorised N
    plane of a neighbour's surface (same building and kind) nearest to them when it passes
    within ``snap_distance``;
 6. planes are refitted; the outline and area come from :mod:`.outline`; the normal is
-   oriented outwards (roofs up, facades away from their building's centroid); azimuth
+   oriented outwards (roofs up; a facade away from its building's roof: the side where
+   fewer of the building's roof points lie within ``interior_band`` horizontally, along the
+   wall's extent; away from the building's centroid when no roof is near); azimuth
    0 = north = +y, clockwise (``None`` below ``flat_tilt`` degrees of tilt), tilt 0 =
    horizontal, 90 = vertical. Surfaces still below ``min_area`` are dropped.
 
@@ -62,6 +64,7 @@ class SurfaceOptions:
     edge_factor: float = 3.0
     strip_factor: float = 0.5
     flat_tilt: float = 5.0
+    interior_band: float = 3.0
     metres_per_unit: float = 1.0
 
 
@@ -272,6 +275,8 @@ def _describe(local: np.ndarray, nb: Neighbourhoods, label: np.ndarray, bld: np.
     ub, binv = np.unique(bld, return_inverse=True)
     bcnt = np.bincount(binv).astype(np.float64)
     bcen = np.column_stack([np.bincount(binv, weights=local[:, a]) / bcnt for a in range(3)])
+    roof_idx = np.flatnonzero(kind == ROOF_KIND)
+    roof_of = {int(b): roof_idx[bld[roof_idx] == b] for b in np.unique(bld[roof_idx])}
     order = np.argsort(label, kind="stable")
     bounds = np.searchsorted(label[order], np.arange(r + 2))
     spacing_all = np.sqrt(nb.area)
@@ -286,10 +291,9 @@ def _describe(local: np.ndarray, nb: Neighbourhoods, label: np.ndarray, bld: np.
         if k == ROOF_KIND:
             if nrm[2] < 0:
                 nrm = -nrm
-        else:
-            away = centre[s, :2] - bcen[np.searchsorted(ub, b), :2]
-            if nrm[0] * away[0] + nrm[1] * away[1] < 0:
-                nrm = -nrm
+        elif _faces_inwards(local, nrm, members, roof_of.get(b), o.interior_band,
+                            centre[s, :2] - bcen[np.searchsorted(ub, b), :2]):
+            nrm = -nrm
         e1 = np.cross([0.0, 0.0, 1.0], nrm) if abs(nrm[2]) < 0.9 else np.cross([0.0, 1.0, 0.0],
                                                                                   nrm)
         e1 /= np.linalg.norm(e1)
@@ -317,3 +321,22 @@ def _describe(local: np.ndarray, nb: Neighbourhoods, label: np.ndarray, bld: np.
         point_id[members] = i
         surfaces.append(surf)
     return surfaces, point_id
+
+
+def _faces_inwards(local: np.ndarray, nrm: np.ndarray, members: np.ndarray,
+                   roof: np.ndarray | None, band: float, away: np.ndarray) -> bool:
+    """Whether a facade normal points into its building: towards the side where most roof
+    points near the wall lie (the roof covers the inside), else towards the centroid."""
+    h = nrm[:2] / max(float(np.hypot(nrm[0], nrm[1])), 1e-12)
+    t = np.array([-h[1], h[0]])
+    wall = local[members, :2]
+    c = wall.mean(axis=0)
+    along = (wall - c) @ t
+    if roof is not None and len(roof):
+        rel = local[roof, :2] - c
+        dn, dt = rel @ h, rel @ t
+        near = (np.abs(dn) < band) & (dt >= along.min()) & (dt <= along.max())
+        side = int(np.sign(dn[near]).sum())
+        if side != 0:
+            return side > 0
+    return float(h @ away) < 0
