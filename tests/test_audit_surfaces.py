@@ -163,24 +163,34 @@ def true_planes(d):
     return plane, p_area, p_normal / np.linalg.norm(p_normal, axis=1, keepdims=True)
 
 
-def test_simulated_campus_surfaces_are_all_found_with_their_areas_and_orientations():
+# Measured (seed 0, 0.3 m spacing, 2 cm noise): campus 20 of 20 planes ≥ 10 m² found, median
+# area error 0.49 % (max 1.3 %), tilt and azimuth within 0.02°; city (gable terraces, dormers,
+# shared walls) 83 of 83, median 0.91 % (max 6.0 %), within 0.07°.
+DISTRICTS = {"campus": (20, 0.015, 0.04, 0.5), "city": (83, 0.02, 0.10, 0.5)}
+
+
+@pytest.mark.parametrize("style", sorted(DISTRICTS))
+def test_simulated_district_surfaces_are_all_found_with_their_areas_and_orientations(style):
     from thermogis.simulate.cloud import sample_cloud
     from thermogis.simulate.district import district
 
-    d = district("campus", 0)
+    n_planes, median_error, max_error, max_angle = DISTRICTS[style]
+    d = district(style, 0)
     pc = sample_cloud(d)  # 0.3 m spacing, 2 cm noise
     building = np.maximum(d.building[pc.face].astype(np.int64) + 1, 0)
     s = segment_surfaces(pc.xyz, pc.component, building)
     plane, area, normal = true_planes(d)
     of_point = plane[pc.face]
     big = np.flatnonzero(area >= 10.0)
-    assert len(big) == 20  # four boxes: a flat roof and four walls each
-    errors, tilts, azimuths = [], [], []
+    assert len(big) == n_planes
+    errors, tilts, azimuths, matched = [], [], [], set()
     for p in big:
         ids = s.surface_id[of_point == p]
         ids = ids[ids > 0]
         assert len(ids) > 0.9 * (of_point == p).sum()  # found, nearly every point on it
         f = s.surfaces[np.bincount(ids).argmax() - 1]
+        matched.add(f.surface_id)
+        assert f.building_id == d.building[plane == p][0] + 1
         errors.append(abs(f.area_m2 / area[p] - 1))
         true_tilt = np.degrees(np.arccos(abs(normal[p, 2])))
         tilts.append(abs(f.tilt_deg - true_tilt))
@@ -189,10 +199,9 @@ def test_simulated_campus_surfaces_are_all_found_with_their_areas_and_orientatio
             azimuths.append(az_diff(f.azimuth_deg, true_az))
         else:
             assert f.azimuth_deg is None
-    assert len(s) == 20 and len(set(np.unique(s.surface_id)) - {0}) == 20
-    # Measured (seed 0): median area error 0.49 %, max 1.3 %; tilt and azimuth within 0.02°.
-    assert np.median(errors) < 0.015 and max(errors) < 0.04
-    assert max(tilts) < 0.5 and len(azimuths) == 16 and max(azimuths) < 0.5
+    assert len(matched) == n_planes == len(s)  # one surface per true plane, no spurious ones
+    assert np.median(errors) < median_error and max(errors) < max_error
+    assert max(tilts) < max_angle and max(azimuths) < max_angle
 
 
 def test_given_normals_replace_the_estimated_ones():

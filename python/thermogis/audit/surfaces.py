@@ -16,7 +16,7 @@ Steps (neighbourhoods and region growing in the Rust core, the rest vectorised N
    within ``merge_distance`` of the other's plane) merge;
 5. points left over (edges, folds, dissolved regions) join, in ``snap_rounds`` passes, the
    plane of a neighbour's surface (same building and kind) nearest to them when it passes
-   within ``snap_distance``;
+   within ``snap_distance``; coplanar regions they connect merge (as in 4);
 6. planes are refitted; the outline and area come from :mod:`.outline`; the normal is
    oriented outwards (roofs up; a facade away from its building's roof: the side where
    fewer of the building's roof points lie within ``interior_band`` horizontally, along the
@@ -135,6 +135,9 @@ def segment_surfaces(xyz: np.ndarray, classification: np.ndarray, building_id: n
     label = _dissolve_small(local, nb, label, o)
     label = _merge_coplanar(local, nb, label, bld, o)
     label = _snap(local, nb, label, bld, kind, o)
+    # Snapped points bridge the bands that stopped the growth (a lower neighbour's roof line
+    # across a wall): coplanar regions on either side are adjacent now.
+    label = _merge_coplanar(local, nb, label, bld, o)
     surfaces, point_id = _describe(local, nb, label, bld, kind, cls[env], origin, o)
     out.surface_id[env] = point_id
     out.surfaces = surfaces
