@@ -1,9 +1,10 @@
 """Planar roof and facade surfaces (thermogis.audit.segment_surfaces) on analytic houses with
-known areas and orientations and on the simulated campus."""
+known areas and orientations and on the simulated campus and city."""
 
 import numpy as np
 import pytest
 
+from support.surface_truth import az_diff, score_surfaces
 from thermogis.audit import SurfaceOptions, segment_surfaces
 from thermogis.classes import FACADE, GLAZING, ROOF
 from thermogis.errors import InputError
@@ -32,10 +33,6 @@ def box_house(lx=10.0, ly=20.0, h=5.0):
                   (grid([0, ly, 0], EX, EZ, lx, h), FACADE),
                   (grid([0, 0, 0], EY, EZ, ly, h), FACADE),
                   (grid([lx, 0, 0], EY, EZ, ly, h), FACADE)])
-
-
-def az_diff(a, b):
-    return abs((a - b + 180.0) % 360.0 - 180.0)
 
 
 def by_azimuth(s):
@@ -143,26 +140,6 @@ def test_bad_input_is_refused():
     assert len(segment_surfaces(xyz, np.full(len(xyz), 2, np.uint8), bid)) == 0
 
 
-def true_planes(d):
-    """The district's envelope faces grouped into planes per building and kind: the plane of
-    each face (−1 off the envelope), each plane's area and area-weighted outward normal."""
-    v = d.vertices[d.triangles]
-    cross = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
-    area = 0.5 * np.linalg.norm(cross, axis=1)
-    normal = cross / np.maximum(2 * area, 1e-12)[:, None]
-    env = np.isin(d.component, (ROOF, FACADE, GLAZING)) & (d.building >= 0) & (area > 0)
-    kind = np.where(d.component == ROOF, 0, 1)
-    offset = np.einsum("ij,ij->i", normal, v[:, 0])
-    key = np.column_stack([d.building, kind, np.round(normal * 100), np.round(offset * 10)])
-    _, inv = np.unique(key[env].astype(np.int64), axis=0, return_inverse=True)
-    plane = np.full(len(area), -1)
-    plane[env] = inv.reshape(-1)
-    p_area = np.bincount(plane[env], weights=area[env])
-    p_normal = np.column_stack([np.bincount(plane[env], weights=normal[env, a] * area[env])
-                                for a in range(3)])
-    return plane, p_area, p_normal / np.linalg.norm(p_normal, axis=1, keepdims=True)
-
-
 # Measured (seed 0, 0.3 m spacing, 2 cm noise): campus 20 of 20 planes ≥ 10 m² found, median
 # area error 0.49 % (max 1.3 %), tilt and azimuth within 0.02°; city (gable terraces, dormers,
 # shared walls) 83 of 83, median 0.91 % (max 6.0 %), within 0.07°.
@@ -179,29 +156,12 @@ def test_simulated_district_surfaces_are_all_found_with_their_areas_and_orientat
     pc = sample_cloud(d)  # 0.3 m spacing, 2 cm noise
     building = np.maximum(d.building[pc.face].astype(np.int64) + 1, 0)
     s = segment_surfaces(pc.xyz, pc.component, building)
-    plane, area, normal = true_planes(d)
-    of_point = plane[pc.face]
-    big = np.flatnonzero(area >= 10.0)
-    assert len(big) == n_planes
-    errors, tilts, azimuths, matched = [], [], [], set()
-    for p in big:
-        ids = s.surface_id[of_point == p]
-        ids = ids[ids > 0]
-        assert len(ids) > 0.9 * (of_point == p).sum()  # found, nearly every point on it
-        f = s.surfaces[np.bincount(ids).argmax() - 1]
-        matched.add(f.surface_id)
-        assert f.building_id == d.building[plane == p][0] + 1
-        errors.append(abs(f.area_m2 / area[p] - 1))
-        true_tilt = np.degrees(np.arccos(abs(normal[p, 2])))
-        tilts.append(abs(f.tilt_deg - true_tilt))
-        if true_tilt >= 5:
-            true_az = np.degrees(np.arctan2(normal[p, 0], normal[p, 1])) % 360
-            azimuths.append(az_diff(f.azimuth_deg, true_az))
-        else:
-            assert f.azimuth_deg is None
-    assert len(matched) == n_planes == len(s)  # one surface per true plane, no spurious ones
-    assert np.median(errors) < median_error and max(errors) < max_error
-    assert max(tilts) < max_angle and max(azimuths) < max_angle
+    r = score_surfaces(d, pc, s)
+    assert r.n_true == n_planes and r.missing == 0 and r.wrong_building == 0
+    assert len(r.matched) == n_planes == len(s)  # one surface per true plane, no spurious ones
+    assert np.median(r.area_error) < median_error and max(r.area_error) < max_error
+    assert max(r.tilt_error) < max_angle and max(r.azimuth_error) < max_angle
+    assert r.flat_with_azimuth == 0 and len(r.azimuth_error) > 0.7 * n_planes
 
 
 def test_given_normals_replace_the_estimated_ones():
@@ -241,3 +201,18 @@ def test_courtyard_walls_face_out_of_the_building_not_away_from_its_centroid():
         assert f.area_m2 == pytest.approx(length * h, rel=0.03)
     roof = next(f for f in s.surfaces if f.kind == "roof")
     assert roof.area_m2 == pytest.approx(500.0, rel=0.03)
+
+
+def test_stray_points_off_the_roof_neither_tilt_it_nor_join_it():
+    xyz, cls, bid = box_house()
+    roof = np.flatnonzero(cls == ROOF)
+    rng = np.random.default_rng(3)
+    stray = rng.choice(roof, size=len(roof) // 30, replace=False)  # 3 %, 0.3–1 m above
+    xyz[stray, 2] += rng.uniform(0.3, 1.0, len(stray))
+    s = segment_surfaces(xyz, cls, bid)
+    assert len(s) == 5
+    f = by_azimuth(s)[None]
+    assert f.tilt_deg < 0.5 and abs(f.centroid[2] - 5.0) < 0.01
+    assert np.all(s.surface_id[stray] == 0)
+    assert f.n_points == len(roof) - len(stray)
+    assert f.area_m2 == pytest.approx(200.0, rel=0.03)

@@ -99,7 +99,30 @@ class Surfaces:
 def segment_surfaces(xyz: np.ndarray, classification: np.ndarray, building_id: np.ndarray,
                      normals: np.ndarray | None = None,
                      options: SurfaceOptions | None = None) -> Surfaces:
-    """Segment each building's roof and facade points into planar surfaces (module docs)."""
+    """Segment each building's roof and facade points into planar surfaces (module docs).
+
+    Parameters
+    ----------
+    xyz : (N, 3) float64 point coordinates in the CRS (metres, or see ``metres_per_unit``)
+    classification : (N,) fine class codes (:mod:`thermogis.classes`)
+    building_id : (N,) building of each point, 0 = none
+    normals : (N, 3) point normals (sign-free) to grow the regions on; estimated from the
+        ``k`` nearest envelope neighbours when ``None``
+    options : tuning (:class:`SurfaceOptions`)
+
+    Returns
+    -------
+    Surfaces
+        ``surface_id`` per point (uint32, 1…S, 0 = on no surface) and the :class:`Surface`
+        records, ids ordered by building, kind (roofs first) and decreasing area.
+
+    Raises :class:`~thermogis.errors.InputError` for arrays of the wrong shape or length.
+
+    Examples
+    --------
+    >>> s = segment_surfaces(cloud.xyz, labels.classification, labels.building_id)
+    >>> rows = [(f.kind, round(f.area_m2), f.azimuth_deg) for f in s.surfaces]
+    """
     o = options or SurfaceOptions()
     xyz = np.asarray(xyz, dtype=np.float64)
     n = len(xyz)
