@@ -1,0 +1,89 @@
+"""Envelope-surface segmentation benchmark: speed against a k-NN baseline, accuracy on the
+simulated districts.
+
+    python benchmarks/bench_audit.py [--spacing 0.13] [--repeat 3]
+
+Speed: the simulated campus sampled at ``--spacing`` (0.13 m: about a million points) with the
+true classes and buildings is segmented ``--repeat`` times (median counts) and compared, in the
+same run, with SciPy's cKDTree build + 16-nearest-neighbour query of its envelope points on all
+cores (the neighbour search any normal-based segmentation needs). Accuracy: the campus and the
+city at the simulator's 0.3 m spacing (seed 0) against the mesh's planes of at least 10 m²:
+found, median / max area error, max tilt and azimuth error. Targets (issue 15): every such
+plane found, median area error ≤ 5 %, azimuth and tilt within 3°.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+# The district's true planes are test support, outside the installed package.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+
+def _median_time(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def _truth(style: str, spacing: float):
+    from thermogis.simulate.cloud import sample_cloud
+    from thermogis.simulate.district import district
+
+    d = district(style, 0)
+    pc = sample_cloud(d, spacing=spacing)
+    return d, pc, np.maximum(d.building[pc.face].astype(np.int64) + 1, 0)
+
+
+def speed(spacing: float, repeat: int) -> None:
+    from scipy.spatial import cKDTree
+
+    from thermogis.audit import segment_surfaces
+    from thermogis.classes import FACADE, GLAZING, ROOF
+
+    _, pc, building = _truth("campus", spacing)
+    env = pc.xyz[np.isin(pc.component, (ROOF, FACADE, GLAZING)) & (building > 0)]
+    t_seg = _median_time(lambda: segment_surfaces(pc.xyz, pc.component, building), repeat)
+    t_knn = _median_time(lambda: cKDTree(env).query(env, k=16, workers=-1), repeat)
+    n = len(env)
+    print(f"campus at {spacing} m spacing: {len(pc.xyz)} points, {n} on the envelope, "
+          f"{os.cpu_count()} cores")
+    print(f"  segment_surfaces             {t_seg:7.3f} s  {n / t_seg / 1e6:6.2f} M points/s")
+    print(f"  baseline cKDTree + 16-NN     {t_knn:7.3f} s  {n / t_knn / 1e6:6.2f} M points/s")
+    print(f"  segment / baseline time      {t_seg / t_knn:7.2f}")
+
+
+def accuracy() -> None:
+    from support.surface_truth import score_surfaces
+    from thermogis.audit import segment_surfaces
+
+    for style in ("campus", "city"):
+        d, pc, building = _truth(style, 0.3)
+        s = segment_surfaces(pc.xyz, pc.component, building)
+        r = score_surfaces(d, pc, s)
+        print(f"{style} (0.3 m, 2 cm noise): {r.n_true - r.missing}/{r.n_true} planes ≥ 10 m² "
+              f"found, {len(s)} surfaces, area error median {np.median(r.area_error):.2%} "
+              f"max {max(r.area_error):.2%}, tilt ≤ {max(r.tilt_error):.3f}°, azimuth ≤ "
+              f"{max(r.azimuth_error):.3f}°")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--spacing", type=float, default=0.13)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    speed(args.spacing, args.repeat)
+    accuracy()
+
+
+if __name__ == "__main__":
+    main()
