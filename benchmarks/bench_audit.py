@@ -17,22 +17,13 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 # The district's true planes are test support, outside the installed package.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-
-def _median_time(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+from bench_classify import _median_time  # noqa: E402  (this script's folder is on the path)
 
 
 def _truth(style: str, spacing: float):
@@ -76,14 +67,10 @@ def accuracy() -> None:
               f"{max(r.azimuth_error):.3f}°")
 
 
-def main() -> None:
+if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--spacing", type=float, default=0.13)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--spacing", type=float, default=0.13, help="campus point spacing, m")
+    ap.add_argument("--repeat", type=int, default=3, help="timed runs (their median counts)")
     args = ap.parse_args()
     speed(args.spacing, args.repeat)
     accuracy()
-
-
-if __name__ == "__main__":
-    main()
