@@ -216,3 +216,27 @@ def test_stray_points_off_the_roof_neither_tilt_it_nor_join_it():
     assert np.all(s.surface_id[stray] == 0)
     assert f.n_points == len(roof) - len(stray)
     assert f.area_m2 == pytest.approx(200.0, rel=0.03)
+
+
+def test_a_wall_above_a_lower_neighbours_roof_faces_that_roof():
+    # One block: a 10 × 10 m house 8 m high beside a 30 × 10 m one 5 m high. The tall house's
+    # wall above the low roof (x = 10, z 5…8) faces east, onto the low roof, though the
+    # block's centroid lies east of it and roofs lie within a few metres on both sides.
+    parts = [(grid([0, 0, 8], EX, EY, 10, 10), ROOF), (grid([10, 0, 5], EX, EY, 30, 10), ROOF),
+             (grid([10, 0, 5], EY, EZ, 10, 3), FACADE), (grid([0, 0, 0], EY, EZ, 10, 8), FACADE),
+             (grid([40, 0, 0], EY, EZ, 10, 5), FACADE)]
+    for y in (0, 10):
+        parts += [(grid([0, y, 0], EX, EZ, 10, 8), FACADE),
+                  (grid([10, y, 0], EX, EZ, 30, 5), FACADE)]
+    xyz, cls, bid = house(parts)
+    s = segment_surfaces(xyz, cls, bid)
+    party = min(s.surfaces, key=lambda f: np.linalg.norm(f.centroid - [10, 5, 6.5]))
+    assert party.kind == "facade" and np.linalg.norm(party.centroid - [10, 5, 6.5]) < 0.2
+    assert az_diff(party.azimuth_deg, 90.0) < 1.0
+    assert party.area_m2 == pytest.approx(30.0, rel=0.05)
+    # The stepped south and north walls are one surface each (coplanar, adjacent).
+    for az in (180, 0):
+        wall = [f for f in s.surfaces if f.azimuth_deg is not None and
+                az_diff(f.azimuth_deg, az) < 1]
+        assert len(wall) == 1 and wall[0].area_m2 == pytest.approx(230.0, rel=0.03)
+    assert len(s) == 7

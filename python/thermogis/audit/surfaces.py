@@ -20,7 +20,9 @@ Steps (neighbourhoods and region growing in the Rust core, the rest vectorised N
 6. planes are refitted; the outline and area come from :mod:`.outline`; the normal is
    oriented outwards (roofs up; a facade away from its building's roof: the side where
    fewer of the building's roof points lie within ``interior_band`` horizontally, along the
-   wall's extent; away from the building's centroid when no roof is near); azimuth
+   wall's extent, no more than ``roof_drop`` below the wall's top there (a lower
+   neighbour's roof meeting the wall does not count); away from the building's centroid
+   when no such roof is near); azimuth
    0 = north = +y, clockwise (``None`` below ``flat_tilt`` degrees of tilt), tilt 0 =
    horizontal, 90 = vertical. Surfaces still below ``min_area`` are dropped.
 
@@ -65,6 +67,7 @@ class SurfaceOptions:
     strip_factor: float = 0.5
     flat_tilt: float = 5.0
     interior_band: float = 3.0
+    roof_drop: float = 0.5
     metres_per_unit: float = 1.0
 
 
@@ -318,7 +321,7 @@ def _describe(local: np.ndarray, nb: Neighbourhoods, label: np.ndarray, bld: np.
             if nrm[2] < 0:
                 nrm = -nrm
         elif _faces_inwards(local, nrm, members, roof_of.get(b), o.interior_band,
-                            centre[s, :2] - bcen[np.searchsorted(ub, b), :2]):
+                            o.roof_drop, centre[s, :2] - bcen[np.searchsorted(ub, b), :2]):
             nrm = -nrm
         e1 = np.cross([0.0, 0.0, 1.0], nrm) if abs(nrm[2]) < 0.9 else np.cross([0.0, 1.0, 0.0],
                                                                                   nrm)
@@ -350,7 +353,8 @@ def _describe(local: np.ndarray, nb: Neighbourhoods, label: np.ndarray, bld: np.
 
 
 def _faces_inwards(local: np.ndarray, nrm: np.ndarray, members: np.ndarray,
-                   roof: np.ndarray | None, band: float, away: np.ndarray) -> bool:
+                   roof: np.ndarray | None, band: float, drop: float,
+                   away: np.ndarray) -> bool:
     """Whether a facade normal points into its building: towards the side where most roof
     points near the wall lie (the roof covers the inside), else towards the centroid."""
     h = nrm[:2] / max(float(np.hypot(nrm[0], nrm[1])), 1e-12)
@@ -361,7 +365,15 @@ def _faces_inwards(local: np.ndarray, nrm: np.ndarray, members: np.ndarray,
     if roof is not None and len(roof):
         rel = local[roof, :2] - c
         dn, dt = rel @ h, rel @ t
-        near = (np.abs(dn) < band) & (dt >= along.min()) & (dt <= along.max())
+        # Its own roof rests on the wall's top (or rises from it); a lower neighbour's roof
+        # meets the wall below its top. Top: the highest wall point per metre along it.
+        lo = along.min()
+        bins = np.floor(along - lo).astype(np.int64)
+        top = np.full(int(bins.max()) + 1, -np.inf)
+        np.maximum.at(top, bins, local[members, 2])
+        inside = (dt >= lo) & (dt <= along.max())
+        at = np.clip(np.floor(dt - lo).astype(np.int64), 0, len(top) - 1)
+        near = inside & (np.abs(dn) < band) & (local[roof, 2] >= top[at] - drop)
         side = int(np.sign(dn[near]).sum())
         if side != 0:
             return side > 0
