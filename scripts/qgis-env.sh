@@ -14,9 +14,10 @@ VENV=${THERMOGIS_QGIS_VENV:-$ROOT/.venv-qgis}
 SYS_PY=/usr/bin/python3
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$ROOT/target}
 
-# Debian packages: QGIS, pytest, venv support, and the scientific stack built against Debian's
+# Debian packages: QGIS (`qgis` carries qgis_process, which the install-route test runs), pytest,
+# venv support, and the scientific stack built against Debian's
 # NumPy 1.24 (PyPI's current SciPy, pyproj and Matplotlib wheels need a newer NumPy).
-DEBS=(python3-qgis qgis-providers python3-pytest python3-venv python3-pip python3-scipy
+DEBS=(qgis python3-qgis qgis-providers python3-pytest python3-venv python3-pip python3-scipy
       python3-pyproj python3-matplotlib python3-click)
 bash "$ROOT/scripts/apt-ensure.sh" qgis-env "${DEBS[@]}"
 $SYS_PY -c "import qgis.core" || { echo "qgis-env: qgis.core does not import" >&2; exit 1; }

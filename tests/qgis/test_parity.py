@@ -99,14 +99,13 @@ PARITY: dict[str, tuple[str, dict[str, str]]] = {
         "--las-version": "LAS_VERSION", "--chunk-size": "CHUNK_SIZE", **WRITES}),
 }
 
-CLI_ONLY_COMMANDS = {
-    "view": "a desktop viewer of its own (pyvista window, or --screenshot PNG); QGIS has its "
-            "own 3-D map view for the point-cloud layers the algorithms add",
-}
-
-# Sub-commands without an algorithm yet: the reason, and their options (kept in step with the
-# CLI by test_cli_only_commands_list_their_options, so the algorithm to come knows them all).
+# Sub-commands without an algorithm: the reason, and their options (kept in step with the
+# CLI by test_cli_only_commands_list_their_options, so an algorithm to come knows them all).
 CLI_ONLY_COMMANDS: dict[str, tuple[str, set[str]]] = {
+    "view": ("a desktop viewer of its own (pyvista window, or --screenshot PNG); QGIS has its "
+             "own 3-D map view for the point-cloud layers the algorithms add",
+             {"CLOUD", "--color", "--range", "--cameras", "--screenshot", "--size",
+              "--point-size", "--overwrite"}),
     "segment train": ("trains with torch (the train extra), which QGIS' Python does not have",
                       {"--surveys", "--held-out", "--arch", "--channels", "--out", "--steps",
                        "--batch", "--size", "--seed", "--quiet", "--overwrite"}),
