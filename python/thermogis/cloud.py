@@ -101,15 +101,20 @@ def _check_xyz(xyz: np.ndarray, path: Path | None) -> np.ndarray:
     return xyz
 
 
-def _parse_crs(crs: Any) -> pyproj.CRS | None:
-    if crs is None:
+def parse_crs(crs: Any, option: str | None = None) -> pyproj.CRS | None:
+    """``crs`` as a pyproj CRS (``None`` or ``""``: none); an unknown one is an InputError that
+    names the ``option`` it came from."""
+    if crs is None or crs == "":
         return None
     import pyproj
 
+    if isinstance(crs, pyproj.CRS):
+        return crs
     try:
         return pyproj.CRS.from_user_input(crs)
     except pyproj.exceptions.CRSError:
-        raise InputError(f"unknown CRS {crs!r}",
+        where = f" ({option})" if option else ""
+        raise InputError(f"unknown CRS {crs!r}{where}",
                          fix="give an EPSG code such as EPSG:25832") from None
 
 
@@ -142,7 +147,7 @@ def read_cloud(path: str | os.PathLike[str], crs: Any = None) -> Cloud:
         raise FormatError(f"unknown point-cloud format {suffix!r}", path=path,
                           fix="give a .las, .laz or .ply file")
     if crs is not None:
-        cloud.crs = _parse_crs(crs)
+        cloud.crs = parse_crs(crs)
     return cloud
 
 

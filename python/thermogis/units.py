@@ -56,14 +56,8 @@ def crs_units(crs: pyproj.CRS | None, path: Path | None = None) -> CrsUnits:
     """
     if crs is None:
         return METRES
-    horizontal = crs.sub_crs_list[0] if crs.is_compound else crs
-    if horizontal.is_geographic:
-        raise InputError(f"the CRS {crs.name!r} is geographic (degrees): distances in it are "
-                         "not lengths", path=path,
-                         fix="reproject the cloud and the cameras to a projected CRS (e.g. UTM)")
-    axes = crs.axis_info
-    flat = [a for a in axes if a.direction not in ("up", "down")]
-    up = [a for a in axes if a.direction in ("up", "down")]
+    flat, up = _length_axes(crs, path, "distances in it are not lengths",
+                            "reproject the cloud and the cameras to a projected CRS (e.g. UTM)")
     if not flat:
         raise InputError(f"the CRS {crs.name!r} has no horizontal axes", path=path,
                          fix="give a projected CRS")
@@ -82,6 +76,19 @@ def crs_units(crs: pyproj.CRS | None, path: Path | None = None) -> CrsUnits:
                     vertical=vertical)
 
 
+def _length_axes(crs: pyproj.CRS, path: Path | None, why: str, fix: str
+                 ) -> tuple[list[Any], list[Any]]:
+    """The horizontal and the vertical axes of ``crs``; a geographic CRS is refused (``why``:
+    what degrees cannot give, ``fix``: the way out)."""
+    horizontal = crs.sub_crs_list[0] if crs.is_compound else crs
+    if horizontal.is_geographic:
+        raise InputError(f"the CRS {crs.name!r} is geographic (degrees): {why}", path=path,
+                         fix=fix)
+    axes = crs.axis_info
+    return ([a for a in axes if a.direction not in ("up", "down")],
+            [a for a in axes if a.direction in ("up", "down")])
+
+
 def _same(a: float, b: float) -> bool:
     return math.isclose(a, b, rel_tol=SAME_UNIT_TOLERANCE)
 
@@ -92,13 +99,7 @@ def axis_metres(crs: pyproj.CRS | None, path: Path | None = None) -> tuple[float
     (Oregon LCC in metres + NAVD88 height in US feet); a geographic CRS is refused."""
     if crs is None:
         return 1.0, 1.0
-    horizontal = crs.sub_crs_list[0] if crs.is_compound else crs
-    if horizontal.is_geographic:
-        raise InputError(f"the CRS {crs.name!r} is geographic (degrees): a spacing in metres "
-                         "has no size in it", path=path,
-                         fix="reproject to a projected CRS (e.g. --reproject with a UTM zone)")
-    axes = crs.axis_info
-    flat = [a for a in axes if a.direction not in ("up", "down")]
-    up = [a for a in axes if a.direction in ("up", "down")]
+    flat, up = _length_axes(crs, path, "a spacing in metres has no size in it",
+                            "reproject to a projected CRS (e.g. --reproject with a UTM zone)")
     h = float(flat[0].unit_conversion_factor) if flat else 1.0
     return h, float(up[0].unit_conversion_factor) if up else h

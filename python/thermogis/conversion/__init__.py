@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..atomic import atomic_path, check_file, check_folder, output_run
+from ..cloud import parse_crs
 from ..errors import InputError, OutputError
 from ..progress import ProgressCallback, report, scaled
 from .crop import Polygons, as_polygons, box_mask, check_box, polygons_in
@@ -66,20 +67,6 @@ class ConversionSummary:
     chunks: int
     crs: str | None
     notes: list[str] = field(default_factory=list)
-
-
-def _parse_crs(value: Any, option: str) -> pyproj.CRS | None:
-    if value is None or value == "":
-        return None
-    import pyproj
-
-    if isinstance(value, pyproj.CRS):
-        return value
-    try:
-        return pyproj.CRS.from_user_input(value)
-    except pyproj.exceptions.CRSError:
-        raise InputError(f"unknown CRS {value!r} ({option})",
-                         fix="give an EPSG code such as EPSG:25832") from None
 
 
 def _check_output(dst: Path, inputs: list[Path]) -> str:
@@ -353,8 +340,8 @@ def convert_cloud(
                          fix="give a positive number of points")
     if las_version not in (None, *LAS_VERSIONS):
         raise InputError(f"unknown LAS version {las_version!r}", fix="give 1.4")
-    assigned = _parse_crs(crs, "--crs")
-    target = _parse_crs(reproject, "--reproject")
+    assigned = parse_crs(crs, "--crs")
+    target = parse_crs(reproject, "--reproject")
     if crop is not None:
         crop = check_box(crop)
     if crop is not None and crop_polygon is not None:
