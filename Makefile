@@ -44,8 +44,12 @@ lint:
 	$(VENV)/bin/ruff check python tests benchmarks
 	$(PY) -m mypy.stubtest thermogis._fusion
 
+# The torch training tests run in a pytest process of their own: on a clean machine, torch
+# imported late in the one long process (after VTK, ONNX Runtime, COLMAP) crashed it (SIGSEGV);
+# alone they pass, as does `thermogis segment train` in its own process.
 test-python:
-	$(PY) -m pytest --ignore=tests/qgis
+	$(PY) -m pytest --ignore=tests/qgis --ignore=tests/test_segment_train.py
+	$(PY) -m pytest tests/test_segment_train.py
 
 bench: install
 	$(PY) benchmarks/bench_fusion.py
