@@ -87,8 +87,7 @@ def test_an_interrupted_run_continues_from_its_finished_tiles(box, tmp_path):
 
 
 def test_a_tile_too_large_for_the_memory_limit_is_fused_in_parts(box, tmp_path):
-    import scipy.optimize  # noqa: F401 - loaded here, as fuse_tiled does, before the RSS
-    import scipy.spatial  # noqa: F401 - is measured
+    import scipy.spatial  # noqa: F401 - loaded here, as fuse_tiled does, before the RSS is measured
 
     d, cameras, reference = box
     state = tmp_path / "state"

@@ -98,3 +98,52 @@ def test_emd_against_the_ideal_on_known_cases():
     q = metrics.ideal_histogram(len(h), 10.0, smoothing="add-one")
     assert metrics.emd_1d(h.astype(float), q) == pytest.approx(cv2_emd(h.astype(float), q),
                                                                rel=1e-5)
+
+
+def lp_emd(p, q, bin_width=0.01):
+    """The transportation problem on the line of bins as a linear programme (scipy's HiGHS):
+    flows right and left on each edge, each bin absorbing up to the larger histogram's weight.
+    The reference for :func:`metrics.emd_1d`'s dynamic programme."""
+    from scipy.optimize import linprog
+    from scipy.sparse import coo_matrix
+
+    if p.sum() > q.sum():
+        p, q = q, p
+    k = len(p)
+    ne = k - 1
+    e = np.arange(ne)
+    rows = np.concatenate([e + 1, e, e, e + 1, np.arange(k)])
+    cols = np.concatenate([e, e, ne + e, ne + e, 2 * ne + np.arange(k)])
+    vals = np.concatenate([np.ones(ne), -np.ones(ne), np.ones(ne), -np.ones(ne), -np.ones(k)])
+    a = coo_matrix((vals, (rows, cols)), shape=(k, 2 * ne + k)).tocsr()
+    cost = np.concatenate([np.full(2 * ne, bin_width), np.zeros(k)])
+    res = linprog(cost, A_eq=a, b_eq=-p, bounds=[(0, None)] * (2 * ne) + [(0, w) for w in q],
+                  method="highs")
+    assert res.success
+    return res.fun / p.sum()
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_emd_1d_equals_the_linear_programme(seed):
+    # real-valued weights, empty bins on both sides, either histogram the smaller
+    rng = np.random.default_rng(100 + seed)
+    for _ in range(25):
+        k = int(rng.integers(2, 80))
+        p = rng.random(k) * (rng.random(k) < 0.5) * rng.choice([0.3, 1.0, 4.0])
+        q = rng.random(k) * (rng.random(k) < 0.5) * rng.choice([0.3, 1.0, 4.0])
+        if p.sum() == 0 or q.sum() == 0:
+            continue
+        assert metrics.emd_1d(p, q) == pytest.approx(lp_emd(p, q), rel=1e-9, abs=1e-12)
+
+
+def test_emd_of_a_realistic_sd_histogram_equals_the_linear_programme():
+    # 200 000 SDs of a few kelvin: about 1 900 bins of 0.01 K, the size the study scores
+    rng = np.random.default_rng(5)
+    sd, count = np.abs(rng.normal(0.0, 4.0, 200_000)), np.full(200_000, 3)
+    h = metrics.sd_histogram(sd, count).astype(float)
+    q = metrics.ideal_histogram(len(h), h.sum())
+    assert len(h) > 1500
+    assert metrics.emd(sd, count) == pytest.approx(lp_emd(h, q), rel=1e-9)
+    # all at one end and nothing to spare: the whole mass moves the whole way
+    assert metrics.emd_1d(np.array([0.0, 0.0, 2.0]), np.array([2.0, 0.0, 0.0])) == \
+        pytest.approx(0.02)

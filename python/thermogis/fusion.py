@@ -8,7 +8,6 @@ value, gap, incidence angle, range) for corrections (:mod:`thermogis.corrections
 
 from __future__ import annotations
 
-import importlib
 import math
 import warnings
 from collections.abc import Iterator, Sequence
@@ -259,7 +258,6 @@ def _fuse(
     max_range: float | None,
 ) -> list[FusionResult]:
     """One pass of the core over all images, statistics kept for each of ``thresholds``."""
-    import_soon(metrics.EMD_SOLVER)  # needed after the pass: imported while the core works
     fuser, images, units = _prepare(cloud, cameras, method, thresholds, mesh=mesh,
                                     sensors=sensors, splat_scale=splat_scale,
                                     max_incidence=max_incidence, max_range=max_range,
@@ -452,17 +450,6 @@ def prefetched(cameras: CameraSet, batches: list[list]) -> Iterator[tuple[list, 
             if j + 1 < len(batches):
                 ahead = submit(batches[j + 1])
             yield batch, (images, *_poses(cameras, batch))
-
-
-def import_soon(module: str) -> None:
-    """Import ``module`` on a background thread (a no-op once imported): a slow import needed
-    later overlaps with the core's work, which releases the GIL."""
-    import sys
-    import threading
-
-    if module not in sys.modules:
-        threading.Thread(target=importlib.import_module, args=(module,), daemon=True,
-                         name=f"import {module}").start()
 
 
 def no_point_warning(cameras: CameraSet, image: Any, stacklevel: int) -> None:

@@ -30,8 +30,6 @@ BIN = 0.01
 SMOOTHING_SHARE = 0.01
 Smoothing = Literal["relative", "add-one"]
 SMOOTHINGS: tuple[str, ...] = ("relative", "add-one")
-#: The module :func:`emd_1d` solves with (slow to import: callers may import it early).
-EMD_SOLVER = "scipy.optimize"
 
 
 def sd_histogram(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN) -> np.ndarray:
@@ -76,12 +74,14 @@ def ideal_histogram(n_bins: int, mass: float, smoothing: Smoothing = "relative")
 def emd_1d(p: np.ndarray, q: np.ndarray, bin_width: float = BIN) -> float:
     """Rubner's EMD between two histograms on the same bins, masses possibly unequal.
 
-    Solves the transportation problem exactly as a min-cost flow along the line of bins:
-    the smaller total mass is moved (each bin may send up to its weight and receive up to the
-    other histogram's weight), and EMD = total cost / total flow.
+    The transportation problem on the line of bins, solved exactly: the smaller total mass is
+    moved (each bin sends its weight and may receive up to the other histogram's weight) and
+    EMD = total cost / total flow. With F_e the net flow from bin e to bin e + 1, bin i keeps
+    a_i = p_i + F_(i−1) − F_i ∈ [0, q_i] and the cost is bin · Σ|F_e|; the minimum over the
+    walk F is a dynamic programme over convex piecewise-linear functions of integer slopes
+    (the "slope trick": each function kept as its two heaps of breakpoints), O(k log k) for
+    k bins, where a linear-programming solver took about a second per histogram.
     """
-    from scipy.optimize import linprog
-
     p = np.asarray(p, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
     if p.shape != q.shape or p.ndim != 1:
@@ -91,28 +91,50 @@ def emd_1d(p: np.ndarray, q: np.ndarray, bin_width: float = BIN) -> float:
     total = p.sum()
     if total <= 0:
         return float("nan")
-    k = len(p)
-    if k == 1:
+    if len(p) == 1:
         return 0.0
-    # Variables: r_e (flow right on edge e = (e, e+1)), l_e (flow left), a_i (absorbed at i).
-    ne = k - 1
-    nvar = 2 * ne + k
-    cost = np.concatenate([np.full(2 * ne, bin_width), np.zeros(k)])
-    from scipy.sparse import coo_matrix
+    return _line_transport_cost(p.tolist(), q.tolist()) * bin_width / float(total)
 
-    # inflow − outflow − absorbed = −supply, per bin i (built in one go: sparse COO triplets)
-    e = np.arange(ne)
-    rows = np.concatenate([e + 1, e, e, e + 1, np.arange(k)])
-    cols = np.concatenate([e, e, ne + e, ne + e, 2 * ne + np.arange(k)])
-    vals = np.concatenate([np.ones(ne), -np.ones(ne), np.ones(ne), -np.ones(ne), -np.ones(k)])
-    # r_e: +1 at e+1 (comes in), −1 at e (goes out); l_e: +1 at e (comes in), −1 at e+1
-    a_eq = coo_matrix((vals, (rows, cols)), shape=(k, nvar))
-    b_eq = -p
-    bounds = [(0, None)] * (2 * ne) + [(0, float(w)) for w in q]
-    res = linprog(cost, A_eq=a_eq.tocsr(), b_eq=b_eq, bounds=bounds, method="highs")
-    if not res.success:
-        raise RuntimeError(f"EMD transport problem failed: {res.message}")
-    return float(res.fun / total)
+
+def _line_transport_cost(p: list[float], q: list[float]) -> float:
+    """min Σ_e |F_e| over the walks F (F_(−1) = F_(k−1) = 0) with steps F_i − F_(i−1) in
+    [p_i − q_i, p_i]: the cost, in bins, of moving all of ``p`` into the capacities ``q``.
+
+    h_e(F), the least cost of F_0..F_e with F_e = F, is convex and piecewise linear:
+    its minimum value, the breakpoints left of the minimum (a max-heap, each one a slope change
+    of 1) and those right of it (a min-heap), each heap with a lazy shift. The start h = δ_0 is
+    k + 1 breakpoints at 0 on each side (a slope steeper than any saving: exact). A step's
+    window [lo, hi] shifts the left part by lo and the right part by hi; |F| adds a breakpoint
+    at 0 to each side (Rockafellar's convex dynamic programming; e.g. the slope trick of
+    competitive programming).
+    """
+    import heapq
+
+    k = len(p)
+    left = [0.0] * (k + 1)  # negated breakpoints (max-heap); a list of equal values is a heap
+    right = [0.0] * (k + 1)
+    shift_l = shift_r = 0.0
+    low = 0.0  # the function's minimum value
+    for e in range(k - 1):
+        shift_l += p[e] - q[e]
+        shift_r += p[e]
+        # + max(0, F − 0)
+        top = -left[0] + shift_l
+        if top > 0.0:
+            low += top
+        moved = -heapq.heappushpop(left, shift_l) + shift_l  # push 0, pop the largest
+        heapq.heappush(right, moved - shift_r)
+        # + max(0, 0 − F)
+        top = right[0] + shift_r
+        if top < 0.0:
+            low -= top
+        moved = heapq.heappushpop(right, -shift_r) + shift_r  # push 0, pop the smallest
+        heapq.heappush(left, -(moved - shift_l))
+    shift_l += p[-1] - q[-1]  # the last bin's window, then the walk ends at F = 0
+    shift_r += p[-1]
+    bl = -np.asarray(left) + shift_l
+    br = np.asarray(right) + shift_r
+    return float(low + np.maximum(bl, 0.0).sum() + np.maximum(-br, 0.0).sum())
 
 
 def emd(sd: np.ndarray, count: np.ndarray, bin_width: float = BIN, *,

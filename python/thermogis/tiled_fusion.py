@@ -164,8 +164,7 @@ def fuse_tiled(
     units = check_inputs(Cloud(xyz=np.zeros((1, 3)), crs=crs, path=path), cameras, "zbuffer",
                          None)
     images = _selected_images(cameras, sensors)
-    import scipy.optimize  # noqa: F401 - (EMD at the end) loaded before the baseline is
-    import scipy.spatial  # noqa: F401 - measured, which they raise by about 30 MB
+    import scipy.spatial  # noqa: F401 - loaded before the baseline is measured (+~30 MB)
 
     if memory_limit is not None:
         limit_arenas()
