@@ -196,6 +196,24 @@ def test_weighted_median_matches_its_definition_on_random_groups():
     np.testing.assert_allclose(m, 0.5 * (pairs[0::2] + pairs[1::2]), rtol=0, atol=1e-15)
 
 
+def test_group_medians_equal_grouped_median_and_numpys_median():
+    # the drift estimate's per-size batches: the same values as grouped_median bit for bit
+    # (ties from rounding, empty groups, groups of 1 … ~40 and one of thousands) and as
+    # np.median per group
+    rng = np.random.default_rng(3)
+    for decimals in (0, 1, 6):
+        g = np.concatenate([rng.integers(0, 400, 6000), np.full(3000, 401)])
+        v = np.round(rng.normal(0.0, 3.0, len(g)), decimals)
+        fast = corrections.GroupMedians(g, 403)
+        for values in (v, v[::-1].copy()):
+            got = fast(values)
+            assert np.array_equal(got, corrections.grouped_median(g, values, 403),
+                                  equal_nan=True)
+            for k in (0, 17, 399, 401):
+                assert got[k] == np.median(values[g == k])
+            assert np.isnan(got[400]) and np.isnan(got[402])  # empty groups
+
+
 def test_emissivity_correction_undoes_the_oblique_views_cold_reading():
     """One wall point at −2 °C seen at 0°, 60° and 75° under a reflected −7 °C: the readings of
     the simulator's sensor model (which uses the wall's own ε₀ = 0.93; the correction needs no ε₀)

@@ -82,6 +82,34 @@ def grouped_median(group: np.ndarray, values: np.ndarray, n: int,
     return out
 
 
+class GroupMedians:
+    """The unweighted :func:`grouped_median` of many value arrays over one fixed grouping: the
+    groups are laid out once, batched by size, so that each call only sorts within groups (an
+    (groups × size) array per size) instead of sorting every value by group. The same values
+    as :func:`grouped_median`, bit for bit, for finite values."""
+
+    def __init__(self, group: np.ndarray, n: int) -> None:
+        group = np.asarray(group, np.int64)
+        order = np.argsort(group, kind="stable")
+        size = np.bincount(group, minlength=n)
+        start = np.cumsum(size) - size
+        self.n = n
+        self.batches: list[tuple[np.ndarray, np.ndarray]] = []
+        for s in np.unique(size[size > 0]):
+            members = np.flatnonzero(size == s)
+            self.batches.append((members, order[start[members][:, None] + np.arange(s)]))
+
+    def __call__(self, values: np.ndarray) -> np.ndarray:
+        """Per group: the median of its ``values`` (NaN for an empty group)."""
+        out = np.full(self.n, np.nan)
+        v = np.asarray(values, np.float64)
+        for members, rows in self.batches:
+            x = np.sort(v[rows], axis=1)
+            h = rows.shape[1] // 2
+            out[members] = x[:, h] if rows.shape[1] % 2 else 0.5 * (x[:, h - 1] + x[:, h])
+        return out
+
+
 def cos_weights(obs: Observations) -> np.ndarray:
     """``cos-weight``: cos θ per observation (1 seen along the normal, 0.5 at 60°)."""
     return obs.cos_incidence
@@ -117,9 +145,10 @@ def drift_offsets(obs: Observations, max_distance: float | None = None, iteratio
     if len(v) == 0:
         return off
     has = np.bincount(j, minlength=m) > 0
+    per_point, per_image = GroupMedians(p, n), GroupMedians(j, m)
     for _ in range(iterations):
-        t = grouped_median(p, v - off[j], n)
-        new = np.nan_to_num(grouped_median(j, v - t[p], m))
+        t = per_point(v - off[j])
+        new = np.nan_to_num(per_image(v - t[p]))
         new[has] -= np.median(new[has])
         done = np.max(np.abs(new - off)) < tol
         off = new
