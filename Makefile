@@ -62,9 +62,13 @@ lint:
 # is best kept out of the long process): torch's triton, imported after VTK's off-screen
 # rendering had loaded Mesa's LLVM, crashed that process (SIGSEGV in triton._C.libtriton);
 # thermogis.segment.train.torch_modules now keeps triton out in such a process (a test checks).
+# Two pytest workers (pytest-xdist), one test file each at a time so that a file's module
+# fixtures are built once: most tests are single-threaded Python, so the two cores halve the
+# wall time.
+PYTEST_WORKERS ?= 2
 test-python:
-	$(PY) -m pytest --durations=15 --ignore=tests/qgis --ignore=tests/test_segment_train.py \
-		--ignore=tests/test_synth_train.py
+	$(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile --durations=15 --ignore=tests/qgis \
+		--ignore=tests/test_segment_train.py --ignore=tests/test_synth_train.py
 	$(PY) -m pytest tests/test_segment_train.py tests/test_synth_train.py
 
 bench: install
