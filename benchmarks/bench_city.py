@@ -136,7 +136,7 @@ def stages(root: Path, out: Path) -> None:
     from thermogis.cameras import read_cameras
     from thermogis.cli.fusion import fuse_command  # noqa: F401 - the command's imports
     from thermogis.cloud import read_cloud, write_cloud
-    from thermogis.fusion import _prepare, _stream, import_soon, metrics
+    from thermogis.fusion import _prepare, _stream, metrics
     from thermogis.runsummary import fuse_summary
 
     rows: list[dict] = []
@@ -150,7 +150,6 @@ def stages(root: Path, out: Path) -> None:
     cameras = read_cameras(root / "cameras.json")
     cloud = read_cloud(root / "cloud.laz")
     t = done("read", t)
-    import_soon(metrics.EMD_SOLVER)  # as fusion.fuse does
     fuser, images, units = _prepare(cloud, cameras, "zbuffer", [0.3], mesh=None, sensors=None,
                                     splat_scale=2.0, max_incidence=70.0, max_range=None,
                                     progress=None)

@@ -34,6 +34,7 @@
 //! views (class probabilities) to the points with the fusion's own visibility; the plain [`Fuser::add_frames`] keeps none.
 
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::OnceLock;
 
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
@@ -153,7 +154,8 @@ pub struct Fuser {
     splat_points: SplatPoints,
     normals: Vec<Vector3<f64>>,
     tiles: Vec<Tile>,
-    neighbours: Neighbours,
+    /// The KD-tree of the ray method, built on its first use.
+    neighbours: OnceLock<Neighbours>,
     mesh: Option<MeshScene>,
     /// Per tile, per limit: the statistics of the tile's points.
     stats: Vec<Vec<Columns>>,
@@ -247,14 +249,13 @@ impl Fuser {
         let limits: Vec<f64> = thresholds.iter().map(|m| m.unwrap_or(f64::INFINITY)).collect();
         let order = morton_order(points);
         let sorted: Vec<[f64; 3]> = order.iter().map(|&i| points[i as usize]).collect();
-        let neighbours = Neighbours::new(&sorted);
         let (spacing, pca) = match spacing {
             Some(s) if normals.is_some() => (order.iter().map(|&i| s[i as usize]).collect(), None),
             Some(s) => {
-                let (_, pca) = spacing_and_normals(&sorted, &neighbours, opts.normal_neighbours, true);
+                let (_, pca) = spacing_and_normals(&sorted, opts.normal_neighbours, true);
                 (order.iter().map(|&i| s[i as usize]).collect(), pca)
             }
-            None => spacing_and_normals(&sorted, &neighbours, opts.normal_neighbours, normals.is_none()),
+            None => spacing_and_normals(&sorted, opts.normal_neighbours, normals.is_none()),
         };
         let normals = match normals {
             Some(n) => order
@@ -280,7 +281,7 @@ impl Fuser {
             splat_points,
             normals,
             tiles,
-            neighbours,
+            neighbours: OnceLock::new(),
             mesh,
         })
     }
@@ -456,7 +457,14 @@ impl Fuser {
         }
     }
 
+    /// The KD-tree over the (sorted) points, built on the first call.
+    fn neighbours(&self) -> &Neighbours {
+        self.neighbours.get_or_init(|| Neighbours::new(&self.points))
+    }
+
     fn add_ray(&mut self, frames: &[Frame], keep: bool) -> (Vec<u64>, Observations) {
+        // built here, before the frames' threads need it
+        self.neighbours();
         let depth = if self.mesh.is_none() {
             let vis = self.visibility(frames);
             Some(self.depth_maps(frames, &vis))
@@ -540,7 +548,8 @@ impl Fuser {
     /// along its own line of sight (as the z-buffer method measures it).
     fn pixel_point(&self, cam: &Camera, hit: &Point3<f64>, (x, y): (usize, usize), seen: &DepthMap) -> Option<(u32, f64)> {
         let q = [hit.x, hit.y, hit.z];
-        let (first, _) = self.neighbours.nearest(&q);
+        let neighbours = self.neighbours();
+        let (first, _) = neighbours.nearest(&q);
         let covering = |i: u32| {
             let p = Point3::from(self.points[i as usize]);
             let pr = cam.project(&p).filter(|pr| cam.intr.contains(pr.u, pr.v))?;
@@ -556,7 +565,7 @@ impl Fuser {
             return None;
         }
         covering(first).or_else(|| {
-            self.neighbours.knn(&q, RAY_CANDIDATES).into_iter().skip(1).find_map(|(i, _)| covering(i))
+            neighbours.knn(&q, RAY_CANDIDATES).into_iter().skip(1).find_map(|(i, _)| covering(i))
         })
     }
     /// The per-point statistics of the first threshold, in input order.

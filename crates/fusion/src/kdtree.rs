@@ -106,6 +106,11 @@ impl KdTree {
         }
     }
 
+    /// The points in storage order (see [`KdTree::order`]).
+    pub fn points(&self) -> &[[f64; 3]] {
+        &self.pts
+    }
+
     /// The point stored at `slot` (storage order, see [`KdTree::order`]).
     #[inline]
     pub fn point_at(&self, slot: u32) -> &[f64; 3] {
@@ -185,7 +190,7 @@ impl KdTree {
 /// joined after); below, [`build`] fills one list. Same splits, so the same tree either way.
 /// Coordinates in lexicographic order (x, then y, then z).
 #[inline]
-fn lex_less(a: &[f64; 3], b: &[f64; 3]) -> bool {
+pub(crate) fn lex_less(a: &[f64; 3], b: &[f64; 3]) -> bool {
     a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])).then(a[2].total_cmp(&b[2])).is_lt()
 }
 

@@ -12,6 +12,7 @@ pub mod error;
 pub mod features;
 pub mod fusion;
 pub mod ground;
+pub mod grid;
 pub mod image;
 pub mod kdtree;
 pub mod mesh;

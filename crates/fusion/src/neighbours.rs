@@ -4,6 +4,7 @@ use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 
 use crate::features::eigen3;
+use crate::grid::{Grid, MAX_K};
 use crate::kdtree::{d2, KdTree};
 
 /// A KD-tree over the cloud's points (local coordinates).
@@ -36,12 +37,65 @@ pub const DUPLICATE: f64 = 1e-6;
 /// Per-point local spacing (mean distance to the 4 nearest points at other positions) and, when `normals`
 /// is true, unit normals from PCA over the `k` nearest neighbours (oriented z ≥ 0).
 ///
-/// The tree built once for [`Neighbours`] serves every query; the points are queried in the
-/// tree's storage order (neighbouring queries touch the same leaves), in chunks over the
-/// threads, each chunk with one reused neighbour buffer (no allocation per point); the
-/// results are scattered back to the order of `points`. The neighbours, their order and the
-/// sums over them are those of a query per point in input order, so the results are the same.
-pub fn spacing_and_normals(
+/// The neighbours come from a uniform grid ([`Grid::knn_all`]: cell by cell over the
+/// threads, no allocation per point); a query the grid
+/// gives up on (far outliers, overfull cells) and every query when `k` > [`MAX_K`] goes to a
+/// KD-tree, built only then. Both order the neighbours by (squared distance, coordinates), so
+/// the results are those of [`spacing_and_normals_kd`] to the bit.
+pub fn spacing_and_normals(points: &[[f64; 3]], k: usize, normals: bool) -> (Vec<f32>, Option<Vec<Vector3<f64>>>) {
+    let n = points.len();
+    let k = k.max(8).min(n.max(1));
+    if n == 0 || k > MAX_K {
+        return spacing_and_normals_kd(points, &Neighbours::new(points), k, normals);
+    }
+    let grid = Grid::new(points, k);
+    if !normals {
+        return (per_point(&grid, points, k, |_, nn| spacing_of(nn)), None);
+    }
+    let rows = per_point(&grid, points, k, |pts, nn| (spacing_of(nn), pca_normal(|i| &pts[i as usize], nn)));
+    (rows.par_iter().map(|r| r.0).collect(), Some(rows.par_iter().map(|r| r.1).collect()))
+}
+
+/// `f(storage points, neighbours)` of every point's `k` nearest (storage slots, nearest
+/// first) by `grid` ([`Grid::knn_all`]), in the order of `points`; queries the grid gives up
+/// on are answered by a KD-tree over `points` (built only when there is one).
+fn per_point<T: Copy + Default + Send + Sync>(
+    grid: &Grid,
+    points: &[[f64; 3]],
+    k: usize,
+    f: impl Fn(&[[f64; 3]], &[(u32, f64)]) -> T + Sync,
+) -> Vec<T> {
+    let (ord, missed) = grid.knn_all(k, &f);
+    // back to the order of `points`: a gather over the threads (the slot of each point)
+    let mut slot = vec![0u32; points.len()];
+    for s in 0..grid.len() as u32 {
+        slot[grid.id_at(s) as usize] = s;
+    }
+    let mut out: Vec<T> = slot.par_iter().map(|&s| ord[s as usize]).collect();
+    drop(ord);
+    if !missed.is_empty() {
+        let tree = KdTree::new(points);
+        let rows: Vec<(usize, T)> = missed
+            .par_iter()
+            .map_init(Vec::new, |buf, &s| {
+                let i = grid.id_at(s) as usize;
+                tree.knn_slots_into(&points[i], k, buf);
+                (i, f(tree.points(), buf))
+            })
+            .collect();
+        for (i, v) in rows {
+            out[i] = v;
+        }
+    }
+    out
+}
+
+/// [`spacing_and_normals`] by the KD-tree of `nb` alone (the reference route).
+///
+/// The points are queried in the tree's storage order (neighbouring queries touch the same
+/// leaves), in chunks over the threads, each chunk with one reused neighbour buffer; the
+/// results are scattered back to the order of `points`.
+pub fn spacing_and_normals_kd(
     points: &[[f64; 3]],
     nb: &Neighbours,
     k: usize,
@@ -164,7 +218,9 @@ mod tests {
         pts.extend((0..900).map(|i| [30.0, f64::from(i % 30) * 0.1, f64::from(i / 30) * 0.1]));
         pts.extend(std::iter::repeat_n([21.0, 1.0, 0.0], 5));
         let nb = Neighbours::new(&pts);
-        let (spacing, normals) = spacing_and_normals(&pts, &nb, 12, true);
+        let (spacing, normals) = spacing_and_normals_kd(&pts, &nb, 12, true);
+        // the grid route gives the same to the bit
+        assert_eq!(spacing_and_normals(&pts, 12, true), (spacing.clone(), normals.clone()));
         let normals = normals.unwrap();
         let lex = |a: &[f64; 3], b: &[f64; 3]| a.iter().zip(b).map(|(x, y)| x.total_cmp(y)).find(|o| o.is_ne());
         for (i, p) in pts.iter().enumerate() {
@@ -204,12 +260,36 @@ mod tests {
     }
 
     #[test]
+    fn the_grid_route_equals_the_kd_route_to_the_bit() {
+        // Drone-like UTM coordinates (a roof, a wall, ground quantised to mm), far outliers and
+        // a heap of coincident points (both answered by the KD fallback), k = 8, 12, 30 and
+        // one beyond the grid's limit (KD route): spacing and normals bitwise equal.
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut pts: Vec<[f64; 3]> = (0..6000)
+            .map(|_| {
+                let (x, y): (f64, f64) = (rng.gen_range(0.0..40.0), rng.gen_range(0.0..40.0));
+                let z = if x > 20.0 { 12.0 + 0.2 * y } else { 0.05 * (y * 0.7).sin() };
+                [5.0e5 + x, 5.7e6 + y, 30.0 + z].map(|v| (v * 1000.0).round() / 1000.0)
+            })
+            .collect();
+        pts.extend((0..800).map(|_| [5.0e5 + 20.0, 5.7e6 + rng.gen_range(0.0..40.0), 30.0 + rng.gen_range(0.0..12.0)]));
+        pts.extend([[5.0e5 - 3000.0, 5.7e6, 0.0], [5.0e5 + 10.0, 5.7e6 + 2500.0, 900.0], [5.0e5, 5.7e6, 3000.0]]);
+        pts.extend(std::iter::repeat_n([5.0e5 + 5.0, 5.7e6 + 5.0, 30.0], 2500));
+        let nb = Neighbours::new(&pts);
+        for k in [8, 12, 30, 40] {
+            let kd = spacing_and_normals_kd(&pts, &nb, k, true);
+            assert_eq!(spacing_and_normals(&pts, k, true), kd, "k = {k}");
+            assert_eq!(spacing_and_normals(&pts, k, false), (kd.0, None), "k = {k}");
+        }
+    }
+
+    #[test]
     fn a_grid_has_its_spacing_and_a_vertical_normal() {
         let pts: Vec<[f64; 3]> = (0..400)
             .map(|i| [f64::from(i % 20) * 0.1, f64::from(i / 20) * 0.1, 5.0])
             .collect();
         let nb = Neighbours::new(&pts);
-        let (sp, nr) = spacing_and_normals(&pts, &nb, 12, true);
+        let (sp, nr) = spacing_and_normals(&pts, 12, true);
         let mid = 10 * 20 + 10;
         assert!((f64::from(sp[mid]) - 0.1).abs() < 1e-6, "spacing {}", sp[mid]);
         assert!(nr.unwrap()[mid].z.abs() > 0.999_999);
@@ -232,7 +312,7 @@ mod tests {
                 [10.0 * r * t.cos(), 10.0 * r * t.sin(), 10.0 * z]
             })
             .collect();
-        let (_, normals) = spacing_and_normals(&sphere, &Neighbours::new(&sphere), 12, true);
+        let (_, normals) = spacing_and_normals(&sphere, 12, true);
         for (p, v) in sphere.iter().zip(normals.unwrap()) {
             let radial = Vector3::from(*p).normalize();
             assert!(v.z >= 0.0 && (v.norm() - 1.0).abs() < 1e-12);
@@ -246,7 +326,7 @@ mod tests {
             })
             .collect();
         let want = Vector3::new(-0.5, 0.25, 1.0).normalize();
-        let (spacing, normals) = spacing_and_normals(&plane, &Neighbours::new(&plane), 12, true);
+        let (spacing, normals) = spacing_and_normals(&plane, 12, true);
         for v in normals.unwrap() {
             assert!((v - want).norm() < 1e-9, "{v:?}");
         }
