@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
 from thermogis.segment.evaluate import evaluate  # noqa: E402
+from thermogis.segment.inputs import THERMAL_NORMS  # noqa: E402
 from thermogis.segment.model import SHIPPED, shipped_model_dir  # noqa: E402
 from thermogis.segment.surveys import write_training_surveys  # noqa: E402
 from thermogis.segment.train import TrainConfig, _onnx_parameters, train  # noqa: E402
@@ -50,6 +51,9 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--steps", type=int, default=None)
     ap.add_argument("--archs", default="deeplabv3plus,pspnet")
+    ap.add_argument("--channels", default="rgb,rgbt", help="channel sets to train, in order")
+    ap.add_argument("--thermal-norm", default=TrainConfig.thermal_norm,
+                    choices=THERMAL_NORMS, help="thermal normalisation of the models trained")
     ap.add_argument("--seed", type=int, default=0, help="training seed (the data stay)")
     ap.add_argument("--ship", action="store_true")
     ap.add_argument("--reuse", action="store_true",
@@ -62,14 +66,16 @@ def main() -> None:
     steps = a.steps or (20 if a.quick else 400)
     models = []
     for arch in a.archs.split(","):
-        for channels in ("rgb", "rgbt"):
+        for channels in a.channels.split(","):
             name = f"sim-{arch}-{channels}"
             cfg = TrainConfig(arch=arch, channels=channels, steps=steps,
-                              crop=64 if a.quick else 96, seed=a.seed)
+                              crop=64 if a.quick else 96, seed=a.seed,
+                              thermal_norm=a.thermal_norm)
             t = time.perf_counter()
             if a.reuse and (a.out / name / "model.json").is_file():
                 doc = json.loads((a.out / name / "model.json").read_text())
-                print(f"{name}: reused ({doc['training']['steps']} steps)")
+                print(f"{name}: reused ({doc['training']['steps']} steps, thermal_norm "
+                      f"{doc.get('thermal_norm', 'absolute')})")
                 models.append(a.out / name)
                 continue
             doc = train(train_s, a.out / name, cfg, held_out=held_s, name=name)
@@ -82,6 +88,8 @@ def main() -> None:
     by = {(r["arch"], r["channels"]): r["metrics"]["miou"] for r in doc["models"]}
     ratios = []
     for arch in a.archs.split(","):
+        if (arch, "rgb") not in by or (arch, "rgbt") not in by:
+            continue
         ratios.append(f"{arch}: mIoU RGB {by[(arch, 'rgb')]:.3f}, RGB+T {by[(arch, 'rgbt')]:.3f}, "
                       f"ratio RGB+T / RGB {by[(arch, 'rgbt')] / by[(arch, 'rgb')]:.3f}")
         print(ratios[-1])
@@ -91,7 +99,8 @@ def main() -> None:
         dst.mkdir(parents=True, exist_ok=True)
         card = json.loads((src / "model.json").read_text())
         card["comparison"] = ((a.out / "evaluation" / "table5.md").read_text().split("\n", 2)[2]
-                              + f"\nAll trained alike ({steps} steps, seed {a.seed}) on the same "
+                              + f"\nAll trained alike ({steps} steps, seed {a.seed}, thermal "
+                              f"normalisation {a.thermal_norm}) on the same "
                               "surveys; "
                               + "; ".join(ratios) + ".\n")
         card["training"]["script"] = "benchmarks/train_segmentation.py --out OUT --ship"

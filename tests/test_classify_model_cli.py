@@ -36,8 +36,9 @@ def test_classify_with_the_shipped_model_votes_labels_onto_the_points(tiny_surve
     assert geo.exit_code == 0, geo.output
     geometric = np.asarray(laspy.read(tmp_path / "geometric.laz")["component"])
     geo_acc = classification_accuracy(geometric, truth["component"])["accuracy"]
-    # measured on this sparse survey (2 m spacing, 18 frames of 128 × 96): the model's route
-    # 0.755 against 0.620 for geometry alone, 29 % of the points changed by the votes
+    # measured on this sparse survey (2 m spacing, 18 frames of 128 × 96) with the shipped
+    # model (2026-12-24): the model's route 0.767 against 0.620 for geometry alone, 25 % of the
+    # points changed by the votes
     assert acc["accuracy"] > 0.70 and geo_acc < acc["accuracy"] - 0.08
     assert 0.15 < (component != geometric).mean() < 0.45
     model = _summary(las)["classification"]["model"]

@@ -1,5 +1,5 @@
 """Segmentation models run with ONNX Runtime: the shipped model on a simulated frame, the
-loader's errors, the inputs' checks and the thermal registration."""
+loader's errors, the inputs' checks and normalisation and the thermal registration."""
 
 from __future__ import annotations
 
@@ -15,11 +15,14 @@ from thermogis.classmetrics import confusion, scores
 from thermogis.errors import FormatError, InputError
 from thermogis.segment import SegmentationModel, register_thermal, shipped_model_dir
 from thermogis.segment.data import load_frames
+from thermogis.segment.inputs import normalise, normalise_thermal
+from thermogis.segment.model import _resize, _resize_thermal
 
 # Measured on the tiny survey (campus seed 3, 80 m, 18 frames of 128 × 96; not a training
-# survey): pixel accuracy 0.924, mIoU 0.456. Asserted with a margin of 3 points.
-SHIPPED_ACCURACY = 0.924
-SHIPPED_MIOU = 0.456
+# survey) with the shipped model (thermal normalised per image, 2026-12-24): pixel accuracy
+# 0.935, mIoU 0.436. Asserted with a margin of 3 points.
+SHIPPED_ACCURACY = 0.935
+SHIPPED_MIOU = 0.436
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +40,7 @@ def test_the_shipped_model_is_small_and_described(shipped):
     assert shipped.path == folder
     assert (folder / "model.onnx").stat().st_size <= 20e6
     assert shipped.channels == "rgbt" and shipped.input_size == (256, 192)
+    assert shipped.thermal_norm == "image-median"
     assert shipped.classes[0] == NO_SURFACE and len(shipped.classes) == 9
     card = shipped.card
     assert card["metrics"]["miou"] > 0 and card["metrics"]["frames"] > 50
@@ -114,3 +118,58 @@ def test_register_thermal_puts_the_thermal_view_inside_the_rgb_frame(tiny_survey
     assert 128 * 0.72 < len(cols) < 128 * 0.86  # tan(22.5°)/tan(28°) = 0.78
     assert abs((cols[0] + cols[-1]) / 2 - 63.5) < 2
     assert np.nanmin(reg) >= np.nanmin(t) - 1e-3 and np.nanmax(reg) <= np.nanmax(t) + 1e-3
+
+
+def test_thermal_normalisations_give_known_values():
+    t = np.array([[10.0, 12.0, np.nan], [14.0, 30.0, np.inf]], np.float32)
+    # absolute: (T - 0 °C) / 10 K; no reading (NaN, inf) -> 0
+    np.testing.assert_allclose(normalise_thermal(t, "absolute"),
+                               [[1.0, 1.2, 0.0], [1.4, 3.0, 0.0]], atol=1e-6)
+    # image-median: the readings 10, 12, 14, 30 have the median 13 °C
+    np.testing.assert_allclose(normalise_thermal(t, "image-median"),
+                               [[-0.3, -0.1, 0.0], [0.1, 1.7, 0.0]], atol=1e-6)
+    # the same scene 25 K warmer (another season) gives the same relative channel
+    np.testing.assert_allclose(normalise_thermal(t + 25, "image-median"),
+                               normalise_thermal(t, "image-median"), atol=1e-6)
+    assert not normalise_thermal(np.full((3, 4), np.nan, np.float32), "image-median").any()
+    x = normalise(np.zeros((2, 3, 3), np.uint8), t, "rgbt", "image-median")
+    assert x.shape == (4, 2, 3) and x.dtype == np.float32
+    np.testing.assert_allclose(x[3], normalise_thermal(t, "image-median"))
+    with pytest.raises(InputError, match="unknown thermal normalisation"):
+        normalise_thermal(t, "per-survey")
+
+
+def _card_copy(tmp_path, **changes):
+    m = tmp_path / "m"
+    shutil.copytree(shipped_model_dir(), m)
+    card = json.loads((m / "model.json").read_text())
+    card.pop("thermal_norm", None)
+    card.update(changes)
+    (m / "model.json").write_text(json.dumps(card))
+    return m
+
+
+def test_a_card_without_thermal_norm_loads_as_absolute(tmp_path, frames):
+    m = SegmentationModel.load(_card_copy(tmp_path))
+    assert m.thermal_norm == "absolute" and m.card["thermal_norm"] == "absolute"
+    # a frame at the network's input size: predict resizes nothing
+    rgb = _resize(frames.rgb[0], m.input_size)
+    th = _resize_thermal(frames.thermal[0], m.input_size)
+    x = (np.moveaxis(rgb, 2, 0) / 255 - 0.5) / 0.25
+    x = np.concatenate([x, np.nan_to_num(th / 10.0)[None]]).astype(np.float32)
+    z = m.logits(x)  # the ONNX path: predict's probabilities are the softmax of these logits
+    p = np.exp(z - z.max(axis=0))
+    p = np.moveaxis(p / p.sum(axis=0), 0, 2)
+    np.testing.assert_allclose(m.predict(rgb, th), p, atol=1e-5)
+
+
+def test_predict_normalises_the_thermal_channel_as_the_card_says(tmp_path, frames):
+    rgb, th = frames.rgb[0], frames.thermal[0]
+    ab = SegmentationModel.load(_card_copy(tmp_path / "a", thermal_norm="absolute"))
+    med = SegmentationModel.load(_card_copy(tmp_path / "m", thermal_norm="image-median"))
+    assert med.thermal_norm == "image-median"
+    # the relative channel does not move with the scene's temperature level, the absolute does
+    np.testing.assert_allclose(med.predict(rgb, th + 20), med.predict(rgb, th), atol=1e-5)
+    assert np.abs(ab.predict(rgb, th + 20) - ab.predict(rgb, th)).max() > 1e-3
+    with pytest.raises(FormatError, match="unknown thermal_norm 'kelvin'"):
+        SegmentationModel.load(_card_copy(tmp_path / "k", thermal_norm="kelvin"))

@@ -30,8 +30,11 @@ def test_a_few_steps_lower_the_loss(tiny_xy):
     assert res.loss_end < 0.8 * res.loss_start, (res.loss_start, res.loss_end)
 
 
-@pytest.mark.parametrize("arch, size", [("pspnet", (96, 96)), ("deeplabv3plus", (128, 96))])
-def test_onnx_export_gives_the_torch_output(tmp_path, arch, size):
+@pytest.mark.parametrize("arch, size, thermal_norm", [
+    ("pspnet", (96, 96), None), ("deeplabv3plus", (128, 96), None),
+    ("deeplabv3plus", (128, 96), "image-median"), ("deeplabv3plus", (128, 96), "absolute")])
+def test_onnx_export_gives_the_torch_output(tmp_path, tiny_survey, arch, size, thermal_norm):
+    """On random inputs, and (``thermal_norm``) on a frame prepared with that normalisation."""
     import onnxruntime as ort
     import torch
 
@@ -45,6 +48,15 @@ def test_onnx_export_gives_the_torch_output(tmp_path, arch, size):
     net.eval()
     export_onnx(net, tmp_path / "m.onnx", "rgbt", size)
     x = np.random.default_rng(0).normal(size=(1, 4, size[1], size[0])).astype(np.float32)
+    if thermal_norm is not None:
+        frames = load_frames([tiny_survey])
+        x = prepare(frames, "rgbt", size, thermal_norm)[0][:1]
+        t = frames.thermal[0]  # 128 × 96 frames: no resizing
+        ok = np.isfinite(t)
+        assert ok.mean() > 0.5  # the thermal camera sees most of the RGB frame
+        ref = np.median(t[ok]) if thermal_norm == "image-median" else 0.0
+        np.testing.assert_allclose(x[0, 3][ok], (t[ok] - ref) / 10.0, atol=1e-5)
+        assert not x[0, 3][~ok].any()
     with torch.no_grad():
         want = net(torch.from_numpy(x)).numpy()
     got = ort.InferenceSession(str(tmp_path / "m.onnx"),
@@ -58,17 +70,22 @@ def test_cli_train_predict_evaluate_on_a_tiny_survey(tiny_survey, tmp_path):
 
     run = CliRunner()
     r = run.invoke(main, ["segment", "train", "--surveys", str(tiny_survey), "--arch", "pspnet",
-                          "--channels", "rgbt", "--steps", "3", "--batch", "2", "--size", "48",
-                          "--out", str(tmp_path / "m"), "--quiet"])
+                          "--channels", "rgbt", "--thermal-norm", "image-median", "--steps", "3",
+                          "--batch", "2", "--size", "48", "--out", str(tmp_path / "m"),
+                          "--quiet"])
     assert r.exit_code == 0, r.output
     assert {p.name for p in (tmp_path / "m").iterdir()} == {"model.onnx", "model.json",
                                                             "MODEL.md", "model.pt"}
     card = json.loads((tmp_path / "m" / "model.json").read_text())
     assert card["channels"] == "rgbt" and card["classes"] == list(CLASSES)
+    assert card["thermal_norm"] == "image-median"
+    assert card["normalisation"]["thermal"] == "(T_C - median(T_C)) / 10.0, NaN -> 0"
+    assert sum("median reading" in x for x in card["limits"]) == 1
     assert card["input_size"] == [144, 96]  # 128 × 96 frames, PSPNet: multiples of 48
     assert card["training"]["frames"] == 18 and card["metrics"] is None  # nothing held out
     model = SegmentationModel.load(tmp_path / "m")
     assert model.channels == "rgbt" and model.input_size == (144, 96)
+    assert model.thermal_norm == "image-median"
 
     images = sorted((tiny_survey / "rgb").glob("*.jpg"))[:2]
     thermal = [tiny_survey / "thermal" / f"{p.stem}.tiff" for p in images]

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from ..segment.inputs import THERMAL_NORMS, TRAIN_THERMAL_NORM
 from .progressbar import progress_bar
 
 
@@ -25,6 +26,10 @@ def segment() -> None:
               show_default=True, help="Network: DeepLabV3+ or PSPNet, ResNet-18 encoder.")
 @click.option("--channels", type=click.Choice(["rgb", "rgbt"]), default="rgbt",
               show_default=True, help="Input: RGB, or RGB + thermal registered with the rig.")
+@click.option("--thermal-norm", "thermal_norm", type=click.Choice(list(THERMAL_NORMS)),
+              default=TRAIN_THERMAL_NORM, show_default=True,
+              help="Thermal channel: (T - 0 °C) / 10 K (absolute), or (T - the image's median "
+                   "reading) / 10 K (image-median: the contrast within the image).")
 @click.option("--out", "out_dir", required=True, type=click.Path(path_type=Path),
               help="Model folder to create: model.onnx, model.json, MODEL.md, model.pt.")
 @click.option("--steps", type=click.IntRange(1), default=400, show_default=True,
@@ -37,13 +42,13 @@ def segment() -> None:
               "sampling seed.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def train_command(surveys: tuple[Path, ...], held_out: tuple[Path, ...], arch: str,
-                  channels: str, out_dir: Path, steps: int, batch: int, size: int, seed: int,
-                  quiet: bool) -> None:
+                  channels: str, thermal_norm: str, out_dir: Path, steps: int, batch: int,
+                  size: int, seed: int, quiet: bool) -> None:
     """Train a model on simulated surveys (needs the train extra: torch)."""
     from ..segment.train import TrainConfig, train
 
     cfg = TrainConfig(arch=arch, channels=channels, steps=steps, batch=batch, crop=size,
-                      seed=seed)
+                      seed=seed, thermal_norm=thermal_norm)
     with progress_bar("training", quiet=quiet) as cb:
         doc = train(list(surveys), out_dir, cfg, held_out=list(held_out), progress=cb)
     tr = doc["training"]

@@ -10,7 +10,7 @@ from typing import Any
 
 from ..classes import NO_SURFACE, class_name
 from ..errors import FormatError
-from .inputs import CHANNELS
+from .inputs import CHANNELS, DEFAULT_THERMAL_NORM, THERMAL_NORMS
 
 FORMAT = "thermogis.segmentation-model"
 VERSION = 1
@@ -44,7 +44,8 @@ def read_card_json(path: Path, card_format: str, version: int, fix: str) -> dict
 
 
 def read_card(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read and check a ``model.json`` (FormatError when it is not a thermogis model card)."""
+    """Read and check a ``model.json`` (FormatError when it is not a thermogis model card);
+    a card without ``thermal_norm`` (trained before the key) reads as ``absolute``."""
     path = Path(path)
     fix = "give a model folder written by `thermogis segment train`"
     doc = read_card_json(path, FORMAT, VERSION, fix)
@@ -52,12 +53,17 @@ def read_card(path: str | os.PathLike[str]) -> dict[str, Any]:
         classes = tuple(int(c) for c in doc["classes"])
         size = tuple(int(v) for v in doc["input_size"])
         channels = str(doc["channels"])
+        thermal_norm = str(doc.get("thermal_norm", DEFAULT_THERMAL_NORM))
     except (KeyError, TypeError, ValueError) as e:
         raise FormatError(f"model card lacks or garbles {e}", path=path, fix=fix) from None
     if channels not in CHANNELS or len(size) != 2 or min(size) < 32 or len(classes) < 2:
         raise FormatError("model card has unknown channels, input size or classes", path=path,
                           fix=fix)
+    if thermal_norm not in THERMAL_NORMS:
+        raise FormatError(f"model card has an unknown thermal_norm {thermal_norm!r}", path=path,
+                          fix=f"use {' or '.join(THERMAL_NORMS)} (or retrain the model)")
     doc["classes"], doc["input_size"], doc["channels"] = list(classes), list(size), channels
+    doc["thermal_norm"] = thermal_norm
     return doc
 
 

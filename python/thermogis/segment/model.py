@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import FormatError, InputError
 from .card import CARD, ONNX, read_card
-from .inputs import channel_count, check_rgb, normalise
+from .inputs import DEFAULT_THERMAL_NORM, channel_count, check_rgb, normalise
 
 SHIPPED = "sim-deeplabv3plus-rgbt"
 """The model shipped inside the package (``segment/models/<SHIPPED>``)."""
@@ -59,8 +59,9 @@ class SegmentationModel:
     """A model folder: ``model.onnx`` and its card ``model.json``.
 
     Attributes: ``classes`` (thermogis.classes codes of the output channels, in order; 0 = no
-    surface), ``channels`` ("rgb" or "rgbt"), ``input_size`` (width, height the network runs
-    at), ``card`` (the whole model card), ``path`` (the folder).
+    surface), ``channels`` ("rgb" or "rgbt"), ``thermal_norm`` (how the thermal channel is
+    normalised: "absolute" or "image-median", :mod:`.inputs`), ``input_size`` (width, height
+    the network runs at), ``card`` (the whole model card), ``path`` (the folder).
     """
 
     def __init__(self, path: Path, card: dict[str, Any], session: Any) -> None:
@@ -68,6 +69,7 @@ class SegmentationModel:
         self.card = card
         self.classes: tuple[int, ...] = tuple(card["classes"])
         self.channels: str = card["channels"]
+        self.thermal_norm: str = card.get("thermal_norm", DEFAULT_THERMAL_NORM)
         self.input_size: tuple[int, int] = (int(card["input_size"][0]),
                                             int(card["input_size"][1]))
         self._session = session
@@ -115,7 +117,7 @@ class SegmentationModel:
         small_t = None
         if self.channels == "rgbt" and thermal is not None:
             small_t = _resize_thermal(thermal, self.input_size)
-        x = normalise(_resize(rgb, self.input_size), small_t, self.channels)
+        x = normalise(_resize(rgb, self.input_size), small_t, self.channels, self.thermal_norm)
         z = self.logits(x)
         z = z - z.max(axis=0, keepdims=True)
         p = np.exp(z)

@@ -40,7 +40,16 @@ from ..classes import (
 from ..errors import InputError
 from ..progress import ProgressCallback, report
 from .card import CARD, CHECKPOINT, ONNX, README, write_card
-from .inputs import RGB_MEAN, RGB_STD, THERMAL_MEAN_C, THERMAL_STD_K, channel_count, normalise
+from .inputs import (
+    DEFAULT_THERMAL_NORM,
+    RGB_MEAN,
+    RGB_STD,
+    TRAIN_THERMAL_NORM,
+    channel_count,
+    check_thermal_norm,
+    normalise,
+    thermal_description,
+)
 
 ARCHS = ("deeplabv3plus", "pspnet")
 CLASSES: tuple[int, ...] = (NO_SURFACE, GROUND, HIGH_VEGETATION, ROOF, FACADE, ROOF_EQUIPMENT,
@@ -56,9 +65,15 @@ LIMITS = [
     "fans, cars at 80 m) are the weakest classes",
     "thermal is registered onto RGB through the rig in the far field; a rig error or "
     "a low flight shifts the thermal channel against the RGB one",
-    "thermal normalisation is fixed (°C statistics in the card): a survey far outside "
-    "−15 … +35 °C surfaces is out of the training range",
 ]
+THERMAL_LIMITS = {
+    "absolute": "thermal normalisation is fixed (°C statistics in the card): a survey far "
+                "outside −15 … +35 °C surfaces is out of the training range",
+    "image-median": "thermal normalisation is relative to each image's median reading (the "
+                    "contrast within the image, not its level): a frame filled by one surface "
+                    "(a close-up of a roof) moves its reference onto that surface",
+}
+"""The limit of each thermal normalisation, for the card of an RGB + thermal model."""
 
 
 @dataclass
@@ -72,8 +87,14 @@ class TrainConfig:
     crop: int = 96
     lr: float = 2e-3
     seed: int = 0
+    thermal_norm: str = TRAIN_THERMAL_NORM  # "absolute" or "image-median" (inputs.py)
     threads: int = 0  # torch threads (0 = all cores)
     extra: dict[str, Any] = field(default_factory=dict)
+
+
+def limits(cfg: TrainConfig) -> list[str]:
+    """The model card's limits of a model trained with ``cfg``."""
+    return LIMITS + ([THERMAL_LIMITS[cfg.thermal_norm]] if cfg.channels == "rgbt" else [])
 
 
 def torch_module() -> Any:
@@ -127,8 +148,10 @@ def input_size_of(arch: str, width: int, height: int) -> tuple[int, int]:
     return (max(k, int(round(width / k)) * k), max(k, int(round(height / k)) * k))
 
 
-def prepare(frames: Any, channels: str, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Network inputs (N, C, H, W) float32 and class indices (N, H, W) int64 of ``frames``."""
+def prepare(frames: Any, channels: str, size: tuple[int, int],
+            thermal_norm: str = DEFAULT_THERMAL_NORM) -> tuple[np.ndarray, np.ndarray]:
+    """Network inputs (N, C, H, W) float32 and class indices (N, H, W) int64 of ``frames``
+    (thermal normalised per ``thermal_norm`` on the whole resized frame, as predict does)."""
     import cv2
 
     from .model import _resize_thermal
@@ -139,7 +162,7 @@ def prepare(frames: Any, channels: str, size: tuple[int, int]) -> tuple[np.ndarr
     for i in range(len(frames)):
         rgb = cv2.resize(frames.rgb[i], size, interpolation=cv2.INTER_AREA)
         th = _resize_thermal(frames.thermal[i], size) if channels == "rgbt" else None
-        xs.append(normalise(rgb, th, channels))
+        xs.append(normalise(rgb, th, channels, thermal_norm))
         ys.append(lut[cv2.resize(frames.labels[i], size, interpolation=cv2.INTER_NEAREST)])
     return np.stack(xs), np.stack(ys)
 
@@ -258,6 +281,7 @@ def _train(surveys: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str
     from .data import load_frames
 
     channel_count(cfg.channels)
+    check_thermal_norm(cfg.thermal_norm)
     if cfg.arch not in ARCHS:
         raise InputError(f"unknown architecture {cfg.arch!r}", fix=f"use {' or '.join(ARCHS)}")
     if not surveys:
@@ -272,15 +296,15 @@ def _train(surveys: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str
     frames = load_frames(surveys)
     size = input_size_of(cfg.arch, frames.rgb.shape[2], frames.rgb.shape[1])
     held_frames = load_frames(held) if held else None
-    x, y = prepare(frames, cfg.channels, size)
+    x, y = prepare(frames, cfg.channels, size, cfg.thermal_norm)
     res = fit(x, y, cfg, progress=_part(progress, 0.05, 0.9))
     ensure_folder(out)
     with atomic_path(out / ONNX) as tmp:
         export_onnx(res.network, tmp, cfg.channels, size)
     with atomic_path(out / CHECKPOINT) as tmp:
         torch.save({"state_dict": res.network.state_dict(), "arch": cfg.arch,
-                    "channels": cfg.channels, "classes": list(CLASSES),
-                    "input_size": list(size)}, tmp)
+                    "channels": cfg.channels, "thermal_norm": cfg.thermal_norm,
+                    "classes": list(CLASSES), "input_size": list(size)}, tmp)
     n_params = _onnx_parameters(out / ONNX)
     doc = _card(name or out.name, cfg, size, surveys, len(frames), res, n_params,
                 (out / ONNX).stat().st_size)
@@ -322,11 +346,12 @@ def _card(name: str, cfg: TrainConfig, size: tuple[int, int], surveys: list[Path
     return {
         "format": FORMAT, "version": VERSION, "name": name, "arch": cfg.arch,
         "encoder": ENCODER, "encoder_depth": 4 if cfg.arch == "deeplabv3plus" else 3,
-        "channels": cfg.channels, "classes": list(CLASSES),
-        "class_names": [label_name(c) for c in CLASSES], "input_size": list(size),
+        "channels": cfg.channels, "thermal_norm": cfg.thermal_norm,
+        "classes": list(CLASSES), "class_names": [label_name(c) for c in CLASSES],
+        "input_size": list(size),
         "input_name": "input", "output": "logits (1, classes, H, W); softmax gives probabilities",
         "normalisation": {"rgb": f"(v/255 - {RGB_MEAN}) / {RGB_STD}",
-                          "thermal": f"(T_C - {THERMAL_MEAN_C}) / {THERMAL_STD_K}, NaN -> 0"},
+                          "thermal": thermal_description(cfg.thermal_norm)},
         "parameters": n_params, "onnx_bytes": onnx_bytes,
         "training": {
             "data": "simulated surveys (thermogis.segment.surveys: campus and city districts, "
@@ -336,7 +361,7 @@ def _card(name: str, cfg: TrainConfig, size: tuple[int, int], surveys: list[Path
             "batch": cfg.batch, "crop": cfg.crop, "lr": cfg.lr, "seed": cfg.seed,
             "time_s": round(res.seconds, 1), "device": "cpu",
             "loss_start": res.loss_start, "loss_end": res.loss_end, **cfg.extra},
-        "metrics": None, "limits": LIMITS,
+        "metrics": None, "limits": limits(cfg),
     }
 
 
