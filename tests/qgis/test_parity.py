@@ -99,7 +99,7 @@ PARITY: dict[str, tuple[str, dict[str, str]]] = {
     "study": ("study", {
         "--out": "OUTPUT", "--quick": "QUICK", "--seed": "SEED", "--experiment": "EXPERIMENTS",
         "--thresholds": "THRESHOLDS", "--no-drift": "DRIFT", "--preset": "PRESET",
-        "--budget": "BUDGET", **WRITES}),
+        "--offset-draws": "OFFSET_DRAWS", "--budget": "BUDGET", **WRITES}),
     "export-ept": ("exportept", {"CLOUD": "INPUT", "--out": "OUTPUT",
                                  "--max-points": "MAX_POINTS", **WRITES}),
     "info": ("cloudinfo", {"PATH": "INPUT", "--quick": "QUICK"}),
@@ -140,8 +140,9 @@ CLI_ONLY_COMMANDS: dict[str, tuple[str, set[str]]] = {
              {"CLOUD", "--color", "--range", "--cameras", "--screenshot", "--size",
               "--point-size", "--overwrite"}),
     "segment train": ("trains with torch (the train extra), which QGIS' Python does not have",
-                      {"--surveys", "--held-out", "--arch", "--channels", "--out", "--steps",
-                       "--batch", "--size", "--seed", "--quiet", "--overwrite"}),
+                      {"--surveys", "--held-out", "--arch", "--channels", "--thermal-norm",
+                       "--out", "--steps", "--batch", "--size", "--seed", "--quiet",
+                       "--overwrite"}),
     "segment evaluate": ("scores models on simulated surveys with class truth: a developer's "
                          "benchmark, no map layer to show",
                          {"--model", "--surveys", "--out", "--quiet", "--overwrite"}),

@@ -64,28 +64,35 @@ def _thresholds(text: str) -> tuple[float | None, ...]:
               default="default", show_default=True,
               help="Error model of the simulated surveys: default, ideal (no errors) or "
                    "realistic (every error source of a real survey at published figures).")
+@click.option("--offset-draws", type=click.IntRange(min=1), default=None,
+              help="Also give all buildings' SAV, EMD and RMSE as the mean over this many draws "
+                   "of the sensor's per-frame offsets, and Hou 2021's orderings on them "
+                   "(1 = the single run only)  [default: 64 with --preset realistic, else 1]")
 @click.option("--budget", is_flag=True,
               help="Instead of the study: the error budget (each source of the realistic "
                    "preset alone, none and all; budget.csv and report.md).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def study_command(out_dir: Path, quick: bool, seed: int, experiments: tuple[str, ...],
-                  thresholds: str, no_drift: bool, preset: str, budget: bool,
-                  quiet: bool) -> None:
+                  thresholds: str, no_drift: bool, preset: str, offset_draws: int | None,
+                  budget: bool, quiet: bool) -> None:
     """Compare flight configurations on simulated districts (Hou 2021's study, with the truth)."""
     from ..study import SEED_EXPERIMENTS, parse_experiment, run_study
+    from ..study.draws import default_offset_draws
 
     exps = tuple(parse_experiment(e) for e in experiments) or SEED_EXPERIMENTS
     if budget:
-        if preset != "default" or no_drift:
+        if preset != "default" or no_drift or offset_draws is not None:
             from ..errors import InputError
 
             raise InputError("--budget runs its own presets (ideal, each source, realistic)",
-                             fix="leave out --preset and --no-drift with --budget")
+                             fix="leave out --preset, --no-drift and --offset-draws with "
+                                 "--budget")
         _budget(out_dir, exps, seed, quick, _thresholds(thresholds), quiet)
         return
     with progress_bar("study", quiet=quiet) as cb:
         doc = run_study(out_dir, exps, seed=seed, quick=quick, thresholds=_thresholds(thresholds),
-                        drift=not no_drift, preset=preset, progress=cb)
+                        drift=not no_drift, preset=preset, progress=cb,
+                        offset_draws=offset_draws or default_offset_draws(preset))
     for style, d in doc["recommendation"]["districts"].items():
         click.echo(f"{style}: lowest error {d['lowest_error']}; lowest error per flight minute "
                    f"{d['lowest_error_per_minute']}")

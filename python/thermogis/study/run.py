@@ -135,9 +135,10 @@ def drift_check(survey_dir: Path, obs: Observations, estimate: list[float]) -> d
 def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = False,
                    thresholds: Sequence[float | None] = THRESHOLDS, drift: bool = True,
                    keep_survey: bool = True, progress: ProgressCallback | None = None,
-                   preset: str = "default") -> dict[str, Any]:
+                   preset: str = "default", offset_draws: int = 1) -> dict[str, Any]:
     """Simulate, observe, sweep and evaluate one experiment (error model ``preset``); figures
-    into ``out``."""
+    into ``out``. With ``offset_draws`` > 1 the default method's SAV, EMD and RMSE of all
+    buildings also over that many draws of the per-frame offsets (:mod:`.draws`)."""
     from ..atomic import discard, ensure_folder
     from ..cameras import read_cameras
     from ..cloud import read_cloud
@@ -184,6 +185,11 @@ def run_experiment(exp: Experiment, out: Path, seed: int = 0, quick: bool = Fals
         if default is None:  # the product's default method fills the seed-style tables
             default = res0
             doc.update(part)
+            if offset_draws > 1:
+                from .draws import offset_draws as draw_study
+
+                doc["offset_draws"] = draw_study(obs, survey_dir, cfg.noise, groups[BUILDINGS],
+                                                 truth, thresholds, offset_draws, seed)
         else:
             doc["methods"][method] = part
     assert default is not None
@@ -268,9 +274,11 @@ def run_study(out: str | os.PathLike[str], experiments: Sequence[Experiment] = S
               seed: int = 0, quick: bool = False,
               thresholds: Sequence[float | None] = THRESHOLDS, drift: bool = True,
               keep_surveys: bool = True, progress: ProgressCallback | None = None,
-              preset: str = "default") -> dict[str, Any]:
+              preset: str = "default", offset_draws: int = 1) -> dict[str, Any]:
     """Run every experiment into ``out`` with the error model ``preset``; write report.json,
-    report.md and the figures.
+    report.md and the figures. ``offset_draws`` > 1: all buildings' figures also as the mean
+    over that many draws of the sensor's per-frame offsets, and Hou 2021's orderings on them
+    (:mod:`.draws`).
 
     ``out`` must be new or empty; a failed or cancelled study removes what it wrote.
     """
@@ -282,18 +290,19 @@ def run_study(out: str | os.PathLike[str], experiments: Sequence[Experiment] = S
     with output_run():
         out = ensure_folder(check_folder(out))
         return _run_study(out, experiments, seed, quick, thresholds, drift, keep_surveys,
-                          progress, preset)
+                          progress, preset, offset_draws)
 
 
 def _run_study(out: Path, experiments: Sequence[Experiment], seed: int, quick: bool,
                thresholds: Sequence[float | None], drift: bool, keep_surveys: bool,
-               progress: ProgressCallback | None, preset: str) -> dict[str, Any]:
+               progress: ProgressCallback | None, preset: str,
+               offset_draws: int = 1) -> dict[str, Any]:
     t0 = time.perf_counter()
     docs = []
     for i, exp in enumerate(experiments):
         step = scaled(progress, i / len(experiments), (i + 1) / len(experiments))
         docs.append(run_experiment(exp, out, seed, quick, thresholds, drift, keep_surveys, step,
-                                   preset))
+                                   preset, offset_draws))
     curves = {d["experiment"]["name"]: {
         t: (d["sweep"][tkey(t)][ALL]["sav"] or np.nan, d["sweep"][tkey(t)][ALL]["emd"] or np.nan)
         for t in thresholds} for d in docs}
@@ -305,7 +314,12 @@ def _run_study(out: Path, experiments: Sequence[Experiment], seed: int, quick: b
                            "default_threshold_m": DEFAULT_THRESHOLD,
                            "experiments": docs, "recommendation": recommend(docs),
                            "figures": ["sav_emd_threshold.png"],
+                           "offset_draws": offset_draws,
                            "total_s": time.perf_counter() - t0}
+    if offset_draws > 1:
+        from .draws import orderings
+
+        doc["orderings"] = orderings(docs)
     write_report(out, doc, markdown(doc))
     report(progress, 1.0, "study done")
     return doc

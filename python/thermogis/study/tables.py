@@ -51,6 +51,50 @@ def side_by_side(doc: dict[str, Any]) -> list[str]:
     return rows
 
 
+def draws_table(doc: dict[str, Any]) -> list[str]:
+    """All buildings' SAV and RMSE over the offset draws beside Hou 2021's SAV, per experiment
+    and threshold; empty without draws."""
+    if not any("offset_draws" in e for e in doc["experiments"]):
+        return []
+    rows = ["| experiment | threshold | Hou 2021 SAV | single run | mean of draws (SD) | "
+            "mean / Hou | mean RMSE (SD) |", "|---|---|---|---|---|---|---|"]
+    for e in doc["experiments"]:
+        d = e.get("offset_draws")
+        if d is None:
+            continue
+        for t, q in d["thresholds"].items():
+            ref = seed_figures(e["experiment"]["name"], t) or {}
+            ratio = q["sav_mean"] / ref["sav"] if ref else None
+            rows.append(f"| {e['experiment']['name']} | {t} | {fmt(ref.get('sav'))} | "
+                        f"{fmt(q['sav'][0])} | {fmt(q['sav_mean'])} ({fmt(q['sav_sd'])}) | "
+                        f"{fmt(ratio, 2)} | {fmt(q['rmse_mean'])} ({fmt(q['rmse_sd'])}) |")
+    return rows
+
+
+def orderings_table(doc: dict[str, Any]) -> list[str]:
+    """Hou 2021's orderings over the offset draws (single run, on the mean, share of draws) and
+    the mean SAV's steps as the threshold tightens; empty without draws."""
+    o = doc.get("orderings")
+    if not o:
+        return []
+    ts = doc["thresholds"]
+    rows = ["| ordering | " + " | ".join(ts) + " |", "|---|" + "---|" * len(ts)]
+    for name, p in o["pairs"].items():
+        cells = []
+        for t in ts:
+            c = p["thresholds"].get(t)
+            cells.append("–" if c is None else
+                         f"{'yes' if c['on_mean'] else 'no'} / "
+                         f"{'yes' if c['single_run'] else 'no'} / {c['share_of_draws']:.2f}")
+        rows.append(f"| {name} ({p['better']} < {p['worse']}) | " + " | ".join(cells) + " |")
+    rows += ["", "| experiment | mean SAV change as the threshold tightens (K) |", "|---|---|"]
+    for head, steps in o["threshold_steps"].items():
+        rows.append(f"| {head} | " + ", ".join(
+            f"{s['from']} → {s['to']}: {s['change_k']:+.3f}" + ("" if s["falls"] else " (rises)")
+            for s in steps) + " |")
+    return rows
+
+
 def study_tables(doc: dict[str, Any]) -> dict[str, list[str]]:
     """All tables of the study as markdown row lists."""
     t1 = ["| experiment | district | angle | path | altitude | overlap | images | points | "
@@ -118,7 +162,8 @@ def study_tables(doc: dict[str, Any]) -> dict[str, list[str]]:
             "emd_both": metric_table(doc, "emd", "both_masses"),
             "emd_add_one": metric_table(doc, "emd", "add_one"), "truth": tr,
             "corrections": co, "drift": dr, "methods": me, "recommendation": rc,
-            "seed": side_by_side(doc)}
+            "seed": side_by_side(doc), "draws": draws_table(doc),
+            "orderings": orderings_table(doc)}
 
 
 def markdown(doc: dict[str, Any]) -> str:
@@ -152,10 +197,26 @@ def markdown(doc: dict[str, Any]) -> str:
         "with every correction (directional emissivity, drift offset, cos θ weight, median; the "
         "incidence limit is the fusion's default); RMSE = fused mean − true surface "
         "temperature, which Hou 2021 could not measure. A simulation: a self-consistency check.",
-        "", *t["seed"], "",
+        "", *t["seed"], "", *_draws_section(doc, t),
         "## Recommendation", "", *t["recommendation"], "",
         "![SAV and EMD against the threshold](sav_emd_threshold.png)", ""]
     for e in doc["experiments"]:
         lines += [f"### {e['experiment']['name']}", "", *[f"![{f}]({f})" for f in e["figures"]],
                   ""]
     return "\n".join(lines)
+
+
+def _draws_section(doc: dict[str, Any], t: dict[str, list[str]]) -> list[str]:
+    """The report's section on the offset draws (none without them)."""
+    if not t["draws"]:
+        return []
+    n = doc.get("offset_draws")
+    return [f"## Over {n} draws of the per-frame offsets (all buildings, K)", "",
+            "One survey has tens of frames, so one draw of the uncooled camera's per-frame "
+            "offsets moves an experiment's SAV by more than the differences Hou 2021's orderings "
+            "compare. Draw 0 is the survey's own (the single run above); the others replace "
+            "the offsets by new draws, paired across the experiments (exact: an offset moves "
+            "every observation of its frame by itself); every other error source keeps the "
+            "survey's realisation.", "", *t["draws"], "",
+            "Hou 2021's orderings: holds on the mean / in the single run / share of the draws "
+            "in which it holds.", "", *t["orderings"], ""]

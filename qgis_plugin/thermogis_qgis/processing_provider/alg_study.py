@@ -42,6 +42,10 @@ class Algorithm(ThermogisAlgorithm):
         "<b>Sensor drift</b>: simulate the thermal camera's drift over the flight.<br>"
         "<b>Error model</b>: default, ideal (no errors) or realistic (every error source of a "
         "real survey at published figures).<br>"
+        "<b>Offset draws</b>: all buildings' SAV and RMSE also as the mean over this many draws "
+        "of the camera's per-frame offsets, with Hou (2021)'s orderings on them (one survey "
+        "has too few frames for one draw to rank experiments); 0 = 64 with the realistic "
+        "error model, else 1 (the single run only).<br>"
         "<b>Error budget</b>: instead of the study, each error source of the realistic preset "
         "alone, none and all, per experiment (budget.csv, report.md); the error model and "
         "sensor drift settings do not apply."
@@ -53,6 +57,7 @@ class Algorithm(ThermogisAlgorithm):
     SEED = "SEED"
     DRIFT = "DRIFT"
     PRESET = "PRESET"
+    OFFSET_DRAWS = "OFFSET_DRAWS"
     BUDGET = "BUDGET"
     OUTPUT = "OUTPUT"
     REPORT = "REPORT"
@@ -74,6 +79,9 @@ class Algorithm(ThermogisAlgorithm):
             self.DRIFT, "Simulate sensor drift", defaultValue=True))
         self.addParameter(QgsProcessingParameterEnum(
             self.PRESET, "Error model", options=list(PRESETS), defaultValue=0))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.OFFSET_DRAWS, "Offset draws (0 = default)",
+            type=compat.NUMBER_INTEGER, defaultValue=0, minValue=0))
         self.addParameter(QgsProcessingParameterBoolean(
             self.BUDGET, "Error budget instead of the study", defaultValue=False))
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT, "Study folder"))
@@ -112,13 +120,15 @@ class Algorithm(ThermogisAlgorithm):
                 thresholds=thresholds, progress=self.progress(feedback))
             return {self.OUTPUT: out, self.REPORT: os.path.join(out, "report.md"),
                     self.COUNT: len(doc["experiments"]), self.RECOMMENDATION: ""}
+        preset = PRESETS[self.parameterAsEnum(parameters, self.PRESET, context)]
+        draws = self.parameterAsInt(parameters, self.OFFSET_DRAWS, context) or \
+            guard.thermogis("study.draws").default_offset_draws(preset)
         doc = guard.thermogis("study").run_study(
             out, exps, seed=self.parameterAsInt(parameters, self.SEED, context),
             quick=self.parameterAsBool(parameters, self.QUICK, context),
             thresholds=thresholds,
             drift=self.parameterAsBool(parameters, self.DRIFT, context),
-            preset=PRESETS[self.parameterAsEnum(parameters, self.PRESET, context)],
-            progress=self.progress(feedback))
+            preset=preset, offset_draws=draws, progress=self.progress(feedback))
         lines = [f"{style}: lowest error {d['lowest_error']}; lowest error per flight minute "
                  f"{d['lowest_error_per_minute']}"
                  for style, d in doc["recommendation"]["districts"].items()]
