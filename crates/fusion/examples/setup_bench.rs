@@ -8,7 +8,8 @@
 //! spacing and normals by the KD-tree route (tree build included) and the spacing from a naive
 //! k-NN (one unbounded search per point, a new list each) in the same run, each checked bitwise
 //! equal, with the grid's ratio to both; and the spacing from `kiddo`'s immutable KD-tree
-//! (`nearest_n`, its build included), with how many points' spacing differs. `copies` > 1
+//! (`nearest_n`, its build included), with how many points' spacing differs; classify's local
+//! shape features (k = 16) by the grid and by the KD-tree, checked bitwise equal. `copies` > 1
 //! tiles the cloud side by side along x that many times (a district of campuses).
 
 use std::num::NonZero;
@@ -19,6 +20,7 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
 use fusion::depthmap::SplatPoints;
+use fusion::features::{local_features, local_features_kd};
 use fusion::grid::Grid;
 use fusion::neighbours::{spacing_and_normals, spacing_and_normals_kd, Neighbours, DUPLICATE};
 use fusion::projection::PointsSoA;
@@ -116,6 +118,18 @@ fn main() {
         kiddo_spacing(&sorted, repeats, &spacing_kd, t_grid, &show);
     }
     let normals = normals.expect("normals asked for");
+    // classify's shape features (k = 16, neighbour lists kept): the KD-tree route (its build
+    // included) against the grid's, same run
+    let (t_fkd, f_kd) = best(repeats, || local_features_kd(&sorted, 16));
+    show("local features k=16, KD", t_fkd);
+    let (t_f, f) = best(repeats, || local_features(&sorted, 16));
+    show("local features k=16, grid", t_f);
+    let same = f.radius == f_kd.radius && f.normal == f_kd.normal && f.planarity == f_kd.planarity
+        && f.linearity == f_kd.linearity && f.scattering == f_kd.scattering;
+    assert!(same, "the grid's local features differ");
+    println!("{:<28} {:7.2}× wall, {:5.2}× CPU (bitwise equal)", "  KD route (+ tree) / grid",
+             t_fkd.0 / t_f.0, t_fkd.1 / t_f.1.max(0.01));
+    drop((f, f_kd));
 
     let (t, _) = best(repeats, || {
         let tiles = make_tiles(&sorted);

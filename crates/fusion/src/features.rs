@@ -9,6 +9,7 @@
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 
+use crate::grid::{Grid, MAX_K};
 use crate::kdtree::KdTree;
 
 /// Features of every point; `neighbours` holds `k` ids per point (row-major, nearest first,
@@ -26,7 +27,54 @@ pub struct LocalFeatures {
 
 /// Compute the features of every point of `points` over its `k` nearest neighbours
 /// (`k` is clamped to 3 ≤ k ≤ number of points).
+///
+/// The neighbours come from the uniform grid ([`Grid::knn_all_ids`]; queries it gives up
+/// on, and every query when `k` > [`MAX_K`], from a KD-tree built only then); both order
+/// the neighbours by (squared distance, coordinates), so the features are those of
+/// [`local_features_kd`] to the bit (exactly coincident points are interchangeable in
+/// `neighbours`).
 pub fn local_features(points: &[[f64; 3]], k: usize) -> LocalFeatures {
+    let n = points.len();
+    let k = k.max(3).min(n.max(1));
+    if n == 0 || k > MAX_K {
+        return local_features_kd(points, k);
+    }
+    let grid = Grid::new(points, k);
+    let (rows_ord, nb_ord, missed) = grid.knn_all_ids(k, |pts, nn| shape(|s| &pts[s as usize], nn));
+    // back to the order of `points`: a gather over the threads (the slot of each point)
+    let mut slot = vec![0u32; n];
+    for s in 0..n as u32 {
+        slot[grid.id_at(s) as usize] = s;
+    }
+    let mut rows: Vec<Row> = slot.par_iter().map(|&s| rows_ord[s as usize]).collect();
+    drop(rows_ord);
+    let mut neighbours = vec![0u32; n * k];
+    neighbours.par_chunks_mut(k).zip(slot.par_iter()).for_each(|(row, &s)| {
+        let s = s as usize;
+        row.copy_from_slice(&nb_ord[s * k..(s + 1) * k]);
+    });
+    drop(nb_ord);
+    if !missed.is_empty() {
+        let tree = KdTree::new(points);
+        let found: Vec<(usize, Row, Vec<u32>)> = missed
+            .par_iter()
+            .map_init(Vec::new, |buf, &s| {
+                let i = grid.id_at(s) as usize;
+                tree.knn_slots_into(&points[i], k, buf);
+                let ids = buf.iter().map(|&(t, _)| tree.id_at(t)).collect();
+                (i, shape(|t| tree.point_at(t), buf), ids)
+            })
+            .collect();
+        for (i, row, ids) in found {
+            rows[i] = row;
+            neighbours[i * k..(i + 1) * k].copy_from_slice(&ids);
+        }
+    }
+    assemble(k, neighbours, &rows)
+}
+
+/// [`local_features`] by a KD-tree alone (the reference route, and any `k`).
+pub fn local_features_kd(points: &[[f64; 3]], k: usize) -> LocalFeatures {
     let n = points.len();
     let k = k.max(3).min(n.max(1));
     let tree = KdTree::new(points);
@@ -59,6 +107,10 @@ pub fn local_features(points: &[[f64; 3]], k: usize) -> LocalFeatures {
         neighbours[i * k..(i + 1) * k].copy_from_slice(&nb_ord[s * k..(s + 1) * k]);
         rows[i] = rows_ord[s];
     }
+    assemble(k, neighbours, &rows)
+}
+
+fn assemble(k: usize, neighbours: Vec<u32>, rows: &[Row]) -> LocalFeatures {
     LocalFeatures {
         k,
         neighbours,
@@ -158,6 +210,40 @@ pub(crate) fn eigen3(a: &Matrix3<f64>) -> Option<(f64, f64, f64, Vector3<f64>)> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn the_grid_route_gives_the_kd_routes_features_to_the_bit() {
+        // A roof-like surface at UTM coordinates with a wall, duplicated points, a dense heap
+        // (over the grid's budget) and far outliers (both answered by the KD-tree).
+        let mut rng = ChaCha8Rng::seed_from_u64(14);
+        let mut pts: Vec<[f64; 3]> = (0..6000)
+            .map(|_| {
+                let (x, y): (f64, f64) = (rng.gen_range(0.0..40.0), rng.gen_range(0.0..40.0));
+                [5.0e5 + x, 5.7e6 + y, 40.0 + 0.4 * (x * 0.3).sin()]
+            })
+            .collect();
+        pts.extend((0..800).map(|_| [5.0e5 + 20.0, 5.7e6 + rng.gen_range(0.0..40.0), 40.0 + rng.gen_range(0.0..9.0)]));
+        let dups: Vec<[f64; 3]> = (0..200).map(|i| pts[i * 7]).collect();
+        pts.extend(dups);
+        pts.extend(std::iter::repeat_n([5.0e5 + 5.0, 5.7e6 + 5.0, 40.0], 2500));
+        pts.extend([[5.0e5 + 3000.0, 5.7e6, 900.0], [5.0e5 - 4000.0, 5.7e6 + 10.0, 40.0]]);
+        for k in [3, 8, 16, 32, 40] {
+            let (g, kd) = (local_features(&pts, k), local_features_kd(&pts, k));
+            assert_eq!(g.k, kd.k);
+            assert_eq!(g.radius, kd.radius, "k = {k}");
+            assert_eq!(g.normal, kd.normal, "k = {k}");
+            assert_eq!(g.linearity, kd.linearity, "k = {k}");
+            assert_eq!(g.planarity, kd.planarity, "k = {k}");
+            assert_eq!(g.scattering, kd.scattering, "k = {k}");
+            // the same neighbours (coincident points are interchangeable: compared by position)
+            let at = |f: &LocalFeatures| f.neighbours.iter().map(|&i| pts[i as usize]).collect::<Vec<_>>();
+            assert_eq!(at(&g), at(&kd), "k = {k}");
+            // a point with no duplicate is its own nearest
+            assert_eq!(g.neighbours[(6000 + 100) * g.k], 6100, "k = {k}");
+        }
+    }
 
     #[test]
     fn a_wall_a_floor_and_a_line_have_their_shapes() {

@@ -200,6 +200,28 @@ impl Grid {
         k: usize,
         f: impl Fn(&[[f64; 3]], &[(u32, f64)]) -> T + Sync,
     ) -> (Vec<T>, Vec<u32>) {
+        let (out, _, missed) = self.knn_all_impl(k, 0, f);
+        (out, missed)
+    }
+
+    /// [`Grid::knn_all`] and, per slot, the neighbours' ids (indices into the points given to
+    /// [`Grid::new`], nearest first): `k` per slot, row-major in storage order (the rows of
+    /// the slots given up on left at 0).
+    pub fn knn_all_ids<T: Copy + Default + Send>(
+        &self,
+        k: usize,
+        f: impl Fn(&[[f64; 3]], &[(u32, f64)]) -> T + Sync,
+    ) -> (Vec<T>, Vec<u32>, Vec<u32>) {
+        self.knn_all_impl(k, k, f)
+    }
+
+    /// [`Grid::knn_all`] with `width` (0 or `k`) neighbour ids per slot.
+    fn knn_all_impl<T: Copy + Default + Send>(
+        &self,
+        k: usize,
+        width: usize,
+        f: impl Fn(&[[f64; 3]], &[(u32, f64)]) -> T + Sync,
+    ) -> (Vec<T>, Vec<u32>, Vec<u32>) {
         const CHUNK: usize = 4096;
         let n = self.pts.len();
         let ncell = self.start.len() - 1;
@@ -214,28 +236,32 @@ impl Grid {
                 break;
             }
         }
+        let mut ids = vec![0u32; n * width];
         let mut parts = Vec::with_capacity(cuts.len());
-        let mut rest = &mut out[..];
+        let (mut rest, mut rest_ids) = (&mut out[..], &mut ids[..]);
         for w in cuts.windows(2) {
             let len = (self.start[w[1]] - self.start[w[0]]) as usize;
             let (part, tail) = rest.split_at_mut(len);
-            parts.push((w[0], w[1], part));
-            rest = tail;
+            let (part_ids, tail_ids) = rest_ids.split_at_mut(len * width);
+            parts.push((w[0], w[1], part, part_ids));
+            (rest, rest_ids) = (tail, tail_ids);
         }
         let missed = parts
             .into_par_iter()
-            .flat_map_iter(|(c0, c1, part)| self.knn_cells(c0..c1, k, &f, part))
+            .flat_map_iter(|(c0, c1, part, part_ids)| self.knn_cells(c0..c1, k, &f, part, part_ids))
             .collect();
-        (out, missed)
+        (out, ids, missed)
     }
 
-    /// [`Grid::knn_all`] for the cells `cells` into `out` (their slots); the slots given up on.
+    /// [`Grid::knn_all`] for the cells `cells` into `out` (their slots) and, when `ids` is not
+    /// empty, their neighbours' ids into `ids` (`k` per slot); the slots given up on.
     fn knn_cells<T>(
         &self,
         cells: std::ops::Range<usize>,
         k: usize,
         f: &impl Fn(&[[f64; 3]], &[(u32, f64)]) -> T,
         out: &mut [T],
+        ids: &mut [u32],
     ) -> Vec<u32> {
         let (pts, dims) = (&self.pts[..], self.dims);
         let base = self.start[cells.start] as usize;
@@ -314,6 +340,12 @@ impl Grid {
                 }
                 if have {
                     out[s - base] = f(pts, &best[..k]);
+                    if !ids.is_empty() {
+                        let row = &mut ids[(s - base) * k..(s - base + 1) * k];
+                        for (o, &(t, _)) in row.iter_mut().zip(&best[..k]) {
+                            *o = self.ids[t as usize];
+                        }
+                    }
                 } else {
                     missed.push(s as u32);
                 }
