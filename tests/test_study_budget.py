@@ -27,8 +27,11 @@ def budget(tmp_path_factory):
     out = tmp_path_factory.mktemp("budget") / "b"
     loud = replace(SensorModel.realistic(), netd=NETD)  # the realistic preset, NETD 1 K
     doc = run_budget(out, [TINY], sources=("NETD",), quick=True, thresholds=(0.3,),
-                     realistic=loud)
+                     realistic=loud, offset_draws=DRAWS)
     return out, doc
+
+
+DRAWS = 6
 
 
 def test_one_row_per_source_with_none_and_all(budget):
@@ -47,6 +50,30 @@ def test_one_row_per_source_with_none_and_all(budget):
     assert every["plain"]["sav"] > 5 * none["plain"]["sav"]
     assert every["corrected"]["sav"] < 0.6 * every["plain"]["sav"]
     assert every["plain"]["rmse"] > none["plain"]["rmse"]
+
+
+def test_rows_with_offsets_give_the_mean_over_offset_draws(budget):
+    # "all" makes per-frame offsets: its plain figures over DRAWS draws, draw 0 the single run
+    # (the survey's own offsets); NETD alone makes none: one draw, the single run itself.
+    out, doc = budget
+    rows = doc["experiments"][0]["rows"]
+    every, netd = rows["all"]["0.3"], rows["NETD"]["0.3"]
+    d = every["plain_draws"]
+    assert d["draws"] == DRAWS and len(d["sav"]) == DRAWS
+    assert d["sav"][0] == pytest.approx(every["plain"]["sav"], rel=1e-6)
+    assert d["rmse"][0] == pytest.approx(every["plain"]["rmse"], rel=1e-6)
+    assert d["sav_mean"] == pytest.approx(sum(d["sav"]) / DRAWS, rel=1e-12)
+    # the realistic offsets (5.6 K per frame) move SAV from draw to draw
+    assert d["sav_sd"] > 0.05 and len(set(d["sav"])) == DRAWS
+    assert netd["plain_draws"]["draws"] == 1
+    assert netd["plain_draws"]["sav_mean"] == netd["plain"]["sav"]
+    with open(out / "budget.csv", newline="") as fh:
+        (row,) = [r for r in csv.DictReader(fh) if r["source"] == "all" and r["fusion"] == "plain"]
+    assert int(row["offset_draws"]) == DRAWS
+    assert float(row["sav_draws_mean_k"]) == pytest.approx(d["sav_mean"], rel=1e-12)
+    md = (out / "report.md").read_text()
+    assert f"Mean of {DRAWS} draws" in md and "SAV, mean of draws" in md
+    assert f"{d['sav_mean']:.3f} ± {d['sav_sd']:.3f}" in md
 
 
 def test_netd_alone_raises_sav_by_the_noise(budget):

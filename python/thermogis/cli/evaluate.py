@@ -67,7 +67,8 @@ def _thresholds(text: str) -> tuple[float | None, ...]:
 @click.option("--offset-draws", type=click.IntRange(min=1), default=None,
               help="Also give all buildings' SAV, EMD and RMSE as the mean over this many draws "
                    "of the sensor's per-frame offsets, and Hou 2021's orderings on them "
-                   "(1 = the single run only)  [default: 64 with --preset realistic, else 1]")
+                   "(1 = the single run only; with --budget, the plain figures of the rows "
+                   "with offsets)  [default: 64 with --preset realistic or --budget, else 1]")
 @click.option("--budget", is_flag=True,
               help="Instead of the study: the error budget (each source of the realistic "
                    "preset alone, none and all; budget.csv and report.md).")
@@ -81,13 +82,13 @@ def study_command(out_dir: Path, quick: bool, seed: int, experiments: tuple[str,
 
     exps = tuple(parse_experiment(e) for e in experiments) or SEED_EXPERIMENTS
     if budget:
-        if preset != "default" or no_drift or offset_draws is not None:
+        if preset != "default" or no_drift:
             from ..errors import InputError
 
             raise InputError("--budget runs its own presets (ideal, each source, realistic)",
-                             fix="leave out --preset, --no-drift and --offset-draws with "
-                                 "--budget")
-        _budget(out_dir, exps, seed, quick, _thresholds(thresholds), quiet)
+                             fix="leave out --preset and --no-drift with --budget")
+        _budget(out_dir, exps, seed, quick, _thresholds(thresholds), quiet,
+                offset_draws or default_offset_draws("realistic"))
         return
     with progress_bar("study", quiet=quiet) as cb:
         doc = run_study(out_dir, exps, seed=seed, quick=quick, thresholds=_thresholds(thresholds),
@@ -100,12 +101,13 @@ def study_command(out_dir: Path, quick: bool, seed: int, experiments: tuple[str,
 
 
 def _budget(out_dir: Path, exps: tuple[Experiment, ...], seed: int, quick: bool,
-            thresholds: tuple[float | None, ...], quiet: bool) -> None:
+            thresholds: tuple[float | None, ...], quiet: bool, offset_draws: int) -> None:
     """The error budget of ``exps`` (``study --budget``)."""
     from ..study.budget import run_budget
 
     with progress_bar("budget", quiet=quiet) as cb:
-        run_budget(out_dir, exps, seed=seed, quick=quick, thresholds=thresholds, progress=cb)
+        run_budget(out_dir, exps, seed=seed, quick=quick, thresholds=thresholds, progress=cb,
+                   offset_draws=offset_draws)
     click.echo(f"budget: {out_dir / 'budget.csv'}; report: {out_dir / 'report.md'}")
 
 

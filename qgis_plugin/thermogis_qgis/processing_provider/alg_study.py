@@ -45,10 +45,10 @@ class Algorithm(ThermogisAlgorithm):
         "<b>Offset draws</b>: all buildings' SAV and RMSE also as the mean over this many draws "
         "of the camera's per-frame offsets, with Hou (2021)'s orderings on them (one survey "
         "has too few frames for one draw to rank experiments); 0 = 64 with the realistic "
-        "error model, else 1 (the single run only).<br>"
+        "error model or the error budget, else 1 (the single run only).<br>"
         "<b>Error budget</b>: instead of the study, each error source of the realistic preset "
-        "alone, none and all, per experiment (budget.csv, report.md); the error model and "
-        "sensor drift settings do not apply."
+        "alone, none and all, per experiment (budget.csv, report.md), the rows with offsets "
+        "also over the offset draws; the error model and sensor drift settings do not apply."
     )
 
     EXPERIMENTS = "EXPERIMENTS"
@@ -113,16 +113,18 @@ class Algorithm(ThermogisAlgorithm):
         """Call run_study."""
         exps, thresholds = self._parse(parameters, context)
         out = self.parameterAsString(parameters, self.OUTPUT, context)
+        draws_of = guard.thermogis("study.draws").default_offset_draws
         if self.parameterAsBool(parameters, self.BUDGET, context):
             doc = guard.thermogis("study.budget").run_budget(
                 out, exps, seed=self.parameterAsInt(parameters, self.SEED, context),
                 quick=self.parameterAsBool(parameters, self.QUICK, context),
-                thresholds=thresholds, progress=self.progress(feedback))
+                thresholds=thresholds, progress=self.progress(feedback),
+                offset_draws=self.parameterAsInt(parameters, self.OFFSET_DRAWS, context)
+                or draws_of("realistic"))
             return {self.OUTPUT: out, self.REPORT: os.path.join(out, "report.md"),
                     self.COUNT: len(doc["experiments"]), self.RECOMMENDATION: ""}
         preset = PRESETS[self.parameterAsEnum(parameters, self.PRESET, context)]
-        draws = self.parameterAsInt(parameters, self.OFFSET_DRAWS, context) or \
-            guard.thermogis("study.draws").default_offset_draws(preset)
+        draws = self.parameterAsInt(parameters, self.OFFSET_DRAWS, context) or draws_of(preset)
         doc = guard.thermogis("study").run_study(
             out, exps, seed=self.parameterAsInt(parameters, self.SEED, context),
             quick=self.parameterAsBool(parameters, self.QUICK, context),
