@@ -66,14 +66,15 @@ impl Grid {
             h = 1.0;
         }
         let scale = lo.iter().chain(&hi).fold(0.0f64, |m, v| m.max(v.abs()));
-        let mut grid = Self::with_cell(points, lo, ext, h, scale);
+        let grid = Self::with_cell(points, lo, ext, h, scale);
         // Mean load of a point's cell; a surface far from the box's face (a hilly cloud,
         // holes) changes it: correct h once, assuming the load scales as h².
         let load = grid.start.windows(2).map(|w| f64::from(w[1] - w[0]).powi(2)).sum::<f64>() / n.max(1) as f64;
         if load > 0.0 && !(0.5 * target..=2.0 * target).contains(&load) {
             let h2 = h * (target / load).sqrt();
             if h2 > 0.0 && h2.is_finite() {
-                grid = Self::with_cell(points, lo, ext, h2, scale);
+                drop(grid);
+                return Self::with_cell(points, lo, ext, h2, scale);
             }
         }
         grid
@@ -81,7 +82,8 @@ impl Grid {
 
     fn with_cell(points: &[[f64; 3]], lo: [f64; 3], ext: [f64; 3], h: f64, scale: f64) -> Self {
         let n = points.len();
-        let cap = 2 * n + 64;
+        // cell indices are u32
+        let cap = (2 * n + 64).min(u32::MAX as usize);
         let mut h = [h; 3];
         let dims_of = |h: &[f64; 3]| [0, 1, 2].map(|a| ((ext[a] / h[a]).floor() as usize).saturating_add(1).max(1));
         let mut dims = dims_of(&h);
@@ -276,26 +278,30 @@ impl Grid {
                 continue;
             }
             let c = [cell % dims[0], (cell / dims[0]) % dims[1], cell / (dims[0] * dims[1])];
-            // the 3×3×3 block's points, row by row (a row's cells are contiguous)
-            xs.clear();
-            ys.clear();
-            zs.clear();
-            sl.clear();
+            // the 3×3×3 block's rows of cells (a row's cells are contiguous in storage)
             let (x0, x1) = (c[0].saturating_sub(1), (c[0] + 1).min(dims[0] - 1));
-            for z in c[2].saturating_sub(1)..=(c[2] + 1).min(dims[2] - 1) {
-                for y in c[1].saturating_sub(1)..=(c[1] + 1).min(dims[1] - 1) {
-                    let row = (z * dims[1] + y) * dims[0];
-                    let (s0, s1) = (self.start[row + x0] as usize, self.start[row + x1 + 1] as usize);
+            let rows = (c[2].saturating_sub(1)..=(c[2] + 1).min(dims[2] - 1)).flat_map(|z| {
+                (c[1].saturating_sub(1)..=(c[1] + 1).min(dims[1] - 1)).map(move |y| (z * dims[1] + y) * dims[0])
+            });
+            let span = |row: usize| (self.start[row + x0] as usize, self.start[row + x1 + 1] as usize);
+            let m: usize = rows.clone().map(|row| span(row).1 - span(row).0).sum();
+            // an overfull block is not gathered (its queries go ring by ring, and give up)
+            let gathered = m <= POINT_BUDGET;
+            if gathered {
+                xs.clear();
+                ys.clear();
+                zs.clear();
+                sl.clear();
+                for row in rows {
+                    let (s0, s1) = span(row);
                     xs.extend(pts[s0..s1].iter().map(|p| p[0]));
                     ys.extend(pts[s0..s1].iter().map(|p| p[1]));
                     zs.extend(pts[s0..s1].iter().map(|p| p[2]));
                     sl.extend(s0 as u32..s1 as u32);
                 }
+                d.resize(m, 0.0);
+                idx.resize(m, 0u32);
             }
-            let m = xs.len();
-            let gathered = m <= POINT_BUDGET;
-            d.resize(m, 0.0);
-            idx.resize(m, 0u32);
             for s in a..b {
                 let q = &pts[s];
                 // The previous query's neighbours (a point close by) bound this one's search.
