@@ -230,7 +230,11 @@ def main() -> None:
                     help="frames the NumPy z-buffer runs on (scaled to the scene)")
     ap.add_argument("--stages", nargs=2, type=Path, help=argparse.SUPPRESS)
     ap.add_argument("--reference", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--build", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.build:
+        build(args.build, args.points, args.frames)
+        return
     if args.stages:
         stages(*args.stages)
         return
@@ -242,7 +246,10 @@ def main() -> None:
     if not (root / "cameras.json").is_file():
         root.parent.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
-        build(root, args.points, args.frames)
+        # in a child: Linux keeps a process's peak RSS across fork and exec, so a scene built
+        # here would stand in every measuring child's peak
+        subprocess.run([sys.executable, __file__, "--build", str(root), "--points",
+                        str(args.points), "--frames", str(args.frames)], check=True)
         print(f"scene built in {time.perf_counter() - t0:.0f} s: {root}")
     import laspy
 
