@@ -9,8 +9,9 @@
 //! k-NN (one unbounded search per point, a new list each) in the same run, each checked bitwise
 //! equal, with the grid's ratio to both; and the spacing from `kiddo`'s immutable KD-tree
 //! (`nearest_n`, its build included), with how many points' spacing differs; classify's local
-//! shape features (k = 16) by the grid and by the KD-tree, checked bitwise equal. `copies` > 1
-//! tiles the cloud side by side along x that many times (a district of campuses).
+//! shape features (k = 16) by the grid and by the KD-tree, checked bitwise equal (the
+//! neighbours' ids too). `copies` > 1 tiles the cloud side by side along x that many times (a
+//! district of campuses).
 
 use std::num::NonZero;
 use std::time::Instant;
@@ -125,7 +126,8 @@ fn main() {
     let (t_f, f) = best(repeats, || local_features(&sorted, 16));
     show("local features k=16, grid", t_f);
     let same = f.radius == f_kd.radius && f.normal == f_kd.normal && f.planarity == f_kd.planarity
-        && f.linearity == f_kd.linearity && f.scattering == f_kd.scattering;
+        && f.linearity == f_kd.linearity && f.scattering == f_kd.scattering
+        && f.neighbours == f_kd.neighbours;
     assert!(same, "the grid's local features differ");
     println!("{:<28} {:7.2}× wall, {:5.2}× CPU (bitwise equal)", "  KD route (+ tree) / grid",
              t_fkd.0 / t_f.0, t_fkd.1 / t_f.1.max(0.01));

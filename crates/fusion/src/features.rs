@@ -30,9 +30,8 @@ pub struct LocalFeatures {
 ///
 /// The neighbours come from the uniform grid ([`Grid::knn_all_ids`]; queries it gives up
 /// on, and every query when `k` > [`MAX_K`], from a KD-tree built only then); both order
-/// the neighbours by (squared distance, coordinates), so the features are those of
-/// [`local_features_kd`] to the bit (exactly coincident points are interchangeable in
-/// `neighbours`).
+/// the neighbours by (squared distance, coordinates, id), so the features and the neighbours'
+/// ids are those of [`local_features_kd`] to the bit.
 pub fn local_features(points: &[[f64; 3]], k: usize) -> LocalFeatures {
     let n = points.len();
     let k = k.max(3).min(n.max(1));
@@ -237,9 +236,11 @@ mod tests {
             assert_eq!(g.linearity, kd.linearity, "k = {k}");
             assert_eq!(g.planarity, kd.planarity, "k = {k}");
             assert_eq!(g.scattering, kd.scattering, "k = {k}");
-            // the same neighbours (coincident points are interchangeable: compared by position)
-            let at = |f: &LocalFeatures| f.neighbours.iter().map(|&i| pts[i as usize]).collect::<Vec<_>>();
-            assert_eq!(at(&g), at(&kd), "k = {k}");
+            // the same neighbours, ids too: coincident points (the duplicates, the heap) come
+            // by id whichever search found them
+            assert_eq!(g.neighbours, kd.neighbours, "k = {k}");
+            let heap = 6000 + 800 + 200 + 1000;
+            assert_eq!(g.neighbours[heap * g.k..heap * g.k + 3], [6000 + 800 + 200, 6000 + 800 + 201, 6000 + 800 + 202], "k = {k}");
             // a point with no duplicate is its own nearest
             assert_eq!(g.neighbours[(6000 + 100) * g.k], 6100, "k = {k}");
         }

@@ -16,14 +16,14 @@
 //! current k-th distance, and stops after ring `r` once the k-th distance is below the ring's
 //! guaranteed reach (every point not yet visited lies beyond a face of the visited block).
 //! Both order the neighbours as [`crate::kdtree::KdTree`] does: by squared distance, then by
-//! coordinates (x, y, z), so both give the KD-tree's neighbours in its order (exactly
-//! coincident points are interchangeable: same coordinates). A query that would scan more
+//! coordinates (x, y, z), then by id (exactly coincident points), so both give the KD-tree's
+//! neighbours, ids included, in its order. A query that would scan more
 //! than a fixed budget of cells or points (a far outlier, an overfull cell) gives up, and the
 //! caller answers it with the KD-tree: the work per query is bounded whatever the density.
 
 use rayon::prelude::*;
 
-use crate::kdtree::{d2, lex_less};
+use crate::kdtree::{d2, key_less};
 
 /// Largest `k` of the grid search (its neighbour list lives on the stack).
 pub const MAX_K: usize = 32;
@@ -336,7 +336,7 @@ impl Grid {
                     if cnt >= k {
                         let mut filled = 0usize;
                         for &i in &idx[..cnt] {
-                            insert(&mut best, &mut filled, k, pts, sl[i as usize], d[i as usize]);
+                            insert(&mut best, &mut filled, k, self, sl[i as usize], d[i as usize]);
                         }
                         have = true;
                     }
@@ -361,7 +361,7 @@ impl Grid {
     }
 
     /// The `k` (≤ [`MAX_K`], ≤ number of points) nearest points to `q` into `best[..k]`
-    /// (storage slots, nearest first; ties by coordinates, as the KD-tree); `false` when the
+    /// (storage slots, nearest first; ties by coordinates and id, as the KD-tree); `false` when the
     /// query gave up (budget spent), `best` then meaningless.
     pub fn knn(&self, q: &[f64; 3], k: usize, best: &mut Best) -> bool {
         self.knn_within(q, k, f64::INFINITY, best)
@@ -387,13 +387,12 @@ impl Grid {
             if scanned > POINT_BUDGET || cells > CELL_BUDGET {
                 return false;
             }
-            for s in a..b {
-                let p = &pts[s];
+            for (s, p) in pts.iter().enumerate().take(b).skip(a) {
                 let d = d2(p, q);
                 if d > *worst {
                     continue;
                 }
-                if insert(best, &mut m, k, pts, s as u32, d) && m == k {
+                if insert(best, &mut m, k, self, s as u32, d) && m == k {
                     *worst = best[k - 1].1;
                 }
             }
@@ -448,10 +447,13 @@ impl Grid {
 /// by (squared distance, coordinates of `pts[slot]`) as the KD-tree orders ties; false when it
 /// does not enter (the list full and it comes after the last).
 #[inline]
-fn insert(best: &mut Best, filled: &mut usize, k: usize, pts: &[[f64; 3]], slot: u32, d: f64) -> bool {
+fn insert(best: &mut Best, filled: &mut usize, k: usize, grid: &Grid, slot: u32, d: f64) -> bool {
+    let (pts, ids) = (&grid.pts, &grid.ids);
     let p = &pts[slot as usize];
-    // (d, p) comes before entry e: nearer, or as near with smaller coordinates
-    let before = |e: (u32, f64)| d < e.1 || (d == e.1 && lex_less(p, &pts[e.0 as usize]));
+    // (d, p) comes before entry e: nearer, or as near with smaller (coordinates, id)
+    let before = |e: (u32, f64)| {
+        d < e.1 || (d == e.1 && key_less(p, ids[slot as usize], &pts[e.0 as usize], ids[e.0 as usize]))
+    };
     let mut j = if *filled < k {
         *filled += 1;
         *filled - 1

@@ -151,9 +151,12 @@ impl KdTree {
         let mut worst = worst0;
         let mut stack: [(u32, f64); 64] = [(0, 0.0); 64];
         let mut top = 1;
-        // (d, slot) comes before `b`: nearer, or as near with smaller coordinates
+        // (d, slot) comes before `b`: nearer, or as near with smaller (coordinates, id)
         let before = |d: f64, s: u32, b: (u32, f64)| {
-            d < b.1 || (d == b.1 && b.0 != u32::MAX && lex_less(&self.pts[s as usize], &self.pts[b.0 as usize]))
+            d < b.1
+                || (d == b.1
+                    && b.0 != u32::MAX
+                    && key_less(&self.pts[s as usize], self.ids[s as usize], &self.pts[b.0 as usize], self.ids[b.0 as usize]))
         };
         while top > 0 {
             top -= 1;
@@ -188,10 +191,12 @@ impl KdTree {
 
 /// Above this many points the two halves are built in parallel (each as its own node list,
 /// joined after); below, [`build`] fills one list. Same splits, so the same tree either way.
-/// Coordinates in lexicographic order (x, then y, then z).
+/// The order of neighbours at the same distance: coordinates in lexicographic order (x, then
+/// y, then z), then the item id (`ia`, `ib`), so that exactly coincident points come in the
+/// same order whichever search found them.
 #[inline]
-pub(crate) fn lex_less(a: &[f64; 3], b: &[f64; 3]) -> bool {
-    a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])).then(a[2].total_cmp(&b[2])).is_lt()
+pub(crate) fn key_less(a: &[f64; 3], ia: u32, b: &[f64; 3], ib: u32) -> bool {
+    a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])).then(a[2].total_cmp(&b[2])).then(ia.cmp(&ib)).is_lt()
 }
 
 const PARALLEL: usize = 1 << 15;
