@@ -1,12 +1,15 @@
 """City benchmark (issue 16): ``thermogis fuse`` on a generated district, stage by stage.
 
-    python benchmarks/bench_city.py [--points 10000000] [--frames 1000] [--cache DIR]
+    python benchmarks/bench_city.py [--points 10000000] [--frames 1000] [--copies 1] [--cache DIR]
 
 Scene: the simulator's campus district (:func:`thermogis.simulate.district.district`) sampled to
 about ``--points`` points (LAZ, EPSG:25832, no normals: the fusion estimates them), seen by
 ``--frames`` small thermal frames (160×128, the FLIR Duo Pro R's optics at a quarter of its
 resolution, float TIFF) from a grid of nadir-tilted cameras at 60 m over the survey area, each
-rendered by ray casting the mesh and reading the simulator's temperature field. The scene is
+rendered by ray casting the mesh and reading the simulator's temperature field. Every frame
+covers the one campus, so the views per point grow with the frames (about 83 at 10 M / 1 000);
+``--copies N`` sets N campuses side by side (10 m apart) and shares the points and the frames
+out among them, for a survey's overlap at the same size (N = 7: about 12). The scene is
 cached in ``--cache`` (default ``/tmp/thermogis-bench-city/<points>-<frames>``), not in the
 repository; a later run reuses it.
 
@@ -78,8 +81,10 @@ def poses(extent: tuple[float, float, float, float], n: int) -> list[tuple[np.nd
     return out
 
 
-def build(root: Path, n_points: int, n_frames: int) -> None:
-    """Write the scene (cloud.laz, cameras.json, thermal/*.tiff) into ``root`` (new)."""
+def build(root: Path, n_points: int, n_frames: int, copies: int = 1) -> None:
+    """Write the scene (cloud.laz, cameras.json, thermal/*.tiff) into ``root`` (new):
+    ``copies`` campuses side by side along x (10 m apart), the points and the frames shared
+    out among them."""
     import pyproj
     import tifffile
 
@@ -98,24 +103,37 @@ def build(root: Path, n_points: int, n_frames: int) -> None:
     centroid = dist.vertices[dist.triangles].mean(axis=1)
     inside = ((centroid[:, 0] >= x0) & (centroid[:, 0] <= x1) & (centroid[:, 1] >= y0)
               & (centroid[:, 1] <= y1))
-    spacing = math.sqrt(float(dist.areas[inside].sum()) / n_points)
+    spacing = math.sqrt(float(dist.areas[inside].sum()) * copies / n_points)
     pc = sample_cloud(dist, spacing=spacing, seed=0)
     offset = np.array(OFFSET)
     fld = TemperatureField(dist, seed=0)
-    scene = _fusion.RenderScene(dist.vertices, dist.triangles)
+    width = float(np.ptp(dist.vertices[:, 0])) + 10.0
+    shifts = np.array([[k * width, 0.0, 0.0] for k in range(copies)])
+    n_tri = len(dist.triangles)
+    scene = _fusion.RenderScene(
+        np.vstack([dist.vertices + d for d in shifts]),
+        np.vstack([dist.triangles + k * len(dist.vertices) for k in range(copies)]).astype(np.uint32))
     th = sensor()
+    views = []  # (copy, pose): the frames shared out among the copies, each over its extent
+    for k, d in enumerate(shifts):
+        x0, y0, x1, y1 = dist.extent
+        m = n_frames // copies + (k < n_frames % copies)
+        views += [(k, pose) for pose in poses((x0 + d[0], y0, x1 + d[0], y1), m)]
     with atomic_dir(root) as tmp:
         (tmp / "thermal").mkdir()
-        write_cloud(tmp / "cloud.laz", Cloud(xyz=pc.xyz + offset,
-                                             crs=pyproj.CRS.from_user_input(CRS),
-                                             rgb=pc.rgb.astype(np.uint16) * 257,
-                                             classification=pc.component.copy()))
+        write_cloud(tmp / "cloud.laz", Cloud(
+            xyz=np.vstack([pc.xyz + d for d in shifts]) + offset,
+            crs=pyproj.CRS.from_user_input(CRS),
+            rgb=np.tile(pc.rgb.astype(np.uint16) * 257, (copies, 1)),
+            classification=np.tile(pc.component, copies)))
         images = []
-        for i, (R, t) in enumerate(poses(dist.extent, n_frames)):
+        for i, (_, (R, t)) in enumerate(views):
             p, f, _, _ = scene.render(sensor_array(th), np.ascontiguousarray(R), t)
             img = np.full(f.shape, np.nan, np.float32)
             hit = f >= 0
-            img[hit] = fld.at(p[hit], f[hit])
+            # the temperature of the original campus's face under the hit
+            copy = f[hit] // n_tri
+            img[hit] = fld.at(p[hit] - shifts[copy], f[hit] % n_tri)
             name = f"thermal/{i:05d}.tiff"
             tifffile.imwrite(tmp / name, img, photometric="minisblack")
             images.append(ImageEntry(f"{i:05d}", "thermal", name, R, t))
@@ -173,7 +191,8 @@ def stages(root: Path, out: Path) -> None:
     t = done("statistics", t)
     write_cloud(out, cloud, result, summary=summary)
     done("write", t)
-    print(json.dumps({"rows": rows, "observed": result.n_observed}))
+    print(json.dumps({"rows": rows, "observed": result.n_observed,
+                      "observations": int(np.asarray(r["count"], np.int64).sum())}))
 
 
 def reference(root: Path, n_ref: int, m_ref: int) -> dict:
@@ -222,8 +241,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--points", type=int, default=10_000_000)
     ap.add_argument("--frames", type=int, default=1000)
+    ap.add_argument("--copies", type=int, default=1,
+                    help="campuses side by side sharing the points and frames (1: every frame "
+                         "over the one campus, about 83 views per point at 10 M / 1 000; 7: "
+                         "about 12, a survey's overlap)")
     ap.add_argument("--cache", type=Path, default=None,
-                    help="scene folder (default /tmp/thermogis-bench-city/POINTS-FRAMES)")
+                    help="scene folder (default /tmp/thermogis-bench-city/POINTS-FRAMES[-xCOPIES])")
     ap.add_argument("--ref-points", type=int, default=1_000_000,
                     help="points the NumPy z-buffer runs on (scaled to the scene)")
     ap.add_argument("--ref-frames", type=int, default=20,
@@ -233,7 +256,7 @@ def main() -> None:
     ap.add_argument("--build", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.build:
-        build(args.build, args.points, args.frames)
+        build(args.build, args.points, args.frames, args.copies)
         return
     if args.stages:
         stages(*args.stages)
@@ -242,14 +265,18 @@ def main() -> None:
         print(json.dumps(reference(Path(args.reference[0]), int(args.reference[1]),
                                    int(args.reference[2]))))
         return
-    root = args.cache or Path("/tmp/thermogis-bench-city") / f"{args.points}-{args.frames}"
+    if args.copies < 1:
+        sys.exit("--copies: give 1 or more")
+    name = f"{args.points}-{args.frames}" + (f"-x{args.copies}" if args.copies > 1 else "")
+    root = args.cache or Path("/tmp/thermogis-bench-city") / name
     if not (root / "cameras.json").is_file():
         root.parent.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
         # in a child: Linux keeps a process's peak RSS across fork and exec, so a scene built
         # here would stand in every measuring child's peak
         subprocess.run([sys.executable, __file__, "--build", str(root), "--points",
-                        str(args.points), "--frames", str(args.frames)], check=True)
+                        str(args.points), "--frames", str(args.frames), "--copies",
+                        str(args.copies)], check=True)
         print(f"scene built in {time.perf_counter() - t0:.0f} s: {root}")
     import laspy
 
@@ -276,6 +303,7 @@ def report(root: Path, tmp: Path, n: int, m: int, ref_points: int, ref_frames: i
                            check=True, capture_output=True, text=True)
     res = json.loads(child.stdout.splitlines()[-1])
     total = sum(r["seconds"] for r in res["rows"])
+    print(f"\nobservations (0.3 m): {res['observations']}, {res['observations'] / n:.1f} per point")
     print(f"\nstages (in one process, {total:.2f} s in all; the load average now "
           f"{os.getloadavg()[0]:.1f}):")
     print(f"  {'stage':<11} {'s':>7} {'share':>6} {'peak RSS MiB':>13} {'B/point':>8}")
