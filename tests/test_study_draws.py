@@ -112,5 +112,6 @@ def test_default_draws_and_bad_values():
     assert default_offset_draws("default") == default_offset_draws("ideal") == 1
     res = CliRunner().invoke(main, ["study", "--out", "x", "--offset-draws", "0"])
     assert res.exit_code == 2 and "--offset-draws" in res.output
-    res = CliRunner().invoke(main, ["study", "--out", "x", "--budget", "--offset-draws", "4"])
-    assert res.exit_code == 2 and "--offset-draws" in res.output
+    # --budget takes --offset-draws (its rows with offsets), not a preset of its own
+    res = CliRunner().invoke(main, ["study", "--out", "x", "--budget", "--preset", "ideal"])
+    assert res.exit_code == 2 and "--preset" in res.output
