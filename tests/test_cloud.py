@@ -1,6 +1,8 @@
 """Point-cloud I/O: PLY, thermal extra bytes, CRS, errors (round trips of real LAS files:
 test_las_round_trip.py)."""
 
+import copy
+
 import laspy
 import numpy as np
 import pyproj
@@ -95,3 +97,79 @@ def test_bad_clouds(tmp_path):
     with pytest.raises(FormatError, match="unknown point-cloud format"):
         (tmp_path / "x.xyz").write_text("1 2 3")
         read_cloud(tmp_path / "x.xyz")
+
+
+def _packed_las(n, rng, fmt=7):
+    """A PDRF ``fmt`` record set whose bit fields, flags and extra bytes all differ by point."""
+    las = laspy.LasData(laspy.LasHeader(point_format=fmt, version="1.4"))
+    las.header.scales = [0.001] * 3
+    las.x, las.y, las.z = (rng.uniform(0, 100, n) for _ in range(3))
+    las.return_number = rng.integers(1, 8, n)
+    las.number_of_returns = rng.integers(1, 8, n)
+    las.classification = rng.integers(0, 256, n)
+    for flag in ("synthetic", "key_point", "withheld", "overlap", "edge_of_flight_line"):
+        las[flag] = rng.integers(0, 2, n).astype(bool)
+    las.scanner_channel = rng.integers(0, 4, n)
+    las.intensity = rng.integers(0, 65536, n)
+    las.add_extra_dims([laspy.ExtraBytesParams("old_dim", "f8")])
+    las["old_dim"] = rng.normal(size=n)
+    return las
+
+
+def test_add_dims_keeps_every_dimension_as_laspy_does():
+    from thermogis.cloud import add_dims
+
+    rng = np.random.default_rng(3)
+    mine = _packed_las(1000, rng)
+    theirs = laspy.LasData(header=copy.deepcopy(mine.header), points=mine.points.copy())
+    before = {d: np.array(mine[d]) for d in mine.point_format.dimension_names}
+    params = [laspy.ExtraBytesParams("new_a", "u2"), laspy.ExtraBytesParams("new_b", "f4")]
+    add_dims(mine, params)
+    theirs.add_extra_dims([laspy.ExtraBytesParams("new_a", "u2"),
+                           laspy.ExtraBytesParams("new_b", "f4")])
+    assert list(mine.point_format.dimension_names) == list(theirs.point_format.dimension_names)
+    assert mine.points.array.tobytes() == theirs.points.array.tobytes()
+    for d, v in before.items():
+        np.testing.assert_array_equal(mine[d], v, err_msg=d)
+    assert not mine["new_a"].any() and not mine["new_b"].any()
+
+
+def test_copy_fields_falls_back_to_field_by_field_where_the_layout_differs():
+    from thermogis.cloud import _copy_fields
+
+    old = np.zeros(4, [("a", "<u2"), ("b", "<f8")])
+    old["a"], old["b"] = [1, 2, 3, 4], [0.5, 1.5, 2.5, 3.5]
+    new = np.zeros(4, [("b", "<f8"), ("a", "<u2"), ("c", "u1")])  # other offsets
+    _copy_fields(old, new)
+    assert new["a"].tolist() == [1, 2, 3, 4] and new["b"].tolist() == [0.5, 1.5, 2.5, 3.5]
+    prefix = np.zeros(4, [("a", "<u2"), ("b", "<f8"), ("c", "u1")])
+    _copy_fields(old, prefix)
+    assert prefix["a"].tolist() == [1, 2, 3, 4] and prefix["b"].tolist() == [0.5, 1.5, 2.5, 3.5]
+    assert prefix["c"].tolist() == [0, 0, 0, 0]
+
+
+def test_written_bit_fields_and_extra_bytes_survive_a_fusion_write(tmp_path):
+    rng = np.random.default_rng(4)
+    las = _packed_las(500, rng)
+    las.write(tmp_path / "in.las")
+    cloud = read_cloud(tmp_path / "in.las")
+    write_cloud(tmp_path / "out.las", cloud, fake_result(500, rng))
+    src, out = laspy.read(tmp_path / "in.las"), laspy.read(tmp_path / "out.las")
+    for d in src.point_format.dimension_names:
+        np.testing.assert_array_equal(out[d], src[d], err_msg=d)
+    assert "thermal_mean" in out.point_format.extra_dimension_names
+
+
+def test_las_xyz_is_laspys_coordinates_to_the_bit():
+    from thermogis.cloud import las_xyz
+
+    rng = np.random.default_rng(5)
+    las = _packed_las(2000, rng)
+    las.header.offsets = [456000.0, 5428000.0, 100.0]
+    las.header.scales = [0.001, 0.0025, 0.01]
+    las.x = rng.uniform(456000, 457000, 2000)
+    las.y = rng.uniform(5428000, 5429000, 2000)
+    las.z = rng.uniform(90, 180, 2000)
+    xyz = las_xyz(las)
+    assert xyz.dtype == np.float64 and xyz.shape == (2000, 3)
+    assert np.array_equal(xyz, np.column_stack([las.x, las.y, las.z]))

@@ -173,7 +173,7 @@ def _read_las(path: Path) -> Cloud:
     except las_read_errors() as e:
         raise FormatError(f"not a readable LAS/LAZ file ({e})", path=path,
                           fix="check the file (e.g. with lasinfo) or re-export it") from None
-    xyz = _check_xyz(np.column_stack([las.x, las.y, las.z]), path)
+    xyz = _check_xyz(las_xyz(las), path)
     try:
         crs = las.header.parse_crs(prefer_wkt=True)
     except Exception:  # noqa: BLE001 - an unparseable CRS is reported as absent
@@ -181,13 +181,28 @@ def _read_las(path: Path) -> Cloud:
     names = set(las.point_format.dimension_names)
     rgb = None
     if {"red", "green", "blue"} <= names:
-        rgb = np.column_stack([las.red, las.green, las.blue]).astype(np.uint16)
+        rgb = np.empty((len(las.points), 3), np.uint16)
+        for i, c in enumerate(("red", "green", "blue")):
+            rgb[:, i] = las[c]
     normals = None
     for trio in (("normal_x", "normal_y", "normal_z"), ("nx", "ny", "nz")):
         if set(trio) <= names:
             normals = np.column_stack([np.asarray(las[n], dtype=np.float64) for n in trio])
     return Cloud(xyz=xyz, crs=crs, rgb=rgb, classification=np.asarray(las.classification,
                  dtype=np.uint8), normals=normals, las=las, path=path)
+
+
+def las_xyz(las: laspy.LasData | laspy.ScaleAwarePointRecord) -> np.ndarray:
+    """The coordinates of ``las`` (a LasData or a chunk's point record; N×3 float64): the
+    stored integers × scale + offset, as laspy's ``las.x`` computes them (to the bit), written
+    straight into one array (a third of the time of stacking ``las.x, las.y, las.z``)."""
+    rec = las.points if hasattr(las, "header") else las
+    raw = rec.array
+    xyz = np.empty((len(raw), 3))
+    for i, (name, scale, offset) in enumerate(zip("XYZ", rec.scales, rec.offsets, strict=True)):
+        np.multiply(raw[name], scale, out=xyz[:, i])
+        xyz[:, i] += offset
+    return xyz
 
 
 def _read_ply_cloud(path: Path) -> Cloud:
@@ -330,9 +345,18 @@ def _target_format(fmt: int) -> int:
     return 8 if fmt in (8, 10) else 7
 
 
-def _base_las(cloud: Cloud) -> laspy.LasData:
-    """A LAS 1.4 record set (PDRF 7, or 8 with NIR) holding every input dimension."""
+def _new_dims(las: laspy.LasData, params: list[laspy.ExtraBytesParams]
+              ) -> list[laspy.ExtraBytesParams]:
+    have = set(las.point_format.dimension_names)
+    return [p for p in params if p.name not in have]
+
+
+def _base_las(cloud: Cloud, add: list[laspy.ExtraBytesParams] | None = None) -> laspy.LasData:
+    """A LAS 1.4 record set (PDRF 7, or 8 with NIR) holding every input dimension, and the extra
+    dimensions ``add`` that it does not have yet (zero), built in one record."""
     import laspy
+
+    add = add or []
 
     if cloud.las is not None:
         src = cloud.las
@@ -340,9 +364,17 @@ def _base_las(cloud: Cloud) -> laspy.LasData:
         target = _target_format(fmt)
         if fmt != target or str(src.header.version) != "1.4":
             las = laspy.convert(src, point_format_id=target, file_version="1.4")
+            if new := _new_dims(las, add):
+                add_dims(las, new)
         else:
-            # A copy: the writer changes VLRs and extra bytes, the source cloud stays as read.
-            las = laspy.LasData(header=copy.deepcopy(src.header), points=src.points.copy())
+            # A new record: the writer changes VLRs and extra bytes, the source cloud stays as
+            # read; the input's packed fields are copied whole into it.
+            header = copy.deepcopy(src.header)
+            if new := _new_dims(src, add):
+                header.add_extra_dims(new)
+            points = laspy.ScaleAwarePointRecord.zeros(len(src.points), header=header)
+            _copy_fields(src.points.array, points.array)
+            las = laspy.LasData(header=header, points=points)
         if fmt < 6:  # laspy.convert leaves the 1.4 scan_angle at 0
             las.scan_angle = scan_angle_steps(src.scan_angle_rank)
         stale = _crs_replaced(cloud)
@@ -368,8 +400,9 @@ def _base_las(cloud: Cloud) -> laspy.LasData:
              if np.asarray(v).ndim == 1]
     if cloud.normals is not None:
         extra += [laspy.ExtraBytesParams(n, "f4") for n in ("normal_x", "normal_y", "normal_z")]
-    if extra:
-        las.add_extra_dims(extra)
+    extra += [p for p in add if p.name not in {e.name for e in extra}]
+    if extra := _new_dims(las, extra):
+        add_dims(las, extra)
     for k, v in cloud.dims.items():
         if np.asarray(v).ndim == 1:
             las[k] = v
@@ -379,15 +412,44 @@ def _base_las(cloud: Cloud) -> laspy.LasData:
     return las
 
 
-def _set_thermal(las: laspy.LasData, result: FusionResult) -> None:
+def add_dims(las: laspy.LasData, params: list[laspy.ExtraBytesParams]) -> None:
+    """Add the extra dimensions ``params`` to ``las`` (laspy's ``add_extra_dims``), copying the
+    record's packed fields whole: laspy copies dimension by dimension, bit fields included,
+    which takes 3-4 s at 10 M points against about 0.3 s here."""
     import laspy
 
-    have = set(las.point_format.extra_dimension_names)
-    missing = [laspy.ExtraBytesParams(name, typ, description=desc,
-                                      no_data=[0 if typ == "u2" else NO_DATA])
-               for name, typ, desc in THERMAL_DIMS if name not in have]
-    if missing:
-        las.add_extra_dims(missing)
+    old = las.points.array
+    las.header.add_extra_dims(params)
+    new = laspy.ScaleAwarePointRecord.zeros(len(old), header=las.header)
+    _copy_fields(old, new.array)
+    las.points = new
+
+
+def _copy_fields(old: np.ndarray, new: np.ndarray) -> None:
+    """Copy the point records ``old`` into the first fields of ``new`` (the same fields at the
+    same offsets, extra bytes after them): as one block of bytes per record where the layout
+    allows it, else field by field."""
+    prefix = all(new.dtype.fields[k][:2] == old.dtype.fields[k][:2] for k in old.dtype.names)
+    if prefix and old.flags.c_contiguous and new.flags.c_contiguous and len(old):
+        size = old.dtype.itemsize
+        new.view(np.uint8).reshape(len(new), -1)[:, :size] = \
+            old.view(np.uint8).reshape(len(old), -1)
+        return
+    for name in old.dtype.names:
+        new[name] = old[name]
+
+
+def _thermal_params() -> list[laspy.ExtraBytesParams]:
+    import laspy
+
+    return [laspy.ExtraBytesParams(name, typ, description=desc,
+                                   no_data=[0 if typ == "u2" else NO_DATA])
+            for name, typ, desc in THERMAL_DIMS]
+
+
+def _set_thermal(las: laspy.LasData, result: FusionResult) -> None:
+    if missing := _new_dims(las, _thermal_params()):
+        add_dims(las, missing)
     count = np.minimum(result.count, np.iinfo(np.uint16).max).astype(np.uint16)
     las["thermal_count"] = count
     for name, arr in (("thermal_mean", result.mean), ("thermal_sd", result.sd),
@@ -396,17 +458,19 @@ def _set_thermal(las: laspy.LasData, result: FusionResult) -> None:
         las[name] = np.where(np.isfinite(arr), arr, NO_DATA).astype(np.float32)
 
 
-def _set_extra(las: laspy.LasData, extra: dict[str, tuple[np.ndarray, str]], n: int) -> None:
+def _extra_params(extra: dict[str, tuple[np.ndarray, str]]) -> list[laspy.ExtraBytesParams]:
     import laspy
 
-    have = set(las.point_format.dimension_names)
+    return [laspy.ExtraBytesParams(name, np.asarray(values).dtype, description=desc)
+            for name, (values, desc) in extra.items()]
+
+
+def _set_extra(las: laspy.LasData, extra: dict[str, tuple[np.ndarray, str]], n: int) -> None:
     for name, (values, _) in extra.items():
         if len(values) != n:
             raise ValueError(f"extra byte {name} does not belong to this cloud (sizes differ)")
-    missing = [laspy.ExtraBytesParams(name, np.asarray(values).dtype, description=desc)
-               for name, (values, desc) in extra.items() if name not in have]
-    if missing:
-        las.add_extra_dims(missing)
+    if missing := _new_dims(las, _extra_params(extra)):
+        add_dims(las, missing)
     for name, (values, _) in extra.items():
         las[name] = np.asarray(values).astype(las[name].dtype)
 
@@ -489,7 +553,7 @@ def write_chunks(path: str | os.PathLike[str], cloud_path: Path, summary: dict[s
         try:
             for chunk in source.chunks(chunk_size):
                 las = laspy.LasData(header=copy.deepcopy(source.header), points=chunk)
-                part = Cloud(xyz=np.column_stack([las.x, las.y, las.z]), crs=crs, las=las,
+                part = Cloud(xyz=las_xyz(las), crs=crs, las=las,
                              path=cloud_path)
                 stop = start + len(chunk)
                 sub = None if result is None else dataclasses.replace(
@@ -525,7 +589,14 @@ def _output_las(cloud: Cloud, result: FusionResult | None = None, *,
     if classified is not None and len(classified) != len(cloud):
         raise ValueError("the classification does not belong to this cloud (sizes differ)")
     notes = las_notes(cloud)
-    las = _base_las(cloud)
+    add = _thermal_params() if result is not None else []
+    if classified is not None:
+        from .classify.output import class_params
+
+        add += class_params()
+    if extra_bytes:
+        add += _extra_params(extra_bytes)
+    las = _base_las(cloud, add)  # one record with every output dimension
     if cloud.crs is not None:
         # add_crs replaces the CRS VLRs only; a CRS EVLR would make a second WKT record.
         _drop_evlrs(las, lambda v: v.user_id == "LASF_Projection")

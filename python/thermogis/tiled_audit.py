@@ -248,7 +248,7 @@ def _records(path: Path, crs: Any, names: set[str], building_of: Any, size: int)
     :func:`thermogis.read_cloud` reads them."""
     import laspy
 
-    from .cloud import Cloud
+    from .cloud import Cloud, las_xyz
 
     trios = [t for t in (("normal_x", "normal_y", "normal_z"), ("nx", "ny", "nz"))
              if set(t) <= names]
@@ -261,7 +261,7 @@ def _records(path: Path, crs: Any, names: set[str], building_of: Any, size: int)
         las = laspy.LasData(header=header, points=chunk)
         normals = None if trio is None else np.column_stack(
             [np.asarray(las[n], np.float64) for n in trio])
-        part = Cloud(xyz=np.column_stack([las.x, las.y, las.z]), crs=crs,
+        part = Cloud(xyz=las_xyz(las), crs=crs,
                      classification=np.asarray(las.classification, np.uint8), normals=normals,
                      las=las, path=path)
         yield pb.cloud_records(part, building_of)

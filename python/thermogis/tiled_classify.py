@@ -69,7 +69,7 @@ from .classify.geometric import (
 )
 from .classify.ground import heights_on, terrain_raster
 from .classify.result import Classification
-from .cloud import Cloud
+from .cloud import Cloud, las_xyz
 from .errors import InputError
 from .progress import ProgressCallback, report
 from .tile_sources import cloud_info
@@ -248,7 +248,7 @@ def _records(chunk: Any, names: set[str]) -> np.ndarray:
     """:data:`RECORD` of laspy points (colour 0 and temperature NaN where the cloud has
     none; ``index`` left to the caller)."""
     rec = np.zeros(len(chunk), RECORD)
-    rec["xyz"] = np.column_stack([chunk.x, chunk.y, chunk.z])
+    rec["xyz"] = las_xyz(chunk)
     if {"red", "green", "blue"} <= names:
         rec["rgb"] = np.column_stack([chunk.red, chunk.green, chunk.blue])
     dims = {n: np.asarray(chunk[n]) for n in ("thermal_mean", "thermal_count") if n in names}

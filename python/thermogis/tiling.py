@@ -220,11 +220,13 @@ class Buckets:
 def point_records(chunk: Any, offset: np.ndarray) -> np.ndarray:
     """:data:`RECORD` of laspy points (``index`` left to the caller): coordinates minus
     ``offset`` (f64) and the normals when the points have them (NaN else)."""
+    from .cloud import las_xyz
+
     names = set(chunk.point_format.dimension_names)
     trio = next((t for t in (("normal_x", "normal_y", "normal_z"), ("nx", "ny", "nz"))
                  if set(t) <= names), None)
     rec = np.empty(len(chunk), RECORD)
-    rec["xyz"] = np.column_stack([chunk.x, chunk.y, chunk.z]).astype(np.float64) - offset
+    rec["xyz"] = las_xyz(chunk) - offset
     rec["normal"] = np.nan if trio is None else np.column_stack(
         [np.asarray(chunk[n], np.float64) for n in trio])
     return rec

@@ -26,15 +26,21 @@ CLASS_DIMS: tuple[tuple[str, str, str], ...] = (
 )
 
 
-def set_classification(las: laspy.LasData, result: Classification) -> None:
-    """Set ``classification`` and the class extra bytes of ``las`` (added when missing)."""
+def class_params() -> list[laspy.ExtraBytesParams]:
+    """The class extra bytes' definitions (:data:`CLASS_DIMS`)."""
     import laspy
 
+    return [laspy.ExtraBytesParams(name, typ, description=desc) for name, typ, desc in CLASS_DIMS]
+
+
+def set_classification(las: laspy.LasData, result: Classification) -> None:
+    """Set ``classification`` and the class extra bytes of ``las`` (added when missing)."""
+    from ..cloud import add_dims
+
     have = set(las.point_format.extra_dimension_names)
-    missing = [laspy.ExtraBytesParams(name, typ, description=desc)
-               for name, typ, desc in CLASS_DIMS if name not in have]
+    missing = [p for p in class_params() if p.name not in have]
     if missing:
-        las.add_extra_dims(missing)
+        add_dims(las, missing)
     las.classification = np.asarray(result.classification, dtype=np.uint8)
     las["component"] = np.asarray(result.component, dtype=np.uint8)
     las["building_id"] = np.asarray(result.building_id, dtype=np.uint32)
