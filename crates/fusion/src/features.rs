@@ -209,25 +209,13 @@ pub(crate) fn eigen3(a: &Matrix3<f64>) -> Option<(f64, f64, f64, Vector3<f64>)> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::{Rng, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
+    use crate::test_clouds::survey_block;
 
     #[test]
     fn the_grid_route_gives_the_kd_routes_features_to_the_bit() {
-        // A roof-like surface at UTM coordinates with a wall, duplicated points, a dense heap
+        // A roof and ground at UTM coordinates with a wall, duplicated points, a dense heap
         // (over the grid's budget) and far outliers (both answered by the KD-tree).
-        let mut rng = ChaCha8Rng::seed_from_u64(14);
-        let mut pts: Vec<[f64; 3]> = (0..6000)
-            .map(|_| {
-                let (x, y): (f64, f64) = (rng.gen_range(0.0..40.0), rng.gen_range(0.0..40.0));
-                [5.0e5 + x, 5.7e6 + y, 40.0 + 0.4 * (x * 0.3).sin()]
-            })
-            .collect();
-        pts.extend((0..800).map(|_| [5.0e5 + 20.0, 5.7e6 + rng.gen_range(0.0..40.0), 40.0 + rng.gen_range(0.0..9.0)]));
-        let dups: Vec<[f64; 3]> = (0..200).map(|i| pts[i * 7]).collect();
-        pts.extend(dups);
-        pts.extend(std::iter::repeat_n([5.0e5 + 5.0, 5.7e6 + 5.0, 40.0], 2500));
-        pts.extend([[5.0e5 + 3000.0, 5.7e6, 900.0], [5.0e5 - 4000.0, 5.7e6 + 10.0, 40.0]]);
+        let (pts, parts) = survey_block(14, 6000, 200, 2500);
         for k in [3, 8, 16, 32, 40] {
             let (g, kd) = (local_features(&pts, k), local_features_kd(&pts, k));
             assert_eq!(g.k, kd.k);
@@ -239,10 +227,18 @@ mod tests {
             // the same neighbours, ids too: coincident points (the duplicates, the heap) come
             // by id whichever search found them
             assert_eq!(g.neighbours, kd.neighbours, "k = {k}");
-            let heap = 6000 + 800 + 200 + 1000;
-            assert_eq!(g.neighbours[heap * g.k..heap * g.k + 3], [6000 + 800 + 200, 6000 + 800 + 201, 6000 + 800 + 202], "k = {k}");
-            // a point with no duplicate is its own nearest
-            assert_eq!(g.neighbours[(6000 + 100) * g.k], 6100, "k = {k}");
+            let (heap, first) = (parts.heap + 1000, parts.heap as u32);
+            assert_eq!(g.neighbours[heap * g.k..heap * g.k + 3], [first, first + 1, first + 2], "k = {k}");
+            // a point with no duplicate (on the wall) is its own nearest
+            let wall = parts.wall + 100;
+            assert_eq!(g.neighbours[wall * g.k], wall as u32, "k = {k}");
+            // a duplicated point and its copy: the lower id first, then the copy
+            let copy = parts.duplicates + 3;
+            assert_eq!(pts[copy], pts[21]);
+            assert_eq!(g.neighbours[21 * g.k..21 * g.k + 2], [21, copy as u32], "k = {k}");
+            assert_eq!(g.neighbours[copy * g.k..copy * g.k + 2], [21, copy as u32], "k = {k}");
+            // a far outlier's neighbourhood reaches kilometres
+            assert!(g.radius[parts.outliers] > 2900.0, "k = {k}");
         }
     }
 

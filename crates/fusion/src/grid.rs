@@ -494,6 +494,7 @@ fn core_box(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
 mod tests {
     use super::*;
     use crate::kdtree::KdTree;
+    use crate::test_clouds::survey_block;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -514,17 +515,10 @@ mod tests {
     fn clouds() -> Vec<(&'static str, Vec<[f64; 3]>)> {
         let mut rng = ChaCha8Rng::seed_from_u64(16);
         let uniform: Vec<[f64; 3]> = (0..2000).map(|_| [rng.gen(), rng.gen(), rng.gen()]).collect();
-        // a drone-like 2.5-D surface at UTM-like coordinates with a wall, quantised to mm
-        let mut planar: Vec<[f64; 3]> = (0..2500)
-            .map(|_| {
-                let (x, y): (f64, f64) = (rng.gen_range(0.0..30.0), rng.gen_range(0.0..30.0));
-                [5.0e5 + x, 5.7e6 + y, 40.0 + 0.3 * (x * 0.2).sin()]
-            })
-            .collect();
-        planar.extend((0..500).map(|_| [5.0e5 + 15.0, 5.7e6 + rng.gen_range(0.0..30.0), 40.0 + rng.gen_range(0.0..8.0)]));
-        for p in &mut planar {
-            *p = p.map(|v| (v * 1000.0).round() / 1000.0);
-        }
+        // a drone-like 2.5-D surface at UTM-like coordinates with a wall, quantised to mm, and
+        // duplicates (its far outliers left out: the grid gives up on them, "outliers" below)
+        let (mut planar, parts) = survey_block(16, 2500, 100, 0);
+        planar.truncate(parts.outliers);
         // tight clusters far apart, one much denser than the rest
         let mut clustered: Vec<[f64; 3]> = (0..1500)
             .map(|i| {

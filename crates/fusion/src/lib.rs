@@ -22,6 +22,8 @@ pub mod render;
 pub mod sampling;
 pub mod simd;
 pub mod surfel;
+#[cfg(test)]
+mod test_clouds;
 pub mod tiles;
 
 pub use accumulate::{FusedArrays, Observations, Stats};

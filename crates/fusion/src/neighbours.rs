@@ -201,6 +201,7 @@ fn pca_normal<'a>(point: impl Fn(u32) -> &'a [f64; 3], nn: &[(u32, f64)]) -> Vec
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_clouds::survey_block;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -261,20 +262,10 @@ mod tests {
 
     #[test]
     fn the_grid_route_equals_the_kd_route_to_the_bit() {
-        // Drone-like UTM coordinates (a roof, a wall, ground quantised to mm), far outliers and
-        // a heap of coincident points (both answered by the KD fallback), k = 8, 12, 30 and
-        // one beyond the grid's limit (KD route): spacing and normals bitwise equal.
-        let mut rng = ChaCha8Rng::seed_from_u64(4);
-        let mut pts: Vec<[f64; 3]> = (0..6000)
-            .map(|_| {
-                let (x, y): (f64, f64) = (rng.gen_range(0.0..40.0), rng.gen_range(0.0..40.0));
-                let z = if x > 20.0 { 12.0 + 0.2 * y } else { 0.05 * (y * 0.7).sin() };
-                [5.0e5 + x, 5.7e6 + y, 30.0 + z].map(|v| (v * 1000.0).round() / 1000.0)
-            })
-            .collect();
-        pts.extend((0..800).map(|_| [5.0e5 + 20.0, 5.7e6 + rng.gen_range(0.0..40.0), 30.0 + rng.gen_range(0.0..12.0)]));
-        pts.extend([[5.0e5 - 3000.0, 5.7e6, 0.0], [5.0e5 + 10.0, 5.7e6 + 2500.0, 900.0], [5.0e5, 5.7e6, 3000.0]]);
-        pts.extend(std::iter::repeat_n([5.0e5 + 5.0, 5.7e6 + 5.0, 30.0], 2500));
+        // Drone-like UTM coordinates (a roof, a wall, ground quantised to mm), duplicates, far
+        // outliers and a heap of coincident points (both answered by the KD fallback), k = 8,
+        // 12, 30 and one beyond the grid's limit (KD route): spacing and normals bitwise equal.
+        let (pts, _) = survey_block(4, 6000, 200, 2500);
         let nb = Neighbours::new(&pts);
         for k in [8, 12, 30, 40] {
             let kd = spacing_and_normals_kd(&pts, &nb, k, true);
