@@ -40,11 +40,8 @@ pub fn local_features(points: &[[f64; 3]], k: usize) -> LocalFeatures {
     }
     let grid = Grid::new(points, k);
     let (rows_ord, nb_ord, missed) = grid.knn_all_ids(k, |pts, nn| shape(|s| &pts[s as usize], nn));
-    // back to the order of `points`: a gather over the threads (the slot of each point)
-    let mut slot = vec![0u32; n];
-    for s in 0..n as u32 {
-        slot[grid.id_at(s) as usize] = s;
-    }
+    // back to the order of `points`: a gather over the threads
+    let slot = grid.slots();
     let mut rows: Vec<Row> = slot.par_iter().map(|&s| rows_ord[s as usize]).collect();
     drop(rows_ord);
     let mut neighbours = vec![0u32; n * k];
@@ -53,21 +50,13 @@ pub fn local_features(points: &[[f64; 3]], k: usize) -> LocalFeatures {
         row.copy_from_slice(&nb_ord[s * k..(s + 1) * k]);
     });
     drop(nb_ord);
-    if !missed.is_empty() {
-        let tree = KdTree::new(points);
-        let found: Vec<(usize, Row, Vec<u32>)> = missed
-            .par_iter()
-            .map_init(Vec::new, |buf, &s| {
-                let i = grid.id_at(s) as usize;
-                tree.knn_slots_into(&points[i], k, buf);
-                let ids = buf.iter().map(|&(t, _)| tree.id_at(t)).collect();
-                (i, shape(|t| tree.point_at(t), buf), ids)
-            })
-            .collect();
-        for (i, row, ids) in found {
-            rows[i] = row;
-            neighbours[i * k..(i + 1) * k].copy_from_slice(&ids);
-        }
+    let found = grid.knn_by_tree(points, k, &missed, |tree, nn| {
+        let ids: Vec<u32> = nn.iter().map(|&(t, _)| tree.id_at(t)).collect();
+        (shape(|t| tree.point_at(t), nn), ids)
+    });
+    for (i, (row, ids)) in found {
+        rows[i] = row;
+        neighbours[i * k..(i + 1) * k].copy_from_slice(&ids);
     }
     assemble(k, neighbours, &rows)
 }

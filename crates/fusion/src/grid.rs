@@ -23,7 +23,7 @@
 
 use rayon::prelude::*;
 
-use crate::kdtree::{d2, key_less};
+use crate::kdtree::{d2, key_less, KdTree};
 
 /// Largest `k` of the grid search (its neighbour list lives on the stack).
 pub const MAX_K: usize = 32;
@@ -142,6 +142,40 @@ impl Grid {
     #[inline]
     pub fn id_at(&self, slot: u32) -> u32 {
         self.ids[slot as usize]
+    }
+
+    /// The storage slot of every point given to [`Grid::new`], in their order: the gather that
+    /// puts results computed in storage order back into the points' order.
+    pub fn slots(&self) -> Vec<u32> {
+        let mut slot = vec![0u32; self.ids.len()];
+        for (s, &id) in self.ids.iter().enumerate() {
+            slot[id as usize] = s as u32;
+        }
+        slot
+    }
+
+    /// The queries a [`Grid::knn_all`] gave up on (`missed`, storage slots) answered by a
+    /// KD-tree over `points` (those given to [`Grid::new`]; built only when there is a query):
+    /// per query its index into `points` and `f(tree, its k nearest as the tree's slots)`.
+    pub fn knn_by_tree<R: Send>(
+        &self,
+        points: &[[f64; 3]],
+        k: usize,
+        missed: &[u32],
+        f: impl Fn(&KdTree, &[(u32, f64)]) -> R + Sync,
+    ) -> Vec<(usize, R)> {
+        if missed.is_empty() {
+            return Vec::new();
+        }
+        let tree = KdTree::new(points);
+        missed
+            .par_iter()
+            .map_init(Vec::new, |buf, &s| {
+                let i = self.id_at(s) as usize;
+                tree.knn_slots_into(&points[i], k, buf);
+                (i, f(&tree, buf))
+            })
+            .collect()
     }
 
     /// The grid's shape: cells per axis and the cell size per axis (m).

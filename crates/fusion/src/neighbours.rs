@@ -66,26 +66,11 @@ fn per_point<T: Copy + Default + Send + Sync>(
     f: impl Fn(&[[f64; 3]], &[(u32, f64)]) -> T + Sync,
 ) -> Vec<T> {
     let (ord, missed) = grid.knn_all(k, &f);
-    // back to the order of `points`: a gather over the threads (the slot of each point)
-    let mut slot = vec![0u32; points.len()];
-    for s in 0..grid.len() as u32 {
-        slot[grid.id_at(s) as usize] = s;
-    }
-    let mut out: Vec<T> = slot.par_iter().map(|&s| ord[s as usize]).collect();
+    // back to the order of `points`: a gather over the threads
+    let mut out: Vec<T> = grid.slots().par_iter().map(|&s| ord[s as usize]).collect();
     drop(ord);
-    if !missed.is_empty() {
-        let tree = KdTree::new(points);
-        let rows: Vec<(usize, T)> = missed
-            .par_iter()
-            .map_init(Vec::new, |buf, &s| {
-                let i = grid.id_at(s) as usize;
-                tree.knn_slots_into(&points[i], k, buf);
-                (i, f(tree.points(), buf))
-            })
-            .collect();
-        for (i, v) in rows {
-            out[i] = v;
-        }
+    for (i, v) in grid.knn_by_tree(points, k, &missed, |tree, nn| f(tree.points(), nn)) {
+        out[i] = v;
     }
     out
 }
