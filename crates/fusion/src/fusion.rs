@@ -147,8 +147,8 @@ pub struct Fuser {
     /// Distance limits of the sweep (`f64::INFINITY` = no threshold), at least one.
     limits: Vec<f64>,
     order: Vec<u32>,
-    points: Vec<[f64; 3]>,
-    /// The same points (and normals) as structure-of-arrays, for the z-buffer kernel.
+    /// The points in Morton order (and their normals in f32) as structure-of-arrays: the
+    /// z-buffer kernel's input and the only copy of the coordinates kept.
     soa: PointsSoA,
     /// The same points in f32 relative to their tiles' centres, for the depth buffers.
     splat_points: SplatPoints,
@@ -270,13 +270,13 @@ impl Fuser {
         };
         let tiles = make_tiles(&sorted);
         let soa = PointsSoA::new(&sorted, &normals);
+        drop(sorted);
         let splat_points = SplatPoints::new(&soa, &tiles, &spacing);
         Ok(Self {
             opts,
             stats: tiles.iter().map(|t| vec![Columns::new(t.end - t.start); limits.len()]).collect(),
             limits,
             order,
-            points: sorted,
             soa,
             splat_points,
             normals,
@@ -288,12 +288,12 @@ impl Fuser {
 
     /// Number of points.
     pub fn len(&self) -> usize {
-        self.points.len()
+        self.soa.len()
     }
 
     /// True when there are no points (never: construction refuses an empty cloud).
     pub fn is_empty(&self) -> bool {
-        self.points.is_empty()
+        self.soa.is_empty()
     }
 
     /// Local point spacing per point, in input order.
@@ -387,7 +387,7 @@ impl Fuser {
     /// `None` when a filter rejects it.
     #[inline]
     fn geometry(&self, i: usize, c: &Point3<f64>) -> Option<(f32, f32)> {
-        let ray = c - Point3::from(self.points[i]);
+        let ray = c - Point3::from(self.soa.point(i));
         let range = ray.norm();
         let cos = (self.normals[i].dot(&ray) / range).abs().min(1.0);
         let angle = acos_deg(cos);
@@ -459,7 +459,10 @@ impl Fuser {
 
     /// The KD-tree over the (sorted) points, built on the first call.
     fn neighbours(&self) -> &Neighbours {
-        self.neighbours.get_or_init(|| Neighbours::new(&self.points))
+        self.neighbours.get_or_init(|| {
+            let points: Vec<[f64; 3]> = (0..self.soa.len()).map(|i| self.soa.point(i)).collect();
+            Neighbours::new(&points)
+        })
     }
 
     fn add_ray(&mut self, frames: &[Frame], keep: bool) -> (Vec<u64>, Observations) {
@@ -551,7 +554,7 @@ impl Fuser {
         let neighbours = self.neighbours();
         let (first, _) = neighbours.nearest(&q);
         let covering = |i: u32| {
-            let p = Point3::from(self.points[i as usize]);
+            let p = Point3::from(self.soa.point(i as usize));
             let pr = cam.project(&p).filter(|pr| cam.intr.contains(pr.u, pr.v))?;
             let half = ray_footprint(self.opts.splat_scale, cam, self.splat_points.spacing[i as usize], pr.depth);
             let (px, py) = (x as f64, y as f64);

@@ -39,6 +39,22 @@ impl PointsSoA {
             nz: normals.iter().map(|v| v.z as f32).collect(),
         }
     }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// True when there are no points.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Point `i` (the coordinates it was built from, to the bit).
+    #[inline]
+    pub fn point(&self, i: usize) -> [f64; 3] {
+        [self.x[i], self.y[i], self.z[i]]
+    }
 }
 
 /// The arithmetic a [`Lens`] projects in: f64 for sampled values, f32 for depth buffers.
