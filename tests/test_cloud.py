@@ -173,3 +173,20 @@ def test_las_xyz_is_laspys_coordinates_to_the_bit():
     xyz = las_xyz(las)
     assert xyz.dtype == np.float64 and xyz.shape == (2000, 3)
     assert np.array_equal(xyz, np.column_stack([las.x, las.y, las.z]))
+
+
+def test_a_ply_property_named_like_a_las_dimension_goes_into_it_only_if_it_fits(tmp_path):
+    rng = np.random.default_rng(6)
+    xyz = rng.uniform(0, 10, (20, 3)) + [456000, 5428000, 100]
+    crs = pyproj.CRS.from_epsg(25832)
+    fits = np.arange(20, dtype=np.float32) * 100  # whole numbers within uint16
+    write_cloud(tmp_path / "ok.las", Cloud(xyz=xyz, crs=crs, dims={"intensity": fits,
+                                                                   "quality": fits / 7}))
+    las = laspy.read(tmp_path / "ok.las")
+    assert las.intensity.tolist() == fits.astype(int).tolist()
+    assert list(las.point_format.extra_dimension_names) == ["quality"]
+    np.testing.assert_array_equal(las["quality"], fits / 7)
+    for bad in (np.linspace(-5, 5, 20), np.full(20, 3.7), np.full(20, 70000.0)):
+        with pytest.raises(FormatError, match="do not fit LAS intensity"):
+            write_cloud(tmp_path / "bad.las", Cloud(xyz=xyz, crs=crs, dims={"intensity": bad}))
+        assert not (tmp_path / "bad.las").exists()

@@ -347,6 +347,7 @@ def _target_format(fmt: int) -> int:
 
 def _new_dims(las: laspy.LasData, params: list[laspy.ExtraBytesParams]
               ) -> list[laspy.ExtraBytesParams]:
+    """Those of ``params`` whose name is not a dimension of ``las`` yet."""
     have = set(las.point_format.dimension_names)
     return [p for p in params if p.name not in have]
 
@@ -403,8 +404,11 @@ def _base_las(cloud: Cloud, add: list[laspy.ExtraBytesParams] | None = None) -> 
     extra += [p for p in add if p.name not in {e.name for e in extra}]
     if extra := _new_dims(las, extra):
         add_dims(las, extra)
+    standard = set(las.point_format.standard_dimension_names)
     for k, v in cloud.dims.items():
         if np.asarray(v).ndim == 1:
+            if k in standard:  # e.g. a PLY's intensity: into the LAS dimension, if it fits
+                _check_fits(k, np.asarray(v), np.asarray(las[k]).dtype, cloud.path)
             las[k] = v
     if cloud.normals is not None:
         for i, n in enumerate(("normal_x", "normal_y", "normal_z")):
@@ -412,10 +416,27 @@ def _base_las(cloud: Cloud, add: list[laspy.ExtraBytesParams] | None = None) -> 
     return las
 
 
+def _check_fits(name: str, values: np.ndarray, dtype: np.dtype, path: Path | None) -> None:
+    """Refuse values that the standard LAS dimension ``name`` of type ``dtype`` would change
+    (numpy would wrap a negative intensity to 65 531, cut 3.7 to 3)."""
+    if not np.issubdtype(dtype, np.integer) or values.size == 0:
+        return
+    info = np.iinfo(dtype)
+    v = values.astype(np.float64)
+    if np.isfinite(v).all() and (v == np.round(v)).all() and v.min() >= info.min \
+            and v.max() <= info.max:
+        return
+    raise FormatError(f"the cloud's {name!r} values ({v.min():g} to {v.max():g}) do not fit "
+                      f"LAS {name} ({np.dtype(dtype).name}, whole numbers "
+                      f"{info.min}..{info.max})", path=path,
+                      fix=f"rescale {name!r} to that range or rename the property so that it "
+                          "is written as an extra byte")
+
+
 def add_dims(las: laspy.LasData, params: list[laspy.ExtraBytesParams]) -> None:
     """Add the extra dimensions ``params`` to ``las`` (laspy's ``add_extra_dims``), copying the
-    record's packed fields whole: laspy copies dimension by dimension, bit fields included,
-    which takes 3-4 s at 10 M points against about 0.3 s here."""
+    record's packed fields as one block per record: laspy copies dimension by dimension, each
+    bit field on its own (3.8 s at 10 M points of PDRF 7 against 0.8-0.9 s here)."""
     import laspy
 
     old = las.points.array
