@@ -371,11 +371,8 @@ def _base_las(cloud: Cloud, add: list[laspy.ExtraBytesParams] | None = None) -> 
             # A new record: the writer changes VLRs and extra bytes, the source cloud stays as
             # read; the input's packed fields are copied whole into it.
             header = copy.deepcopy(src.header)
-            if new := _new_dims(src, add):
-                header.add_extra_dims(new)
-            points = laspy.ScaleAwarePointRecord.zeros(len(src.points), header=header)
-            _copy_fields(src.points.array, points.array)
-            las = laspy.LasData(header=header, points=points)
+            las = laspy.LasData(header=header,
+                                points=_extended(header, src.points.array, _new_dims(src, add)))
         if fmt < 6:  # laspy.convert leaves the 1.4 scan_angle at 0
             las.scan_angle = scan_angle_steps(src.scan_angle_rank)
         stale = _crs_replaced(cloud)
@@ -437,13 +434,20 @@ def add_dims(las: laspy.LasData, params: list[laspy.ExtraBytesParams]) -> None:
     """Add the extra dimensions ``params`` to ``las`` (laspy's ``add_extra_dims``), copying the
     record's packed fields as one block per record: laspy copies dimension by dimension, each
     bit field on its own (3.8 s at 10 M points of PDRF 7 against 0.8-0.9 s here)."""
+    las.points = _extended(las.header, las.points.array, params)
+
+
+def _extended(header: laspy.LasHeader, old: np.ndarray, params: list[laspy.ExtraBytesParams]
+              ) -> laspy.ScaleAwarePointRecord:
+    """A new record of ``header``'s format plus the extra dimensions ``params`` (added to
+    ``header``), holding the records ``old`` (the new dimensions zero)."""
     import laspy
 
-    old = las.points.array
-    las.header.add_extra_dims(params)
-    new = laspy.ScaleAwarePointRecord.zeros(len(old), header=las.header)
+    if params:
+        header.add_extra_dims(params)
+    new = laspy.ScaleAwarePointRecord.zeros(len(old), header=header)
     _copy_fields(old, new.array)
-    las.points = new
+    return new
 
 
 def _copy_fields(old: np.ndarray, new: np.ndarray) -> None:
@@ -469,8 +473,7 @@ def _thermal_params() -> list[laspy.ExtraBytesParams]:
 
 
 def _set_thermal(las: laspy.LasData, result: FusionResult) -> None:
-    if missing := _new_dims(las, _thermal_params()):
-        add_dims(las, missing)
+    """Set the ``thermal_*`` extra bytes (which :func:`_output_las` has added) from ``result``."""
     count = np.minimum(result.count, np.iinfo(np.uint16).max).astype(np.uint16)
     las["thermal_count"] = count
     for name, arr in (("thermal_mean", result.mean), ("thermal_sd", result.sd),
@@ -490,8 +493,6 @@ def _set_extra(las: laspy.LasData, extra: dict[str, tuple[np.ndarray, str]], n: 
     for name, (values, _) in extra.items():
         if len(values) != n:
             raise ValueError(f"extra byte {name} does not belong to this cloud (sizes differ)")
-    if missing := _new_dims(las, _extra_params(extra)):
-        add_dims(las, missing)
     for name, (values, _) in extra.items():
         las[name] = np.asarray(values).astype(las[name].dtype)
 
